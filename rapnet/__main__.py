@@ -1,0 +1,5 @@
+import sys
+
+from rapnet.cli import main
+
+sys.exit(main())
