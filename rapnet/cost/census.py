@@ -1,0 +1,127 @@
+"""Census transform and Hamming cost (Zabih & Woodfill 1994).
+
+Each pixel gets a bit string: one bit per neighbour in a (h, w) window, set where the
+neighbour is darker than the centre (edges replicated). The cost of disparity d is the
+Hamming distance between the strings of the left pixel and of the right pixel x - d,
+optionally summed over an aggregation window. Robust to gain and offset changes
+between the views. Colour images: one census per channel, Hamming distances summed.
+
+Kernels are numba-compiled (parallel over rows), O(H*W*D*words) with
+``words = ceil((h*w - 1) / 64)``; the transform is O(H*W*h*w) once per image.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from rapnet.cost.window import as_channels, box_sum, parse_window
+from rapnet.types import CostVolume
+
+__all__ = ["census_transform", "census", "hamming_volume"]
+
+
+@numba.njit(cache=True, parallel=True)
+def _census_kernel(img: np.ndarray, wh: int, ww: int) -> np.ndarray:  # pragma: no cover - compiled
+    h, w = img.shape
+    ry, rx = wh // 2, ww // 2
+    nbits = wh * ww - 1
+    words = (nbits + 63) // 64
+    out = np.zeros((h, w, words), np.uint64)
+    for y in numba.prange(h):
+        for x in range(w):
+            c = img[y, x]
+            bit = 0
+            for dy in range(-ry, ry + 1):
+                yy = min(max(y + dy, 0), h - 1)
+                for dx in range(-rx, rx + 1):
+                    if dy == 0 and dx == 0:
+                        continue
+                    xx = min(max(x + dx, 0), w - 1)
+                    if img[yy, xx] < c:
+                        out[y, x, bit >> 6] |= np.uint64(1) << np.uint64(bit & 63)
+                    bit += 1
+    return out
+
+
+@numba.njit(cache=True, inline="always")
+def _popcount(v: np.uint64) -> np.uint64:  # pragma: no cover - compiled
+    v = v - ((v >> np.uint64(1)) & np.uint64(0x5555555555555555))
+    v = (v & np.uint64(0x3333333333333333)) + ((v >> np.uint64(2)) & np.uint64(0x3333333333333333))
+    v = (v + (v >> np.uint64(4))) & np.uint64(0x0F0F0F0F0F0F0F0F)
+    return (v * np.uint64(0x0101010101010101)) >> np.uint64(56)
+
+
+@numba.njit(cache=True, parallel=True)
+def _hamming_kernel(cl: np.ndarray, cr: np.ndarray, d_min: int, ndisp: int, out: np.ndarray) -> None:  # pragma: no cover
+    h, w, words = cl.shape
+    for y in numba.prange(h):
+        for x in range(w):
+            for i in range(ndisp):
+                xr = x - (d_min + i)
+                if xr < 0 or xr >= w:
+                    out[y, x, i] = np.inf
+                    continue
+                s = np.uint64(0)
+                for k in range(words):
+                    s += _popcount(cl[y, x, k] ^ cr[y, xr, k])
+                out[y, x, i] += np.float32(s)
+
+
+def census_transform(img: np.ndarray, window: int | tuple = 7) -> np.ndarray:
+    """Census bit strings of a grey image.
+
+    Args:
+        img: (H, W) image (any real dtype).
+        window: odd int or (h, w); the string has h*w - 1 bits.
+
+    Returns:
+        uint64 (H, W, words), bit k of the string in word k // 64 (row-major neighbour order).
+    """
+    wh, ww = parse_window(window)
+    return _census_kernel(np.ascontiguousarray(img, np.float32), wh, ww)
+
+
+def hamming_volume(cl: np.ndarray, cr: np.ndarray, d_min: int, d_max: int, out: np.ndarray | None = None) -> np.ndarray:
+    """Hamming distances (H, W, D) float32 between census strings, +inf outside; adds into ``out``."""
+    h, w, _ = cl.shape
+    if out is None:
+        out = np.zeros((h, w, d_max - d_min), np.float32)
+    _hamming_kernel(cl, cr, int(d_min), int(d_max - d_min), out)
+    return out
+
+
+def census(
+    left: np.ndarray, right: np.ndarray, d_min: int, d_max: int, window: int | tuple = 7, aggregate: int | tuple = 1
+) -> CostVolume:
+    """Census/Hamming cost volume.
+
+    Args:
+        window: census window, odd int or (h, w) (e.g. (7, 9) fits one 64-bit word).
+        aggregate: box window over which Hamming distances are summed (1 = none).
+
+    Returns:
+        CostVolume (H, W, d_max - d_min), values in [0, channels * (h*w - 1) * agg area],
+        +inf where x - d leaves the right image.
+    """
+    win = parse_window(window)
+    agg = parse_window(aggregate, "aggregate")
+    L, R = as_channels(left), as_channels(right)
+    out = np.zeros((L.shape[0], L.shape[1], d_max - d_min), np.float32)
+    for c in range(L.shape[2]):
+        hamming_volume(census_transform(L[:, :, c], win), census_transform(R[:, :, c], win), d_min, d_max, out)
+    if agg != (1, 1):
+        out = _aggregate(out, agg)
+    return CostVolume(out, d_min)
+
+
+def _aggregate(vol: np.ndarray, agg: tuple[int, int]) -> np.ndarray:
+    """Box-sum each disparity plane of an (H, W, D) volume; inf samples stay inf."""
+    inf = np.isinf(vol)
+    finite = np.where(inf, np.float32(0), vol)
+    out = np.empty_like(vol)
+    for start in range(0, vol.shape[2], 512):  # OpenCV filters at most 512 channels at once
+        out[:, :, start:start + 512] = box_sum(finite[:, :, start:start + 512], agg).reshape(
+            vol.shape[0], vol.shape[1], -1)
+    out[inf] = np.inf
+    return out
