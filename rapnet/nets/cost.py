@@ -1,0 +1,104 @@
+"""The learned matching cost: network features -> correlation -> :class:`CostVolume`.
+
+:func:`luo_cost` has the signature of every cost of the cost registry,
+``fn(left, right, d_min, d_max, **params) -> CostVolume``, with ``[d_min, d_max)`` the
+disparity range (``d_max`` one past the largest, as :attr:`CostVolume.d_max`).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+import torch
+
+from rapnet.errors import ValueRangeError
+from rapnet.nets.correlation import correlate, scores_to_cost
+from rapnet.nets.luo import LuoNet, prepare_image
+from rapnet.nets.weights import load_weights, shipped_weights
+from rapnet.types import CostVolume, check_pair_images
+
+__all__ = ["luo_cost", "LuoCost", "get_model"]
+
+_CACHE: dict[tuple[str, str], LuoNet] = {}
+
+
+def get_model(weights: Optional[str | os.PathLike] = None, preset: str = "luo9n",
+              device: str = "cpu") -> LuoNet:
+    """The network of ``weights`` (default: the shipped weights of ``preset``), cached."""
+    path = Path(weights) if weights else shipped_weights(preset)
+    key = (str(path.resolve()), device)
+    if key not in _CACHE:
+        _CACHE[key] = load_weights(path).to(device).eval()
+    return _CACHE[key]
+
+
+class LuoCost:
+    """A network ready to turn image pairs into cost volumes.
+
+    Args:
+        net: a :class:`LuoNet` (put in eval mode here).
+        output: how scores become costs (see :func:`rapnet.nets.correlation.scores_to_cost`).
+        scale: factor applied to the cost (to calibrate SGM penalties); must be > 0.
+        block: correlation block width in columns.
+    """
+
+    def __init__(self, net: LuoNet, output: str = "neg_log_softmax", scale: float = 1.0,
+                 block: int = 64) -> None:
+        if scale <= 0:
+            raise ValueRangeError(f"cost scale must be > 0, got {scale}")
+        self.net = net.eval()
+        self.output, self.scale, self.block = output, float(scale), int(block)
+
+    @property
+    def device(self) -> torch.device:
+        return next(self.net.parameters()).device
+
+    @torch.no_grad()
+    def features(self, img: np.ndarray) -> torch.Tensor:
+        """(H, W[, 3]) image -> (1, C, H, W) features (full-image mode)."""
+        x = prepare_image(img, self.net.preset.in_channels).to(self.device)
+        return self.net(x)
+
+    @torch.no_grad()
+    def __call__(self, left: np.ndarray, right: np.ndarray, d_min: int, d_max: int) -> CostVolume:
+        check_pair_images(left, right)
+        d_min, d_max = int(d_min), int(d_max)
+        if d_max <= d_min:
+            raise ValueRangeError(f"need d_min < d_max (range [d_min, d_max)), got {d_min}, {d_max}")
+        fl, fr = self.features(left), self.features(right)
+        scores = correlate(fl, fr, d_min, d_max, self.block)
+        cost = scores_to_cost(scores, self.output)[0]
+        if self.scale != 1.0:
+            cost = cost * self.scale
+        return CostVolume(cost.cpu().numpy().astype(np.float32), d_min)
+
+
+def luo_cost(left: np.ndarray, right: np.ndarray, d_min: int, d_max: int, *,
+             weights: Optional[str] = None, preset: str = "luo9n",
+             output: str = "neg_log_softmax", scale: float = 1.0, device: Optional[str] = None,
+             threads: Optional[int] = None, block: int = 64) -> CostVolume:
+    """Learned cost volume of a rectified pair.
+
+    Args:
+        left, right: images (H, W) or (H, W, 3), uint8 or float.
+        d_min, d_max: disparity range [d_min, d_max), integer pixels.
+        weights: a ``.safetensors`` or training ``.pt`` file; default the shipped
+            weights of ``preset``.
+        preset: preset of the shipped weights to use when ``weights`` is not given.
+        output: ``neg_log_softmax`` (default), ``neg_score`` or ``one_minus_prob``.
+        scale: multiplies the cost (SGM penalty calibration).
+        device: torch device; default CUDA when present, else CPU.
+        threads: torch CPU threads (default: leave torch's setting).
+        block: correlation block width.
+
+    Returns:
+        CostVolume (H, W, d_max - d_min), float32, lower is better, +inf outside the image.
+    """
+    if threads:
+        torch.set_num_threads(int(threads))
+    device = device or ("cuda" if torch.cuda.is_available() else "cpu")
+    net = get_model(weights, preset, device)
+    return LuoCost(net, output, scale, block)(left, right, d_min, d_max)

@@ -1,0 +1,229 @@
+"""The siamese patch network of Luo, Schwing & Urtasun (CVPR 2016), in torch.
+
+A *tower* is a stack of unpadded convolutions, each followed by batch norm and ReLU except
+the last (which has neither ReLU nor batch norm, so features can be negative). The same
+tower (shared weights) runs on the left and the right image; the score of disparity ``d``
+at left pixel ``(x, y)`` is the dot product of the left feature at ``(x, y)`` and the right
+feature at ``(x - d, y)``.
+
+Two ways to run the same weights, equal to float rounding (tested):
+
+* **patch mode** (:meth:`LuoNet.patch_scores`): a left ``R x R`` patch and a right
+  ``R x (R + D - 1)`` strip give ``D`` scores, as in the paper.
+* **full-image mode** (:meth:`LuoNet.forward`): the image is zero-padded by ``R // 2`` on
+  every side (after the per-image normalisation of :func:`prepare_image`, so zero is the
+  image mean), and the tower computes every pixel's feature at once: output ``(B, C, H, W)``.
+
+Presets (:data:`PRESETS`; receptive field ``R = 1 + sum(k - 1)``):
+
+=========  ==========================  ========  ===
+name       layers                      channels  R
+=========  ==========================  ========  ===
+luo9       4 x 3x3                     64        9
+luo9n      4 x 3x3                     32        9
+luo19      9 x 3x3                     64        19
+luo29      5 x 5x5 + 4 x 3x3           64        29
+luo37      9 x 5x5                     64        37
+=========  ==========================  ========  ===
+
+``luo19``/``luo29``/``luo37`` follow, to the best of our knowledge, the paper's KITTI
+networks (9 layers of 64 filters; the 37-pixel one all 5x5, the 19-pixel one all 3x3; the
+exact 5x5/3x3 split of the 29-pixel one is our choice). ``luo9`` is the 9x9 window of the
+seed experiments; ``luo9n`` is its narrow twin (about 4x fewer multiply-adds).
+
+The forward pass holds no data-dependent Python control flow, so it exports to ONNX
+with dynamic height and width.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from rapnet.errors import ConfigError, ShapeError
+
+__all__ = ["LuoPreset", "PRESETS", "get_preset", "LuoNet", "prepare_image", "tower_flops"]
+
+
+@dataclass(frozen=True)
+class LuoPreset:
+    """Architecture of one tower.
+
+    Attributes:
+        name: preset name (stored in checkpoints; a checkpoint only loads into its preset).
+        kernels: kernel size of each convolution layer (odd, >= 1).
+        channels: feature channels of every layer.
+        in_channels: image channels fed to the tower (1 = grey, as in the paper).
+        normalize: if True, features are L2-normalised per pixel (cosine similarity)
+            and scores are divided by ``temperature``; if False, plain dot products.
+        temperature: softmax temperature of normalised features (ignored otherwise).
+    """
+
+    name: str
+    kernels: tuple[int, ...]
+    channels: int
+    in_channels: int = 1
+    normalize: bool = False
+    temperature: float = 0.05
+
+    def __post_init__(self) -> None:
+        if not self.kernels or any(int(k) < 1 or int(k) % 2 == 0 for k in self.kernels):
+            raise ConfigError(f"preset {self.name!r}: kernels must be odd and >= 1, got {self.kernels}")
+        if self.channels < 1 or self.in_channels < 1:
+            raise ConfigError(
+                f"preset {self.name!r}: channels and in_channels must be >= 1, "
+                f"got {self.channels}, {self.in_channels}"
+            )
+        if self.temperature <= 0:
+            raise ConfigError(f"preset {self.name!r}: temperature must be > 0, got {self.temperature}")
+        object.__setattr__(self, "kernels", tuple(int(k) for k in self.kernels))
+
+    @property
+    def receptive_field(self) -> int:
+        """Side of the square window one feature sees, pixels."""
+        return 1 + sum(k - 1 for k in self.kernels)
+
+    @property
+    def half(self) -> int:
+        """Padding of the full-image mode: ``receptive_field // 2``."""
+        return self.receptive_field // 2
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["kernels"] = list(self.kernels)
+        return d
+
+
+PRESETS: dict[str, LuoPreset] = {
+    "luo9": LuoPreset("luo9", (3, 3, 3, 3), 64),
+    "luo9n": LuoPreset("luo9n", (3, 3, 3, 3), 32),
+    "luo19": LuoPreset("luo19", (3,) * 9, 64),
+    "luo29": LuoPreset("luo29", (5,) * 5 + (3,) * 4, 64),
+    "luo37": LuoPreset("luo37", (5,) * 9, 64),
+}
+
+
+def get_preset(name: str, **overrides) -> LuoPreset:
+    """The preset called ``name``, optionally with fields replaced (e.g. ``normalize=True``)."""
+    if name not in PRESETS:
+        raise ConfigError(f"unknown network preset {name!r}; known: {', '.join(sorted(PRESETS))}")
+    if not overrides:
+        return PRESETS[name]
+    fields = PRESETS[name].to_dict()
+    unknown = set(overrides) - set(fields)
+    if unknown:
+        raise ConfigError(f"unknown preset fields {sorted(unknown)}; known: {sorted(fields)}")
+    fields.update(overrides)
+    return LuoPreset(**fields)
+
+
+def tower_flops(preset: LuoPreset, height: int, width: int) -> float:
+    """Floating-point operations (2 per multiply-add) of the full-image tower on one image."""
+    total, cin = 0.0, preset.in_channels
+    for k in preset.kernels:
+        total += 2.0 * k * k * cin * preset.channels * height * width
+        cin = preset.channels
+    return total
+
+
+class LuoNet(nn.Module):
+    """One shared tower and the two ways to score disparities with it.
+
+    Args:
+        preset: a :class:`LuoPreset` or a preset name.
+
+    >>> net = LuoNet("luo9n").eval()
+    >>> net(torch.zeros(1, 1, 12, 20)).shape
+    torch.Size([1, 32, 12, 20])
+    """
+
+    def __init__(self, preset: LuoPreset | str) -> None:
+        super().__init__()
+        self.preset = get_preset(preset) if isinstance(preset, str) else preset
+        layers: list[nn.Module] = []
+        cin = self.preset.in_channels
+        n = len(self.preset.kernels)
+        for i, k in enumerate(self.preset.kernels):
+            last = i == n - 1
+            layers.append(nn.Conv2d(cin, self.preset.channels, k, padding=0, bias=last))
+            if not last:
+                layers.append(nn.BatchNorm2d(self.preset.channels))
+                layers.append(nn.ReLU(inplace=True))
+            cin = self.preset.channels
+        self.tower = nn.Sequential(*layers)
+
+    @property
+    def receptive_field(self) -> int:
+        return self.preset.receptive_field
+
+    def _check(self, x: torch.Tensor, name: str) -> None:
+        r = self.preset.receptive_field
+        if x.dim() != 4 or x.shape[1] != self.preset.in_channels:
+            raise ShapeError(
+                f"{name}: expected (B, {self.preset.in_channels}, H, W), got {tuple(x.shape)}"
+            )
+        if x.shape[2] < r or x.shape[3] < r:
+            raise ShapeError(f"{name}: needs at least {r}x{r} pixels (receptive field), got {tuple(x.shape)}")
+
+    def features_valid(self, x: torch.Tensor) -> torch.Tensor:
+        """Tower without padding: (B, Cin, H, W) -> (B, C, H - R + 1, W - R + 1)."""
+        f = self.tower(x)
+        if self.preset.normalize:
+            f = F.normalize(f, dim=1) / (self.preset.temperature ** 0.5)
+        return f
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Full-image mode: (B, Cin, H, W) normalised image -> (B, C, H, W) features."""
+        h = self.preset.half
+        return self.features_valid(F.pad(x, (h, h, h, h)))
+
+    def patch_scores(self, left: torch.Tensor, right: torch.Tensor) -> torch.Tensor:
+        """Patch mode: scores of D disparities for each left patch.
+
+        Args:
+            left: (B, Cin, R, R) left patches centred on the pixels to match.
+            right: (B, Cin, R, R + D - 1) right strips; strip column ``j`` (its window
+                centre ``j + R // 2``) corresponds to disparity ``d = D - 1 - j``, i.e. the
+                strip's last window is d = 0 (the same x as the left patch).
+
+        Returns:
+            (B, D) dot-product scores, index i = disparity i (higher = more similar).
+        """
+        r = self.preset.receptive_field
+        self._check(left, "left patch")
+        self._check(right, "right strip")
+        if left.shape[2] != r or left.shape[3] != r or right.shape[2] != r:
+            raise ShapeError(
+                f"patch mode needs left (B, C, {r}, {r}) and right (B, C, {r}, {r}+D-1), "
+                f"got {tuple(left.shape)} and {tuple(right.shape)}"
+            )
+        fl = self.features_valid(left)[:, :, 0, 0]  # (B, C)
+        fr = self.features_valid(right)[:, :, 0, :]  # (B, C, D)
+        scores = torch.einsum("bc,bcj->bj", fl, fr)
+        return torch.flip(scores, dims=[1])
+
+
+def prepare_image(img: np.ndarray, in_channels: int = 1) -> torch.Tensor:
+    """Numpy image (H, W) or (H, W, 3) BGR, uint8 or float -> (1, Cin, H, W) float32 tensor,
+    grey (or BGR when ``in_channels == 3``), normalised to zero mean and unit std per image
+    (as in the paper)."""
+    a = np.asarray(img)
+    if a.ndim not in (2, 3):
+        raise ShapeError(f"expected an image (H, W) or (H, W, C), got shape {a.shape}")
+    a = a.astype(np.float32)
+    if in_channels == 1:
+        if a.ndim == 3:
+            a = a[..., 0] * 0.114 + a[..., 1] * 0.587 + a[..., 2] * 0.299 if a.shape[2] >= 3 else a[..., 0]
+        a = a[None]
+    elif in_channels == 3:
+        if a.ndim == 2:
+            a = np.repeat(a[..., None], 3, axis=2)
+        a = a[..., :3].transpose(2, 0, 1)
+    else:
+        raise ShapeError(f"in_channels must be 1 or 3, got {in_channels}")
+    a = (a - a.mean()) / max(float(a.std()), 1e-6)
+    return torch.from_numpy(np.ascontiguousarray(a, dtype=np.float32))[None]

@@ -1,0 +1,101 @@
+"""The tower, its presets, and the equality of patch and full-image modes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from rapnet.errors import ConfigError, ShapeError
+from rapnet.nets import PRESETS, LuoNet, get_preset, prepare_image, tower_flops
+
+
+def _trained_like(net: LuoNet, seed: int = 0) -> LuoNet:
+    """Give batch norm non-trivial running statistics, then switch to eval mode."""
+    g = torch.Generator().manual_seed(seed)
+    for m in net.modules():
+        if isinstance(m, torch.nn.BatchNorm2d):
+            m.running_mean.copy_(torch.randn(m.num_features, generator=g) * 0.1)
+            m.running_var.copy_(torch.rand(m.num_features, generator=g) + 0.5)
+            m.weight.data.copy_(torch.rand(m.num_features, generator=g) + 0.5)
+            m.bias.data.copy_(torch.randn(m.num_features, generator=g) * 0.1)
+    return net.eval()
+
+
+@pytest.mark.parametrize("name,rf", [("luo9", 9), ("luo9n", 9), ("luo19", 19), ("luo29", 29), ("luo37", 37)])
+def test_receptive_fields(name, rf):
+    assert PRESETS[name].receptive_field == rf
+    net = LuoNet(name)
+    # unpadded tower: an R x R patch gives exactly one feature
+    out = net.eval().features_valid(torch.zeros(1, 1, rf, rf))
+    assert out.shape == (1, PRESETS[name].channels, 1, 1)
+
+
+def test_layers_bn_relu_but_last():
+    net = LuoNet("luo9")
+    kinds = [type(m).__name__ for m in net.tower]
+    assert kinds == ["Conv2d", "BatchNorm2d", "ReLU"] * 3 + ["Conv2d"]
+    assert all(m.padding == (0, 0) for m in net.tower if isinstance(m, torch.nn.Conv2d))
+
+
+def test_narrow_is_about_four_times_cheaper():
+    ratio = tower_flops(PRESETS["luo9"], 480, 640) / tower_flops(PRESETS["luo9n"], 480, 640)
+    assert 3.5 < ratio < 4.0
+    # the figure in DESIGN.md: about 68 GFLOP per 640x480 image for luo9
+    assert abs(tower_flops(PRESETS["luo9"], 480, 640) / 1e9 - 68.0) < 1.0
+
+
+@pytest.mark.parametrize("name", ["luo9n", "luo19"])
+def test_full_image_equals_patch_mode(name):
+    torch.manual_seed(0)
+    net = _trained_like(LuoNet(name))
+    r, half = net.receptive_field, net.preset.half
+    h, w, nd = 10, 14, 5
+    img_l, img_r = torch.randn(1, 1, h, w), torch.randn(1, 1, h, w)
+    with torch.no_grad():
+        fl, fr = net(img_l), net(img_r)
+        assert fl.shape == (1, net.preset.channels, h, w)
+        pl = torch.nn.functional.pad(img_l, (half,) * 4)
+        pr = torch.nn.functional.pad(img_r, (half + nd - 1, half, half, half))
+        for y, x in [(0, 0), (4, 7), (h - 1, w - 1), (3, nd - 1)]:
+            left = pl[:, :, y:y + r, x:x + r]
+            # strip whose last window is d = 0: right padded columns x .. x + r + nd - 2
+            right = pr[:, :, y:y + r, x:x + r + nd - 1]
+            s = net.patch_scores(left, right)[0]
+            for d in range(nd):
+                want = torch.dot(fl[0, :, y, x], fr[0, :, y, x - d]) if x - d >= 0 else None
+                if want is not None:
+                    assert torch.allclose(s[d], want, rtol=1e-4, atol=1e-4)
+            # the feature itself is identical in both modes
+            f_patch = net.features_valid(left)[0, :, 0, 0]
+            assert torch.allclose(f_patch, fl[0, :, y, x], atol=1e-5)
+
+
+def test_normalized_features_have_fixed_norm():
+    net = LuoNet(get_preset("luo9n", normalize=True, temperature=0.25)).eval()
+    f = net(torch.randn(1, 1, 12, 12))
+    assert torch.allclose(f.norm(dim=1), torch.full((1, 12, 12), 2.0), atol=1e-5)
+
+
+def test_bad_inputs():
+    net = LuoNet("luo9").eval()
+    with pytest.raises(ShapeError, match=r"expected \(B, 1, H, W\)"):
+        net.patch_scores(torch.zeros(1, 3, 9, 9), torch.zeros(1, 1, 9, 12))
+    with pytest.raises(ShapeError, match="patch mode needs"):
+        net.patch_scores(torch.zeros(1, 1, 11, 11), torch.zeros(1, 1, 11, 14))
+    with pytest.raises(ConfigError, match="unknown network preset"):
+        LuoNet("luo7")
+    with pytest.raises(ConfigError, match="odd"):
+        get_preset("luo9", kernels=(3, 4))
+    with pytest.raises(ConfigError, match="unknown preset fields"):
+        get_preset("luo9", depth=3)
+
+
+def test_prepare_image_normalises():
+    img = (np.arange(60, dtype=np.uint8).reshape(5, 12) * 3)
+    x = prepare_image(img)
+    assert x.shape == (1, 1, 5, 12) and x.dtype == torch.float32
+    assert abs(float(x.mean())) < 1e-5 and abs(float(x.std(unbiased=False)) - 1) < 1e-4
+    bgr = np.stack([img] * 3, axis=2)
+    assert torch.allclose(prepare_image(bgr), x, atol=1e-4)
+    assert prepare_image(bgr, 3).shape == (1, 3, 5, 12)
