@@ -20,6 +20,11 @@ from rapnet.cost.registry import (
 for _name, _fn in (("sad", sad), ("ssd", ssd), ("zsad", zsad), ("lssad", lssad), ("ncc", ncc), ("census", census)):
     register_cost(_name, _fn, overwrite=True)
 
+# the learned cost (rapnet.nets): its entry imports torch only when called
+from rapnet.nets.learned import luo_cost as _luo_cost  # noqa: E402
+
+register_cost("luo", _luo_cost, overwrite=True)
+
 __all__ = [
     "CostFunction", "register_cost", "get_cost", "list_costs", "compute_cost", "cost_parameters",
     "check_disparity_range",

@@ -1,13 +1,26 @@
-"""The Luo siamese network: towers, presets, correlation, the learned cost, weights files."""
+"""The Luo siamese network: towers, presets, correlation, the learned cost, weights files.
 
-from rapnet.nets.correlation import correlate, correlate_strip, right_strip, scores_to_cost, valid_mask
-from rapnet.nets.cost import LuoCost, get_model, luo_cost
-from rapnet.nets.luo import PRESETS, LuoNet, LuoPreset, get_preset, prepare_image, tower_flops
-from rapnet.nets.weights import load_weights, save_weights, shipped_weights
+Names are loaded lazily so that ``rapnet.nets.learned.luo_cost`` (the cost registry's
+``luo`` entry) can be imported without torch.
+"""
 
-__all__ = [
-    "correlate", "correlate_strip", "right_strip", "scores_to_cost", "valid_mask",
-    "LuoCost", "get_model", "luo_cost",
-    "PRESETS", "LuoNet", "LuoPreset", "get_preset", "prepare_image", "tower_flops",
-    "load_weights", "save_weights", "shipped_weights",
-]
+from __future__ import annotations
+
+import importlib
+
+_WHERE = {
+    "correlate": "correlation", "correlate_strip": "correlation", "right_strip": "correlation",
+    "scores_to_cost": "correlation", "valid_mask": "correlation",
+    "LuoCost": "cost", "get_model": "cost", "luo_cost": "learned",
+    "PRESETS": "luo", "LuoNet": "luo", "LuoPreset": "luo", "get_preset": "luo",
+    "prepare_image": "luo", "tower_flops": "luo",
+    "load_weights": "weights", "save_weights": "weights", "shipped_weights": "weights",
+}
+
+__all__ = sorted(_WHERE)
+
+
+def __getattr__(name: str):
+    if name in _WHERE:
+        return getattr(importlib.import_module(f"rapnet.nets.{_WHERE[name]}"), name)
+    raise AttributeError(f"module 'rapnet.nets' has no attribute {name!r}")

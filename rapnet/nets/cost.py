@@ -1,8 +1,7 @@
 """The learned matching cost: network features -> correlation -> :class:`CostVolume`.
 
-:func:`luo_cost` has the signature of every cost of the cost registry,
-``fn(left, right, d_min, d_max, **params) -> CostVolume``, with ``[d_min, d_max)`` the
-disparity range (``d_max`` one past the largest, as :attr:`CostVolume.d_max`).
+:class:`LuoCost` holds a network; the registry entry ``luo`` (:func:`rapnet.nets.learned.luo_cost`)
+builds one from a weights file, cached per file and device.
 """
 
 from __future__ import annotations
@@ -20,7 +19,7 @@ from rapnet.nets.luo import LuoNet, prepare_image
 from rapnet.nets.weights import load_weights, shipped_weights
 from rapnet.types import CostVolume, check_pair_images
 
-__all__ = ["luo_cost", "LuoCost", "get_model"]
+__all__ = ["LuoCost", "get_model"]
 
 _CACHE: dict[tuple[str, str], LuoNet] = {}
 
@@ -74,31 +73,3 @@ class LuoCost:
         if self.scale != 1.0:
             cost = cost * self.scale
         return CostVolume(cost.cpu().numpy().astype(np.float32), d_min)
-
-
-def luo_cost(left: np.ndarray, right: np.ndarray, d_min: int, d_max: int, *,
-             weights: Optional[str] = None, preset: str = "luo9n",
-             output: str = "neg_log_softmax", scale: float = 1.0, device: Optional[str] = None,
-             threads: Optional[int] = None, block: int = 64) -> CostVolume:
-    """Learned cost volume of a rectified pair.
-
-    Args:
-        left, right: images (H, W) or (H, W, 3), uint8 or float.
-        d_min, d_max: disparity range [d_min, d_max), integer pixels.
-        weights: a ``.safetensors`` or training ``.pt`` file; default the shipped
-            weights of ``preset``.
-        preset: preset of the shipped weights to use when ``weights`` is not given.
-        output: ``neg_log_softmax`` (default), ``neg_score`` or ``one_minus_prob``.
-        scale: multiplies the cost (SGM penalty calibration).
-        device: torch device; default CUDA when present, else CPU.
-        threads: torch CPU threads (default: leave torch's setting).
-        block: correlation block width.
-
-    Returns:
-        CostVolume (H, W, d_max - d_min), float32, lower is better, +inf outside the image.
-    """
-    if threads:
-        torch.set_num_threads(int(threads))
-    device = device or ("cuda" if torch.cuda.is_available() else "cpu")
-    net = get_model(weights, preset, device)
-    return LuoCost(net, output, scale, block)(left, right, d_min, d_max)

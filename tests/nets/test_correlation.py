@@ -67,3 +67,18 @@ def test_cost_volume_conventions():
     d = np.arange(1, 7)[None, :]
     outside = np.broadcast_to(x - d < 0, (16, 24, 6))
     assert np.isinf(cv.cost[outside]).all() and np.isfinite(cv.cost[~outside]).all()
+
+
+def test_registered_as_luo(tmp_path):
+    from rapnet.cost import compute_cost, cost_parameters
+    from rapnet.nets import save_weights
+
+    assert {"weights", "preset", "output", "scale"} <= set(cost_parameters("luo"))
+    torch.manual_seed(0)
+    net = LuoNet("luo9n").eval()
+    p = save_weights(tmp_path / "w.safetensors", net)
+    rng = np.random.default_rng(2)
+    left, right, _, _ = textured_pair(rng, 12, 20, 1, 4)
+    cv = compute_cost("luo", left, right, 0, 5, weights=str(p), device="cpu", scale=2.0)
+    want = LuoCost(net)(left, right, 0, 5)
+    assert np.allclose(cv.cost, want.cost * 2.0, atol=1e-5)
