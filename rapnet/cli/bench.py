@@ -1,0 +1,95 @@
+"""``rapnet bench``: stereo methods x datasets -> JSON, Markdown table and plot."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+__all__ = ["register", "run"]
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "bench",
+        help="benchmark stereo methods on datasets with ground truth",
+        description=(
+            "Run each method on every scene (methods interleaved per scene, only the matching "
+            "timed) and write the per-scene results, per-dataset summaries and the machine to "
+            "JSON, a Markdown table beside it (.md) and optionally a bad-2 vs s/MPix plot."
+        ),
+    )
+    p.add_argument("--data", action="append", default=[], metavar="DIR",
+                   help="dataset folder of scenes, or one scene folder (repeatable)")
+    p.add_argument("--suite", action="append", default=[], choices=["robustness"],
+                   help="generated suite with exact ground truth (repeatable; combines with --data)")
+    p.add_argument("--method", required=True, metavar="A,B,...",
+                   help="comma-separated methods: opencv-bm, opencv-sgbm, elas, or rapnet presets")
+    p.add_argument("--json", required=True, metavar="OUT.json", help="results file (written atomically)")
+    p.add_argument("--plot", metavar="OUT.png", help="bad-2 against s/MPix per method")
+    p.add_argument("--seed", type=int, default=0, help="seed of the generated suites (default 0)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar, no table on stdout")
+    p.set_defaults(func=run)
+
+
+def _samples(args: argparse.Namespace):
+    """(lazy iterable of samples, count) over every --data folder and --suite."""
+    from rapnet.bench.suites import make_suite
+    from rapnet.io import dataset_name, iter_scenes
+
+    suites = [make_suite(name, seed=args.seed) for name in args.suite]
+    # count scenes up front (cheap: one folder listing each) so the bar has a length
+    counts = []
+    for d in args.data:
+        n = sum(1 for _ in _scene_dirs(Path(d)))
+        counts.append(n)
+        dataset_name(d)  # raises early on a missing folder
+
+    def gen():
+        for d in args.data:
+            yield from iter_scenes(d)
+        for s in suites:
+            yield from s
+
+    total = sum(counts) + sum(len(s) for s in suites) if all(counts) else None
+    return gen(), total
+
+
+def _scene_dirs(p: Path):
+    from rapnet.errors import DatasetError
+
+    if not p.is_dir():
+        raise DatasetError(f"dataset folder not found: {p}")
+    marks = (("left.png", "right.png"), ("im0.png", "im1.png"))
+    if any(all((p / f).is_file() for f in m) for m in marks):
+        yield p
+        return
+    for c in sorted(p.iterdir()):
+        if c.is_dir() and any(all((c / f).is_file() for f in m) for m in marks):
+            yield c
+
+
+def run(args: argparse.Namespace) -> int:
+    import os
+
+    from rapnet.bench import core, peers, report
+    from rapnet.errors import ConfigError
+
+    if not args.data and not args.suite:
+        raise ConfigError("nothing to benchmark: give --data DIR and/or --suite robustness")
+    names = [m.strip() for m in args.method.split(",") if m.strip()]
+    if not names or len(set(names)) != len(names):
+        raise ConfigError(f"--method needs distinct comma-separated names, got {args.method!r}")
+    methods = {n: peers.get_method(n) for n in names}  # every method checked before any work
+    samples, total = _samples(args)
+    load_start = os.getloadavg()
+    rows = core.run_bench(samples, methods, total=total, progress=not args.quiet)
+    summary = core.summarize(rows)
+    machine = core.machine_info(load_start)
+    core.write_json(args.json, rows, summary, machine)
+    text = report.markdown_report(rows, summary, machine)
+    report.write_markdown(Path(args.json).with_suffix(".md"), text)
+    if args.plot:
+        report.write_plot(args.plot, summary)
+    if not args.quiet:
+        print(text)
+    return 0
