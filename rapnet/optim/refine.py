@@ -1,0 +1,177 @@
+"""Refinement of a winner-take-all result: subpixel fit, left-right check, uniqueness,
+median filter, hole filling.
+
+All functions take and return float32 (H, W) disparity arrays with NaN = invalid (the
+convention of :class:`rapnet.types.Disparity`); those that read the cost volume also take
+the integer winner indices of :func:`rapnet.optim.wta.wta_index`.
+
+>>> import numpy as np
+>>> from rapnet.types import CostVolume
+>>> c = np.array([[[4.0, 1.0, 2.0]]], np.float32)   # parabola through (0,4), (1,1), (2,2)
+>>> float(subpixel(CostVolume(c), np.array([[1]]), "parabola")[0, 0])
+1.25
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from rapnet.errors import ConfigError, ValueRangeError
+from rapnet.optim.wta import index_to_disparity, right_wta_index
+from rapnet.types import CostVolume
+
+__all__ = ["subpixel", "lr_check", "uniqueness", "median_filter", "fill_holes", "SUBPIXEL_METHODS"]
+
+SUBPIXEL_METHODS = ("parabola", "equiangular")
+
+
+def _neighbours(cv: CostVolume, idx: np.ndarray):
+    D = cv.ndisp
+    safe = np.clip(idx, 0, D - 1)[:, :, None]
+    c0 = np.take_along_axis(cv.cost, safe, 2)[:, :, 0]
+    cm = np.take_along_axis(cv.cost, np.clip(safe - 1, 0, D - 1), 2)[:, :, 0]
+    cp = np.take_along_axis(cv.cost, np.clip(safe + 1, 0, D - 1), 2)[:, :, 0]
+    inner = (idx > 0) & (idx < D - 1)
+    return c0, cm, cp, inner
+
+
+def subpixel(cv: CostVolume, idx: np.ndarray, method: str = "parabola") -> np.ndarray:
+    """Disparities refined by a fit through the costs at winner-1, winner, winner+1.
+
+    Args:
+        cv: the volume the winners came from.
+        idx: int (H, W) winner indices, -1 = invalid.
+        method: "parabola" (offset (c- - c+) / (2 (c- - 2 c0 + c+))) or "equiangular"
+            (symmetric V: offset (c- - c+) / (2 max(c- - c0, c+ - c0))).
+
+    Returns:
+        float32 (H, W): d_min + idx + offset, offset in [-0.5, 0.5]; winners at the ends
+        of the range or next to +inf keep their integer value; NaN where idx < 0.
+    """
+    if method not in SUBPIXEL_METHODS:
+        raise ConfigError(f"unknown subpixel method {method!r}; known: {', '.join(SUBPIXEL_METHODS)}")
+    c0, cm, cp, inner = _neighbours(cv, idx)
+    ok = inner & np.isfinite(cm) & np.isfinite(cp)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        if method == "parabola":
+            den = 2.0 * (cm - 2.0 * c0 + cp)
+        else:
+            den = 2.0 * np.maximum(cm - c0, cp - c0)
+        off = np.where(ok & (den > 0), (cm - cp) / den, 0.0)
+    off = np.clip(np.nan_to_num(off, nan=0.0, posinf=0.0, neginf=0.0), -0.5, 0.5)
+    return (index_to_disparity(idx, cv.d_min) + off).astype(np.float32)
+
+
+def lr_check(disp: np.ndarray, cv: CostVolume, max_diff: float = 1.0) -> np.ndarray:
+    """Invalidate pixels whose right-view disparity disagrees (occlusions, mismatches).
+
+    The right disparity comes from the same volume (C_R(x_r, d) = C_L(x_r + d, d)); a left
+    pixel x with disparity d stays valid when |d - d_R(round(x - d))| <= max_diff.
+
+    Returns:
+        A copy of ``disp`` with NaN where the check fails.
+    """
+    if max_diff < 0:
+        raise ValueRangeError(f"lr_check max_diff must be >= 0, got {max_diff}")
+    H, W = disp.shape
+    d_right = index_to_disparity(right_wta_index(cv), cv.d_min)
+    out = disp.copy()
+    valid = np.isfinite(disp)
+    xs = np.arange(W)[None, :] - np.where(valid, disp, 0.0)
+    xr = np.rint(xs).astype(np.int64)
+    inside = valid & (xr >= 0) & (xr < W)
+    rows = np.broadcast_to(np.arange(H)[:, None], (H, W))
+    dr = np.full((H, W), np.nan, np.float32)
+    dr[inside] = d_right[rows[inside], xr[inside]]
+    with np.errstate(invalid="ignore"):
+        bad = ~inside | ~(np.abs(disp - dr) <= max_diff)
+    out[bad] = np.nan
+    return out
+
+
+def uniqueness(disp: np.ndarray, cv: CostVolume, idx: np.ndarray, ratio: float = 0.1) -> np.ndarray:
+    """Invalidate pixels whose best cost is not clearly below the best rival.
+
+    A pixel stays valid when ``c_best < (1 - ratio) * c_rival``, the rival being the
+    lowest cost outside winner +- 1 (as OpenCV's uniquenessRatio, as a fraction).
+    """
+    if not 0.0 <= ratio < 1.0:
+        raise ValueRangeError(f"uniqueness ratio must be in [0, 1), got {ratio}")
+    D = cv.ndisp
+    c = cv.cost
+    safe = np.clip(idx, 0, D - 1)
+    best = np.take_along_axis(c, safe[:, :, None], 2)[:, :, 0]
+    k = np.arange(D)[None, None, :]
+    near = np.abs(k - safe[:, :, None]) <= 1
+    rival = np.where(near, np.inf, c).min(axis=2)
+    out = disp.copy()
+    with np.errstate(invalid="ignore"):
+        keep = (best < (1.0 - ratio) * rival) | ~np.isfinite(rival)
+    out[~keep | (idx < 0)] = np.nan
+    return out
+
+
+def median_filter(disp: np.ndarray, size: int = 3) -> np.ndarray:
+    """Median filter that leaves holes as they are (holes do not vote as numbers).
+
+    Holes are filled from their row neighbours for the filtering only, then put back.
+    ``size`` is 3 or 5 (OpenCV's float median); 1 returns a copy.
+    """
+    if size not in (1, 3, 5):
+        raise ValueRangeError(f"median size must be 1, 3 or 5, got {size}")
+    out = disp.copy()
+    if size == 1:
+        return out
+    valid = np.isfinite(disp)
+    if not valid.any():
+        return out
+    filled = fill_holes(disp, "nearest")
+    filled[~np.isfinite(filled)] = 0.0
+    med = cv2.medianBlur(filled.astype(np.float32), size)
+    out[valid] = med[valid]
+    return out
+
+
+def _row_fill(disp: np.ndarray, from_left: bool) -> np.ndarray:
+    """Each hole takes the nearest valid value in its row on one side (NaN if none)."""
+    d = disp if from_left else disp[:, ::-1]
+    H, W = d.shape
+    valid = np.isfinite(d)
+    last = np.where(valid, np.arange(W)[None, :], -1)
+    np.maximum.accumulate(last, axis=1, out=last)
+    out = np.take_along_axis(np.where(valid, d, np.nan), np.maximum(last, 0), 1)
+    out[last < 0] = np.nan
+    return out if from_left else out[:, ::-1]
+
+
+def fill_holes(disp: np.ndarray, method: str = "background") -> np.ndarray:
+    """Fill NaN holes along rows.
+
+    Args:
+        method: "background" takes the smaller (farther) of the nearest valid disparities
+            to the left and right (occlusions belong to the background);
+            "nearest" the closer one of the two.
+
+    Returns:
+        float32 (H, W); rows without any valid pixel stay NaN.
+    """
+    if method not in ("background", "nearest"):
+        raise ConfigError(f"unknown hole filling {method!r}; known: background, nearest")
+    left, right = _row_fill(disp, True), _row_fill(disp, False)
+    if method == "background":
+        fill = np.fmin(left, right)
+    else:
+        H, W = disp.shape
+        x = np.arange(W, dtype=np.float64)[None, :]
+        valid = np.isfinite(disp)
+        li = np.where(valid, x, -np.inf)
+        np.maximum.accumulate(li, axis=1, out=li)
+        ri = np.where(valid, x, np.inf)[:, ::-1]
+        ri = np.minimum.accumulate(ri, axis=1)[:, ::-1]
+        use_left = (x - li) <= (ri - x)
+        fill = np.where(use_left & np.isfinite(left), left, np.where(np.isfinite(right), right, left))
+    out = disp.astype(np.float32, copy=True)
+    holes = ~np.isfinite(out)
+    out[holes] = fill[holes]
+    return out

@@ -1,0 +1,114 @@
+"""Semi-global matching (Hirschmüller 2008) on any cost volume.
+
+``sgm(cv, p1, p2, paths)`` returns the aggregated volume S = sum_r L_r (same shape, same
+d_min; +inf kept where the input was +inf), ready for WTA, subpixel and LR checks.
++inf input costs are replaced by the largest finite cost before aggregation so that
+paths run through image borders without overflowing.
+
+Backend choice, measured on this machine (2 shared cores, AVX2), random float32
+640x480x128 volume, P1=8, P2=32, 8 paths, after JIT warm-up (notes/h1/bench_sgm.py):
+
+* libsgm 0.5.2 (CNES, C++ ``c_libsgm.sgm_api``, float32): 1.55 s
+* own numba kernels (this module, float32): 0.50 s for 8 paths, 0.19 s for 4 paths
+
+The numba kernels are ~3x faster and match a plain-Python reference of the recurrence
+exactly (tests/optim/test_sgm.py), so they are the default; ``backend="libsgm"`` stays
+available where the package is installed (8 paths only, constant penalties).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from rapnet.errors import ConfigError, ShapeError, ValueRangeError
+from rapnet.optim._sgm_kernels import sgm_horizontal, sgm_sweep
+from rapnet.types import CostVolume
+
+__all__ = ["sgm", "PATHS_4", "PATHS_8"]
+
+PATHS_4 = ((0, 1), (0, -1), (1, 0), (-1, 0))
+PATHS_8 = PATHS_4 + ((1, 1), (1, -1), (-1, 1), (-1, -1))
+
+
+def _finite_cost(cost: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+    inf = np.isinf(cost)
+    if not inf.any():
+        return cost, None
+    finite_max = float(cost[~inf].max()) if (~inf).any() else 0.0
+    return np.where(inf, np.float32(finite_max), cost).astype(np.float32, copy=False), inf
+
+
+def sgm(
+    cv: CostVolume,
+    p1: float = 8.0,
+    p2: float = 32.0,
+    paths: int = 8,
+    p2_gamma: float = 0.0,
+    guide: np.ndarray | None = None,
+    backend: str = "numba",
+) -> CostVolume:
+    """Aggregate a cost volume along 4 or 8 paths with SGM penalties.
+
+    Args:
+        cv: CostVolume (H, W, D).
+        p1: penalty for a disparity change of one pixel between neighbours (cost units).
+        p2: penalty for larger jumps (cost units, >= p1).
+        paths: 4 (horizontal and vertical) or 8 (plus diagonals).
+        p2_gamma: > 0 adapts P2 to the guide image: P2 / (1 + |I(p) - I(p-r)| / gamma),
+            never below P1 (jumps are cheaper across edges); 0 keeps P2 constant.
+        guide: grey (H, W) image for the adaptive P2 (required when p2_gamma > 0).
+        backend: "numba" (default) or "libsgm".
+
+    Returns:
+        CostVolume (H, W, D) of aggregated costs, +inf where the input was +inf.
+    """
+    if paths not in (4, 8):
+        raise ConfigError(f"SGM paths must be 4 or 8, got {paths!r}")
+    if not (0 <= p1 <= p2):
+        raise ValueRangeError(f"SGM penalties need 0 <= P1 <= P2, got P1={p1}, P2={p2}")
+    if p2_gamma < 0:
+        raise ValueRangeError(f"p2_gamma must be >= 0, got {p2_gamma}")
+    H, W, _ = cv.shape
+    if p2_gamma > 0:
+        if guide is None:
+            raise ConfigError("p2_gamma > 0 needs a guide image (the left image, grey)")
+        guide = np.asarray(guide, np.float32)
+        if guide.shape != (H, W):
+            raise ShapeError(f"SGM guide must be (H, W) = {(H, W)}, got {guide.shape}")
+    else:
+        guide = np.zeros((1, 1), np.float32)
+    cost, inf = _finite_cost(cv.cost)
+    if backend == "numba":
+        S = _sgm_numba(cost, guide, float(p1), float(p2), float(p2_gamma), paths)
+    elif backend == "libsgm":
+        S = _sgm_libsgm(cost, float(p1), float(p2), paths, p2_gamma)
+    else:
+        raise ConfigError(f"unknown SGM backend {backend!r}; known: numba, libsgm")
+    if inf is not None:
+        S[inf] = np.inf
+    return CostVolume(S, cv.d_min)
+
+
+def _sgm_numba(cost, guide, p1, p2, gamma, paths) -> np.ndarray:
+    S = np.zeros_like(cost)
+    for dy, dx in PATHS_8[:paths]:
+        if dy == 0:
+            sgm_horizontal(cost, S, guide, dx, np.float32(p1), np.float32(p2), np.float32(gamma))
+        else:
+            sgm_sweep(cost, S, guide, dy, dx, np.float32(p1), np.float32(p2), np.float32(gamma))
+    return S
+
+
+def _sgm_libsgm(cost, p1, p2, paths, gamma) -> np.ndarray:
+    try:
+        import c_libsgm
+    except ImportError as exc:  # pragma: no cover - depends on the extra
+        raise ConfigError("SGM backend 'libsgm' needs the libsgm package (pip install rapnet[sgm])") from exc
+    if paths != 8 or gamma > 0:
+        raise ConfigError("the libsgm backend supports 8 paths with constant penalties only")
+    H, W, _ = cost.shape
+    p1a = np.full((H, W, 8), p1, np.float32)
+    p2a = np.full((H, W, 8), p2, np.float32)
+    dirs = np.array(PATHS_8, np.int32)
+    out = c_libsgm.sgm_api(cost, p1a, p2a, dirs, np.inf, np.ones((H, W), np.float32), False, False)
+    return np.ascontiguousarray(out["cv"], np.float32)

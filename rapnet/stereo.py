@@ -1,0 +1,181 @@
+"""StereoMatcher: a configured chain cost -> optimise -> refine, built from YAML presets.
+
+A preset (``rapnet/configs/stereo/<name>.yaml``) names a registered cost and its
+parameters, an optimiser (``wta``, ``sgm`` or ``graphcut``) and an ordered list of
+refinement steps. Everything is validated when the config is built, before any pixel is
+touched: unknown keys or values raise :class:`~rapnet.errors.ConfigError`, and so does an
+impossible order (a step that reads the cost volume after one that rewrote the map, or
+after graph cuts, which leave no volume behind).
+
+>>> m = StereoMatcher.from_preset("sad")
+>>> m.config.cost.name, m.config.optimise.name
+('sad', 'wta')
+>>> import numpy as np
+>>> img = np.random.default_rng(0).integers(0, 255, (20, 40), np.uint8)
+>>> d = m.compute(img[:, :-3], img[:, 3:], 0, 8)  # right view = left shifted 3 px
+>>> float(np.nanmedian(d.data))
+3.0
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from rapnet.cost import compute_cost
+from rapnet.errors import ConfigError, FormatError
+from rapnet.io.images import to_gray_float
+from rapnet.optim import fill_holes, graphcut, index_to_disparity, lr_check, median_filter, sgm, subpixel
+from rapnet.optim import uniqueness, wta_index
+from rapnet.stereo_config import StereoConfig
+from rapnet.types import CostVolume, Disparity, check_pair_images
+
+__all__ = ["StereoMatcher", "StereoConfig", "list_presets", "preset_path", "load_config", "PRESET_DIR"]
+
+PRESET_DIR = Path(__file__).resolve().parent / "configs" / "stereo"
+
+
+def list_presets() -> list[str]:
+    """Names of the bundled presets (file stems in rapnet/configs/stereo/)."""
+    return sorted(p.stem for p in PRESET_DIR.glob("*.yaml"))
+
+
+def preset_path(name_or_path: str | os.PathLike) -> Path:
+    """The YAML file of a preset name or an explicit path; ConfigError listing presets if neither."""
+    p = Path(name_or_path)
+    if p.suffix in (".yaml", ".yml") and p.is_file():
+        return p
+    candidate = PRESET_DIR / f"{name_or_path}.yaml"
+    if candidate.is_file():
+        return candidate
+    raise ConfigError(f"unknown stereo preset {str(name_or_path)!r}; known presets: {', '.join(list_presets())}")
+
+
+def _merge(base: dict, overrides: dict) -> dict:
+    out = dict(base)
+    for k, v in overrides.items():
+        if isinstance(v, dict) and isinstance(out.get(k), dict):
+            merged = dict(out[k])
+            if "name" in v and v["name"] != merged.get("name"):
+                merged = {}  # a new implementation: its parameters start from defaults
+            merged.update(v)
+            out[k] = merged
+        else:
+            out[k] = v
+    return out
+
+
+def load_config(name_or_path: str | os.PathLike, **overrides) -> StereoConfig:
+    """Read a preset and apply overrides (top-level keys; dicts merge into their section).
+
+    >>> load_config("census-sgm", optimise={"paths": 4}).optimise.paths
+    4
+    """
+    path = preset_path(name_or_path)
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise FormatError(f"{path}: not valid YAML ({exc})") from exc
+    if not isinstance(raw, dict):
+        raise ConfigError(f"{path}: a stereo preset is a mapping, got {type(raw).__name__}")
+    raw.setdefault("name", path.stem)
+    return StereoConfig.from_dict(_merge(raw, overrides))
+
+
+class StereoMatcher:
+    """Disparity from a rectified pair by a configured chain of cost, optimiser and refinement.
+
+    Args:
+        config: a validated :class:`StereoConfig`.
+    """
+
+    def __init__(self, config: StereoConfig):
+        if not isinstance(config, StereoConfig):
+            raise ConfigError(f"StereoMatcher needs a StereoConfig, got {type(config).__name__}")
+        self.config = config
+        self.timings: dict[str, float] = {}
+
+    @classmethod
+    def from_preset(cls, name_or_path: str | os.PathLike, **overrides) -> "StereoMatcher":
+        """Build from a bundled preset name (see :func:`list_presets`) or a YAML path."""
+        return cls(load_config(name_or_path, **overrides))
+
+    def __repr__(self) -> str:
+        return f"StereoMatcher({self.config.name!r}: {self.config.describe()})"
+
+    def _prepare(self, left: np.ndarray, right: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        check_pair_images(left, right)
+        if self.config.color and left.ndim == 3:
+            return left, right
+        return to_gray_float(left), to_gray_float(right)
+
+    def _range(self, width: int, d_min: int, d_max: int | None) -> tuple[int, int]:
+        if d_max is None:
+            d_max = int(d_min) + self.config.ndisp
+        return int(d_min), int(d_max)
+
+    def cost_volume(self, left: np.ndarray, right: np.ndarray, d_min: int = 0, d_max: int | None = None) -> CostVolume:
+        """The raw matching cost volume (H, W, d_max - d_min) of the configured cost."""
+        L, R = self._prepare(left, right)
+        d_min, d_max = self._range(L.shape[1], d_min, d_max)
+        return compute_cost(self.config.cost.name, L, R, d_min, d_max, **self.config.cost.params)
+
+    def compute(self, left: np.ndarray, right: np.ndarray, d_min: int = 0, d_max: int | None = None) -> Disparity:
+        """Disparity of the left view over integer disparities [d_min, d_max).
+
+        Args:
+            left, right: rectified images (H, W) or (H, W, 3), uint8 or float, same shape.
+            d_min: smallest disparity searched (pixels).
+            d_max: one past the largest; default ``d_min + config.ndisp``.
+
+        Returns:
+            Disparity (H, W) float32, NaN where no valid estimate survived refinement.
+
+        Raises:
+            ShapeError: the images differ in size. ValueRangeError: NaN in an image, or a
+            disparity range that does not fit the image width.
+        """
+        cfg = self.config
+        t0 = time.perf_counter()
+        L, R = self._prepare(left, right)
+        d_min, d_max = self._range(L.shape[1], d_min, d_max)
+        cv = compute_cost(cfg.cost.name, L, R, d_min, d_max, **cfg.cost.params)
+        t1 = time.perf_counter()
+        opt = cfg.optimise
+        if opt.name == "graphcut":
+            disp = graphcut(cv, lam=opt.lam, smoothness=opt.smoothness, tau=opt.tau, cycles=opt.cycles).data
+            idx = None
+        else:
+            if opt.name == "sgm":
+                guide = (L if L.ndim == 2 else to_gray_float(L)) if opt.p2_gamma > 0 else None
+                cv = sgm(cv, opt.p1, opt.p2, opt.paths, opt.p2_gamma, guide, opt.backend)
+            idx = wta_index(cv)
+            disp = index_to_disparity(idx, cv.d_min)
+        t2 = time.perf_counter()
+        for step in cfg.refine:
+            disp = self._refine(step, disp, cv, idx)
+        t3 = time.perf_counter()
+        self.timings = {"cost": t1 - t0, "optimise": t2 - t1, "refine": t3 - t2, "total": t3 - t0}
+        return Disparity(disp.astype(np.float32, copy=False))
+
+    @staticmethod
+    def _refine(step, disp: np.ndarray, cv: CostVolume, idx: np.ndarray | None) -> np.ndarray:
+        name = step.name
+        if name == "subpixel":
+            valid = np.isfinite(disp)
+            out = subpixel(cv, idx, step.method)
+            out[~valid] = np.nan
+            return out
+        if name == "lr_check":
+            return lr_check(disp, cv, step.max_diff)
+        if name == "uniqueness":
+            return uniqueness(disp, cv, idx, step.ratio)
+        if name == "median":
+            return median_filter(disp, step.size)
+        if name == "fill_holes":
+            return fill_holes(disp, step.method)
+        raise ConfigError(f"unknown refinement step {name!r}")  # unreachable: validated in config
