@@ -1,0 +1,275 @@
+"""Training configuration: frozen dataclasses loaded from YAML.
+
+Every section is a frozen dataclass validated in ``__post_init__``; :func:`load_config`
+reads a YAML file with ``yaml.safe_load`` and rejects unknown keys with a
+:class:`ConfigError` naming the section, the key and the keys it knows.
+
+Example (``rapnet/configs/train/luo9n-cpu.yaml``)::
+
+    model: {preset: luo9n}
+    data: {train: [/work/data/render], crop_height: 48, crop_width: 64, max_disp: 96}
+    optim: {name: adam, lr: 0.001, schedule: cosine, warmup_steps: 100}
+    steps: 4000
+    batch_size: 8
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Optional
+
+import yaml
+
+from rapnet.errors import ConfigError
+
+__all__ = [
+    "ModelConfig", "AugmentConfig", "DataConfig", "OptimConfig", "ValConfig", "TrainConfig",
+    "load_config", "config_from_dict", "config_to_dict",
+]
+
+
+def _positive(section: str, **values: float) -> None:
+    for k, v in values.items():
+        if v is None or v <= 0:
+            raise ConfigError(f"{section}.{k} must be > 0, got {v!r}")
+
+
+def _unit(section: str, **values: float) -> None:
+    for k, v in values.items():
+        if not 0.0 <= v <= 1.0:
+            raise ConfigError(f"{section}.{k} must be in [0, 1], got {v!r}")
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    """The network: a preset of :data:`rapnet.nets.luo.PRESETS`, optionally cosine features."""
+
+    preset: str = "luo9n"
+    normalize: bool = False
+    temperature: float = 0.05
+
+    def __post_init__(self) -> None:
+        from rapnet.nets.luo import PRESETS
+
+        if self.preset not in PRESETS:
+            raise ConfigError(f"model.preset {self.preset!r} unknown; known: {sorted(PRESETS)}")
+        _positive("model", temperature=self.temperature)
+
+    def build_preset(self):
+        from rapnet.nets.luo import get_preset
+
+        if not self.normalize:
+            return get_preset(self.preset)
+        return get_preset(self.preset, normalize=True, temperature=self.temperature)
+
+
+@dataclass(frozen=True)
+class AugmentConfig:
+    """Photometric augmentation, drawn independently for the two views (probabilities and
+    ranges; images in [0, 1] before the per-image normalisation)."""
+
+    gain: float = 0.2  # multiplicative gain in [1 - gain, 1 + gain] per view
+    bias: float = 0.1  # additive offset in [-bias, bias] per view
+    gamma: float = 0.3  # exponent in [1 - gamma, 1 + gamma] per view
+    noise: float = 0.02  # std of Gaussian noise, drawn in [0, noise] per view
+    blur_prob: float = 0.2  # probability of a Gaussian blur (sigma in [0.3, 1.2]) per view
+    vflip_prob: float = 0.5  # probability of flipping both views upside down
+    enabled: bool = True
+
+    def __post_init__(self) -> None:
+        _unit("augment", gain=self.gain, bias=self.bias, gamma=self.gamma,
+              blur_prob=self.blur_prob, vflip_prob=self.vflip_prob)
+        if not 0 <= self.noise <= 0.5:
+            raise ConfigError(f"augment.noise must be in [0, 0.5], got {self.noise}")
+
+
+@dataclass(frozen=True)
+class DataConfig:
+    """Where training pairs come from and how crops are cut.
+
+    Attributes:
+        train: folders searched recursively for scenes (``left.png``, ``right.png``,
+            ``gt.pfm``); several sets (bin, flying, rooms) are mixed.
+        weights: sampling weight of each ``train`` folder (default: equal per folder).
+        val_fraction: share of each folder's scenes held out as the rendered validation split.
+        crop_height, crop_width: supervised left pixels per crop.
+        max_disp: disparities scored per pixel (D); pixels whose true disparity is beyond
+            are masked out.
+        max_scenes: cap on scenes read per folder (0 = all).
+    """
+
+    train: tuple[str, ...] = ()
+    weights: tuple[float, ...] = ()
+    val_fraction: float = 0.05
+    crop_height: int = 48
+    crop_width: int = 64
+    max_disp: int = 96
+    max_scenes: int = 0
+    augment: AugmentConfig = field(default_factory=AugmentConfig)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "train", tuple(str(p) for p in self.train))
+        object.__setattr__(self, "weights", tuple(float(w) for w in self.weights))
+        if self.weights and len(self.weights) != len(self.train):
+            raise ConfigError(
+                f"data.weights has {len(self.weights)} values for {len(self.train)} train folders"
+            )
+        if any(w < 0 for w in self.weights) or (self.weights and sum(self.weights) <= 0):
+            raise ConfigError(f"data.weights must be >= 0 with a positive sum, got {self.weights}")
+        _positive("data", crop_height=self.crop_height, crop_width=self.crop_width, max_disp=self.max_disp)
+        if not 0 <= self.val_fraction < 1:
+            raise ConfigError(f"data.val_fraction must be in [0, 1), got {self.val_fraction}")
+        if self.max_scenes < 0:
+            raise ConfigError(f"data.max_scenes must be >= 0, got {self.max_scenes}")
+
+
+@dataclass(frozen=True)
+class OptimConfig:
+    """Optimiser and learning-rate schedule (a pure function of the step)."""
+
+    name: str = "adam"
+    lr: float = 1e-3
+    weight_decay: float = 0.0
+    momentum: float = 0.9
+    schedule: str = "cosine"  # constant | step | cosine
+    warmup_steps: int = 0
+    milestones: tuple[int, ...] = ()
+    gamma: float = 0.1
+    min_lr_ratio: float = 0.02
+    grad_clip: float = 0.0  # 0 = off
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "milestones", tuple(int(m) for m in self.milestones))
+        if self.name not in ("adam", "adamw", "sgd"):
+            raise ConfigError(f"optim.name must be adam, adamw or sgd, got {self.name!r}")
+        if self.schedule not in ("constant", "step", "cosine"):
+            raise ConfigError(f"optim.schedule must be constant, step or cosine, got {self.schedule!r}")
+        _positive("optim", lr=self.lr, gamma=self.gamma)
+        if self.weight_decay < 0 or self.warmup_steps < 0 or self.grad_clip < 0:
+            raise ConfigError("optim.weight_decay, warmup_steps and grad_clip must be >= 0")
+        _unit("optim", min_lr_ratio=self.min_lr_ratio, momentum=self.momentum)
+
+
+@dataclass(frozen=True)
+class ValConfig:
+    """Validation: bad-2 of WTA (and SGM when available) every ``every`` steps.
+
+    Attributes:
+        every: steps between validations (0 = never).
+        datasets: real development sets (validation only, never trained on).
+        max_rendered: rendered validation scenes evaluated (0 = none).
+        sgm: also run SGM (the project's ``rapnet.optim`` SGM) when it is importable.
+        sgm_p1, sgm_p2: SGM penalties for the learned cost (in cost units).
+    """
+
+    every: int = 500
+    datasets: tuple[str, ...] = ()
+    max_rendered: int = 8
+    sgm: bool = True
+    sgm_p1: float = 1.0
+    sgm_p2: float = 8.0
+    output: str = "neg_log_softmax"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "datasets", tuple(str(p) for p in self.datasets))
+        if self.every < 0 or self.max_rendered < 0:
+            raise ConfigError("val.every and val.max_rendered must be >= 0")
+        _positive("val", sgm_p1=self.sgm_p1, sgm_p2=self.sgm_p2)
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """A whole training run."""
+
+    model: ModelConfig = field(default_factory=ModelConfig)
+    data: DataConfig = field(default_factory=DataConfig)
+    optim: OptimConfig = field(default_factory=OptimConfig)
+    val: ValConfig = field(default_factory=ValConfig)
+    steps: int = 1000
+    batch_size: int = 8
+    seed: int = 0
+    out_dir: str = "runs/train"
+    checkpoint_every: int = 200
+    keep_checkpoints: int = 3
+    log_every: int = 20
+    device: str = "auto"  # auto | cpu | cuda | cuda:N
+    threads: int = 0  # torch CPU threads (0 = leave torch's default)
+    progress: bool = True
+    max_minutes: float = 0.0  # stop (with a checkpoint) after this wall time; 0 = no limit
+
+    def __post_init__(self) -> None:
+        _positive("train", steps=self.steps, batch_size=self.batch_size)
+        for k in ("checkpoint_every", "keep_checkpoints", "log_every", "threads"):
+            if getattr(self, k) < 0:
+                raise ConfigError(f"{k} must be >= 0, got {getattr(self, k)}")
+        if self.max_minutes < 0:
+            raise ConfigError(f"max_minutes must be >= 0, got {self.max_minutes}")
+        if not (self.device in ("auto", "cpu", "cuda") or self.device.startswith("cuda:")):
+            raise ConfigError(f"device must be auto, cpu, cuda or cuda:N, got {self.device!r}")
+
+
+_SECTIONS = {"model": ModelConfig, "data": DataConfig, "optim": OptimConfig, "val": ValConfig}
+
+
+def _build(cls, values: Any, where: str):
+    if values is None:
+        values = {}
+    if not isinstance(values, dict):
+        raise ConfigError(f"{where}: expected a mapping, got {type(values).__name__}")
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(values) - set(fields))
+    if unknown:
+        raise ConfigError(f"{where}: unknown key(s) {unknown}; known keys: {sorted(fields)}")
+    kwargs = {}
+    for k, v in values.items():
+        if k == "augment" and cls is DataConfig:
+            v = _build(AugmentConfig, v, f"{where}.augment")
+        elif cls is TrainConfig and k in _SECTIONS:
+            v = _build(_SECTIONS[k], v, k)
+        elif isinstance(v, list):
+            v = tuple(v)
+        kwargs[k] = v
+    try:
+        return cls(**kwargs)
+    except TypeError as exc:
+        raise ConfigError(f"{where}: {exc}") from exc
+
+
+def config_from_dict(d: dict) -> TrainConfig:
+    """A :class:`TrainConfig` from a plain mapping (ConfigError on unknown keys)."""
+    return _build(TrainConfig, d, "config")
+
+
+def config_to_dict(cfg: TrainConfig) -> dict:
+    """Plain (YAML/JSON-able) form of a config; ``config_from_dict`` inverts it."""
+
+    def conv(v):
+        if isinstance(v, tuple):
+            return [conv(x) for x in v]
+        if dataclasses.is_dataclass(v):
+            return {f.name: conv(getattr(v, f.name)) for f in dataclasses.fields(v)}
+        return v
+
+    return conv(cfg)
+
+
+def load_config(path: str | os.PathLike, overrides: Optional[dict] = None) -> TrainConfig:
+    """Read a training config from YAML; ``overrides`` (nested dict) replaces values."""
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"training config not found: {p}")
+    try:
+        d = yaml.safe_load(p.read_text()) or {}
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{p}: invalid YAML ({exc})") from exc
+    if not isinstance(d, dict):
+        raise ConfigError(f"{p}: expected a mapping at the top level, got {type(d).__name__}")
+    for k, v in (overrides or {}).items():
+        if isinstance(v, dict) and isinstance(d.get(k), dict):
+            d[k] = {**d[k], **v}
+        else:
+            d[k] = v
+    return config_from_dict(d)

@@ -1,0 +1,210 @@
+"""Training data: scenes with ground truth, augmentation, dense crops.
+
+A *crop* is everything one left window needs to be supervised densely: the left image
+rows/columns that the tower reads for a ``crop_height x crop_width`` block of pixels, the
+right *strip* that covers all ``D`` candidate matches of those pixels, and the true
+disparity index of each pixel (``-1`` where masked: unknown, occluded, beyond ``D``, or
+matching outside the right image). Images are normalised per image and zero padded by
+half the receptive field before cutting, exactly as the full-image mode sees them, so
+training and inference compute the same features at the borders too.
+
+All randomness comes from one ``numpy.random.Generator`` owned by the caller, so a
+resumed run draws the same crops as an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Optional, Sequence
+
+import numpy as np
+
+from rapnet.errors import DatasetError, ShapeError
+from rapnet.io.datasets import read_scene
+from rapnet.train.config import AugmentConfig
+
+__all__ = ["Scene", "find_scenes", "load_scenes", "split_scenes", "augment_pair", "CropSampler", "Batch"]
+
+
+@dataclass
+class Scene:
+    """One training pair in memory: grey float32 images in [0, 1] and the target.
+
+    Attributes:
+        left, right: (H, W) float32 in [0, 1].
+        gt: (H, W) float32 left disparity, NaN = unknown.
+        valid: (H, W) bool, True where ``gt`` may supervise (known and not occluded).
+        name: scene folder.
+    """
+
+    left: np.ndarray
+    right: np.ndarray
+    gt: np.ndarray
+    valid: np.ndarray
+    name: str
+
+
+def find_scenes(root: str | Path) -> list[Path]:
+    """Scene folders (with left.png and right.png) under ``root``, recursively, sorted."""
+    root = Path(root)
+    if not root.is_dir():
+        raise DatasetError(f"training data folder not found: {root}")
+    found = sorted(p.parent for p in root.rglob("left.png") if (p.parent / "right.png").is_file())
+    if not found:
+        raise DatasetError(f"{root}: no scenes (folders with left.png and right.png)")
+    return found
+
+
+def _grey01(img: np.ndarray) -> np.ndarray:
+    a = img.astype(np.float32)
+    if a.ndim == 3:
+        a = a[..., 0] * 0.114 + a[..., 1] * 0.587 + a[..., 2] * 0.299
+    scale = 65535.0 if img.dtype == np.uint16 else 255.0 if img.dtype == np.uint8 else 1.0
+    return a / scale
+
+
+def load_scene(path: Path) -> Scene:
+    """Read one scene for training; DatasetError if it has no ground truth."""
+    s = read_scene(path)
+    if s.gt is None:
+        raise DatasetError(f"{path}: no ground truth (gt.pfm); training needs it")
+    valid = np.isfinite(s.gt) & (s.gt >= 0)
+    if s.nonocc is not None:
+        valid &= s.nonocc
+    return Scene(_grey01(s.left), _grey01(s.right), s.gt.astype(np.float32), valid, str(path))
+
+
+def load_scenes(paths: Sequence[Path], progress: bool = False) -> list[Scene]:
+    """Load scenes (with a progress bar when asked)."""
+    it = paths
+    if progress:
+        from tqdm import tqdm
+
+        it = tqdm(paths, desc="loading scenes", unit="scene", leave=False)
+    return [load_scene(p) for p in it]
+
+
+def split_scenes(paths: list[Path], val_fraction: float) -> tuple[list[Path], list[Path]]:
+    """Deterministic split: every k-th scene (k = round(1 / val_fraction)) is validation."""
+    if val_fraction <= 0 or len(paths) < 2:
+        return list(paths), []
+    k = max(2, int(round(1.0 / val_fraction)))
+    val = [p for i, p in enumerate(paths) if i % k == k - 1]
+    train = [p for i, p in enumerate(paths) if i % k != k - 1]
+    return train, val
+
+
+def _augment_view(img: np.ndarray, rng: np.random.Generator, cfg: AugmentConfig) -> np.ndarray:
+    import cv2
+
+    g = rng.uniform(1 - cfg.gamma, 1 + cfg.gamma)
+    out = np.power(np.clip(img, 0.0, 1.0), g)
+    out = out * rng.uniform(1 - cfg.gain, 1 + cfg.gain) + rng.uniform(-cfg.bias, cfg.bias)
+    if rng.random() < cfg.blur_prob:
+        out = cv2.GaussianBlur(out, (0, 0), float(rng.uniform(0.3, 1.2)))
+    sigma = rng.uniform(0.0, cfg.noise)
+    if sigma > 0:
+        out = out + rng.standard_normal(out.shape).astype(np.float32) * np.float32(sigma)
+    return out.astype(np.float32)
+
+
+def augment_pair(scene: Scene, rng: np.random.Generator, cfg: AugmentConfig) -> Scene:
+    """Photometric differences between the views (gamma, gain, bias, blur, noise, drawn
+    per view) and a joint vertical flip (rows stay epipolar lines)."""
+    if not cfg.enabled:
+        return scene
+    left, right = _augment_view(scene.left, rng, cfg), _augment_view(scene.right, rng, cfg)
+    gt, valid = scene.gt, scene.valid
+    if rng.random() < cfg.vflip_prob:
+        left, right, gt, valid = left[::-1], right[::-1], gt[::-1], valid[::-1]
+    return Scene(left, right, gt, valid, scene.name)
+
+
+def _normalise(img: np.ndarray) -> np.ndarray:
+    return (img - img.mean()) / max(float(img.std()), 1e-6)
+
+
+@dataclass
+class Batch:
+    """Tensors of one step.
+
+    Attributes:
+        left: (B, 1, h + R - 1, w + R - 1) float32.
+        right: (B, 1, h + R - 1, w + D - 1 + R - 1) float32; strip column j + D - 1 - i of
+            left column j is disparity i.
+        target: (B, h, w) int64 disparity index, -1 = masked.
+        inside: (B, w, D) bool, True where the right pixel lies inside the image.
+    """
+
+    left: "object"
+    right: "object"
+    target: "object"
+    inside: "object"
+
+
+class CropSampler:
+    """Draws batches of dense crops from scenes with per-folder sampling weights.
+
+    Args:
+        groups: lists of scenes (one list per training folder).
+        weights: sampling weight of each group (None = equal).
+        receptive_field: R of the network.
+        crop_height, crop_width: supervised pixels per crop (h, w).
+        max_disp: D.
+        augment: augmentation settings.
+    """
+
+    def __init__(self, groups: Sequence[Sequence[Scene]], weights: Optional[Sequence[float]],
+                 receptive_field: int, crop_height: int, crop_width: int, max_disp: int,
+                 augment: AugmentConfig) -> None:
+        self.groups = [list(g) for g in groups if len(g)]
+        if not self.groups:
+            raise DatasetError("no training scenes to sample from")
+        w = np.array(weights if weights else [1.0] * len(groups), dtype=np.float64)
+        w = w[[i for i, g in enumerate(groups) if len(g)]]
+        self.p = w / w.sum()
+        self.r, self.h, self.w, self.d = receptive_field, crop_height, crop_width, max_disp
+        self.augment = augment
+        for g in self.groups:
+            for s in g:
+                if s.left.shape[0] < self.h or s.left.shape[1] < self.w:
+                    raise ShapeError(
+                        f"crop {self.h}x{self.w} (height x width) is larger than scene {s.name} "
+                        f"of {s.left.shape[0]}x{s.left.shape[1]}; choose a smaller crop"
+                    )
+
+    def crop(self, scene: Scene, rng: np.random.Generator):
+        """One crop (numpy): left, right strip, target, inside; see :class:`Batch`."""
+        f32 = lambda a: np.asarray(a, dtype=np.float32)  # noqa: E731  (scenes may be float16)
+        s = augment_pair(Scene(f32(scene.left), f32(scene.right), scene.gt, scene.valid, scene.name),
+                         rng, self.augment)
+        H, W = s.left.shape
+        half, h, w, D = self.r // 2, self.h, self.w, self.d
+        y0 = int(rng.integers(0, H - h + 1))
+        x0 = int(rng.integers(0, W - w + 1))
+        pad = half + D - 1  # the strip may start D - 1 columns left of the image
+        L = np.pad(_normalise(s.left), half)
+        Rr = np.pad(_normalise(s.right), ((half, half), (pad, half)))
+        left = L[y0:y0 + h + 2 * half, x0:x0 + w + 2 * half]
+        # image column x0 - (D - 1) sits at padded column x0 - (D - 1) + pad = x0 + half
+        right = Rr[y0:y0 + h + 2 * half, x0:x0 + w + D - 1 + 2 * half]
+        xs = x0 + np.arange(w)
+        inside = (xs[:, None] - np.arange(D)[None, :]) >= 0  # (w, D)
+        gt = s.gt[y0:y0 + h, x0:x0 + w]
+        ok = s.valid[y0:y0 + h, x0:x0 + w] & np.isfinite(gt)
+        t = np.where(ok, np.rint(np.nan_to_num(gt, nan=-1.0)), -1).astype(np.int64)
+        t[(t >= D) | (t < 0) | (xs[None, :] - t < 0)] = -1
+        return left, right, t, inside
+
+    def sample(self, rng: np.random.Generator, batch_size: int) -> Batch:
+        """A batch of ``batch_size`` crops as torch tensors."""
+        import torch
+
+        parts = []
+        for _ in range(batch_size):
+            g = self.groups[int(rng.choice(len(self.groups), p=self.p))]
+            parts.append(self.crop(g[int(rng.integers(0, len(g)))], rng))
+        stack = lambda i, dt: torch.from_numpy(np.ascontiguousarray(np.stack([p[i] for p in parts]), dtype=dt))  # noqa: E731
+        return Batch(stack(0, np.float32)[:, None], stack(1, np.float32)[:, None],
+                     stack(2, np.int64), torch.from_numpy(np.stack([p[3] for p in parts])))

@@ -1,0 +1,92 @@
+"""The training loop on tiny synthetic data: it learns, checkpoints, and resumes exactly."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from rapnet.errors import ConfigError, ModelError
+from rapnet.nets import load_weights
+from rapnet.train.checkpoint import load_checkpoint
+from rapnet.train.config import config_from_dict
+from rapnet.train.loop import Trainer, lr_at
+from rapnet.train.synthetic import write_synthetic_dataset
+
+
+def _cfg(tmp_path, out="run", **over):
+    d = {
+        "model": {"preset": "luo9n"},
+        "data": {"train": [str(tmp_path / "syn")], "crop_height": 8, "crop_width": 16,
+                 "max_disp": 8, "val_fraction": 0.25,
+                 "augment": {"noise": 0.01, "blur_prob": 0.0}},
+        "optim": {"lr": 0.003, "schedule": "cosine", "warmup_steps": 2},
+        "val": {"every": 0},
+        "steps": 6, "batch_size": 2, "seed": 3, "out_dir": str(tmp_path / out),
+        "checkpoint_every": 3, "log_every": 1, "progress": False, "threads": 1,
+    }
+    for k, v in over.items():
+        d[k] = {**d[k], **v} if isinstance(v, dict) else v
+    return config_from_dict(d)
+
+
+@pytest.fixture
+def syn(tmp_path):
+    write_synthetic_dataset(tmp_path / "syn", 8, seed=0, height=24, width=32, max_disp=8)
+    return tmp_path
+
+
+def test_resume_reaches_the_same_weights(syn):
+    full = Trainer(_cfg(syn, "full"))
+    full.run()
+    part = Trainer(_cfg(syn, "part"))
+    part.run(stop_after=3)  # "interrupted" after the step-3 checkpoint
+    resumed = Trainer(_cfg(syn, "part"), resume=True)
+    assert resumed.step == 3
+    resumed.run()
+    a = load_weights(syn / "full" / "final.safetensors").state_dict()
+    b = load_weights(syn / "part" / "final.safetensors").state_dict()
+    for k in a:
+        assert torch.equal(a[k], b[k]), k
+    rows = [json.loads(line) for line in (syn / "part" / "metrics.jsonl").read_text().splitlines()]
+    assert [r["step"] for r in rows] == list(range(1, 7))
+    assert (syn / "part" / "metrics.csv").is_file() and (syn / "part" / "curves.png").is_file()
+
+
+def test_training_lowers_the_loss_and_validates(syn):
+    cfg = _cfg(syn, steps=40, optim={"lr": 0.01}, val={"every": 40, "max_rendered": 2},
+               checkpoint_every=0)
+    t = Trainer(cfg)
+    first = t.train_step()["loss"]
+    t.run()
+    losses = [r["loss"] for r in t.log.rows if "loss" in r]
+    assert np.mean(losses[-5:]) < 0.8 * first
+    val = [r for r in t.log.rows if "rendered/wta_bad2" in r]
+    assert val and 0.0 <= val[-1]["rendered/wta_bad2"] <= 1.0
+    assert (syn / "run" / "best.safetensors").is_file()
+
+
+def test_bad_configs_and_checkpoints(syn, tmp_path):
+    with pytest.raises(ConfigError, match=r"data: unknown key\(s\) \['crop'\]"):
+        config_from_dict({"data": {"crop": 3}})
+    with pytest.raises(ConfigError, match="unknown key"):
+        config_from_dict({"stepz": 3})
+    with pytest.raises(ConfigError, match="optim.schedule"):
+        config_from_dict({"optim": {"schedule": "linear"}})
+    Trainer(_cfg(syn, "a", steps=2, checkpoint_every=2)).run()
+    with pytest.raises(ModelError, match="preset 'luo9n', the config asks for 'luo9'"):
+        Trainer(_cfg(syn, "a", model={"preset": "luo9"}), resume=True)
+    p = syn / "a" / "last.pt"
+    p.write_bytes(p.read_bytes()[:100])
+    with pytest.raises(ModelError, match="truncated or corrupt"):
+        load_checkpoint(p)
+
+
+def test_lr_schedule():
+    cfg = config_from_dict({"optim": {"lr": 1.0, "warmup_steps": 4, "schedule": "cosine", "min_lr_ratio": 0.0}}).optim
+    assert lr_at(cfg, 0, 104) == 0.25 and lr_at(cfg, 4, 104) == 1.0
+    assert abs(lr_at(cfg, 54, 104) - 0.5) < 1e-9 and lr_at(cfg, 104, 104) < 1e-9
+    step = config_from_dict({"optim": {"lr": 1.0, "schedule": "step", "milestones": [2, 4], "gamma": 0.5}}).optim
+    assert [lr_at(step, s, 10) for s in (0, 2, 5)] == [1.0, 0.5, 0.25]
