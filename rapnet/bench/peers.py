@@ -7,6 +7,8 @@ config, so the benchmark builds every method once, before it times anything.
 
 Names resolve in this order: the registry (peers, plus whatever :func:`register_method`
 added, e.g. learned matchers), then ``rapnet.stereo.StereoMatcher.from_preset(name)``.
+A module that registers methods at import time is listed in :data:`METHOD_MODULES`; it
+is imported on the first lookup, so heavy dependencies load only when a method is used.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from rapnet.types import Disparity, check_pair_images
 __all__ = [
     "Method",
     "MethodFactory",
+    "METHOD_MODULES",
     "register_method",
     "known_methods",
     "get_method",
@@ -34,6 +37,22 @@ Method = Callable[[np.ndarray, np.ndarray, int], Disparity]
 MethodFactory = Callable[..., Method]
 
 _REGISTRY: dict[str, MethodFactory] = {}
+
+METHOD_MODULES: list[str] = []
+"""Modules that call :func:`register_method` when imported (e.g. learned matchers)."""
+_loaded: set[str] = set()
+
+
+def _load_method_modules() -> None:
+    import importlib
+
+    for module in METHOD_MODULES:
+        if module not in _loaded:
+            _loaded.add(module)
+            try:
+                importlib.import_module(module)
+            except ImportError as exc:
+                raise ConfigError(f"cannot load the methods of {module}: {exc}") from exc
 
 
 def register_method(name: str, factory: MethodFactory, *, replace: bool = False) -> None:
@@ -64,6 +83,7 @@ def _preset_names() -> list[str]:
 
 def known_methods() -> list[str]:
     """Registered method names followed by the rapnet presets found on disk."""
+    _load_method_modules()
     return sorted(_REGISTRY) + [n for n in _preset_names() if n not in _REGISTRY]
 
 
@@ -78,6 +98,8 @@ def _preset_method(name: str, **options) -> Method:
     try:
         matcher = StereoMatcher.from_preset(name, **options)
     except (ConfigError, FileNotFoundError) as exc:
+        if name in _preset_names():
+            raise  # a preset that exists but is invalid: its own message says why
         raise ConfigError(
             f"unknown method {name!r}: {exc}; known methods: {', '.join(known_methods())}"
         ) from exc
@@ -96,6 +118,7 @@ def get_method(name: str, **options) -> Method:
         ConfigError: unknown name (the message lists the known ones), or a method whose
             optional dependency is not installed.
     """
+    _load_method_modules()
     if name in _REGISTRY:
         return _REGISTRY[name](**options)
     return _preset_method(name, **options)
@@ -135,13 +158,14 @@ def _from_fixed_point(raw: np.ndarray, ndisp: int) -> Disparity:
     return Disparity(d)
 
 
-def opencv_bm(block_size: int = 11, uniqueness: int = 10, texture: int = 10,
+def opencv_bm(block_size: int = 9, uniqueness: int = 10, texture: int = 10,
               speckle_window: int = 100, speckle_range_px: int = 2) -> Method:
     """OpenCV StereoBM (grey SAD block matching after an x-Sobel prefilter).
 
-    Parameters follow OpenCV's own stereo_match sample with a window suited to images
-    of 400-500 px: prefilter ``XSOBEL`` capped at 31, uniqueness 10 %, texture
-    threshold 10, left-right check of 1 px, speckle filter (100 px, 2 px range).
+    Parameters follow OpenCV's own stereo_match sample: prefilter ``XSOBEL`` capped at
+    31, uniqueness 10 %, texture threshold 10, left-right check of 1 px, speckle filter
+    (100 px, 2 px range). The 9x9 window equals the ``sad`` preset's, so the two compare
+    at the same window (11x11 and 15x15 measured no better on the development set).
     """
     import cv2
 

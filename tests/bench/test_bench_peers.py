@@ -83,3 +83,24 @@ def test_register_method_and_refuse_duplicates(rng):
 def test_bad_sgbm_mode():
     with pytest.raises(ConfigError, match="SGBM mode"):
         peers.get_method("opencv-sgbm", mode="fast")
+
+
+def test_method_modules_register_on_first_lookup(tmp_path, monkeypatch):
+    (tmp_path / "h2_fake_methods.py").write_text(
+        "import numpy as np\n"
+        "from rapnet.bench.peers import register_method\n"
+        "from rapnet.types import Disparity\n"
+        "register_method('test-plugin', lambda: (lambda l, r, n: Disparity(np.zeros(l.shape[:2], np.float32))))\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setattr(peers, "METHOD_MODULES", ["h2_fake_methods"])
+    monkeypatch.setattr(peers, "_loaded", set())
+    try:
+        assert "test-plugin" in peers.known_methods()
+        out = peers.get_method("test-plugin")(np.zeros((3, 4), np.uint8), None, 8)
+        assert out.shape == (3, 4)
+    finally:
+        peers._REGISTRY.pop("test-plugin", None)
+    monkeypatch.setattr(peers, "METHOD_MODULES", ["h2_no_such_module"])
+    with pytest.raises(ConfigError, match="cannot load the methods of h2_no_such_module"):
+        peers.get_method("opencv-bm")
