@@ -29,6 +29,7 @@ __all__ = [
     "ROW_KEYS",
     "run_bench",
     "iter_results",
+    "warm_up",
     "summarize",
     "machine_info",
     "to_json",
@@ -57,15 +58,33 @@ def _score(sample: StereoSample, method: str, disp: Disparity, seconds: float) -
     return row
 
 
-def iter_results(samples: Iterable[StereoSample], methods: Mapping[str, Method]) -> Iterator[dict]:
+def warm_up(sample: StereoSample, methods: Mapping[str, Method], rows: int = 24) -> None:
+    """Run every method once, untimed, on a strip of ``sample`` (JIT compiles, caches, pools).
+
+    The strip keeps the full width so the sample's disparity range still fits.
+    """
+    h = min(rows, sample.left.shape[0])
+    left = np.ascontiguousarray(sample.left[:h])
+    right = np.ascontiguousarray(sample.right[:h])
+    for method in methods.values():
+        method(left, right, int(sample.ndisp))
+
+
+def iter_results(samples: Iterable[StereoSample], methods: Mapping[str, Method],
+                 warmup: bool = True) -> Iterator[dict]:
     """Yield one result row per (scene, method), methods interleaved per scene.
 
     Args:
         samples: stereo samples (with ground truth for scores; without, only times).
         methods: name -> built method ``(left, right, ndisp) -> Disparity``.
+        warmup: before the first timed run, call every method once on a strip of the
+            first sample (:func:`warm_up`), so one-off costs (numba compilation, thread
+            pools) are not charged to the first scene.
     """
     names = list(methods)
     for i, sample in enumerate(samples):
+        if i == 0 and warmup:
+            warm_up(sample, methods)
         k = i % len(names)
         for name in names[k:] + names[:k]:
             t0 = time.perf_counter()
@@ -79,6 +98,7 @@ def run_bench(
     methods: Mapping[str, Method],
     total: Optional[int] = None,
     progress: bool = True,
+    warmup: bool = True,
 ) -> list[dict]:
     """All result rows, with a tqdm bar counting (scene, method) runs.
 
@@ -87,6 +107,7 @@ def run_bench(
         methods: name -> built method.
         total: number of samples, for the bar's length, if known.
         progress: show the bar (on stderr).
+        warmup: one untimed call per method first (see :func:`iter_results`).
 
     Returns:
         Rows in scene order, methods in the order given within each scene.
@@ -96,7 +117,7 @@ def run_bench(
     n = None if total is None else total * len(methods)
     rows = []
     with tqdm(total=n, desc="bench", unit="run", disable=not progress) as bar:
-        for row in iter_results(samples, methods):
+        for row in iter_results(samples, methods, warmup=warmup):
             rows.append(row)
             bar.set_postfix_str(f"{row['dataset']}/{row['scene']} {row['method']}", refresh=False)
             bar.update(1)

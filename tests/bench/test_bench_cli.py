@@ -45,7 +45,7 @@ def fake_method():
 
     def factory():
         def run(left, right, ndisp):
-            calls.append(ndisp)
+            calls.append((left.shape[0], ndisp))
             out = np.full(left.shape[:2], 3.0, np.float32)
             out[:, :2] = np.nan
             return Disparity(out)
@@ -83,7 +83,7 @@ def test_bench_json_schema_table_and_plot(tmp_path, tiny_dataset, fake_method):
     assert fake_a["density"] == pytest.approx(100 * 62 / 64)
     assert fake_a["epe"] == pytest.approx(1.0)
     assert fake_a["bad_2_nonocc"] == pytest.approx(0.0)  # nonocc excludes columns 0-3
-    assert fake_method == [16, 16, 16]
+    assert fake_method == [(24, 16), (40, 16), (40, 16), (40, 16)]  # untimed warm-up strip first
     summary = {s["method"]: s for s in doc["summary"]}
     assert set(summary) == {"opencv-bm", "test-fake"}
     s = summary["test-fake"]
@@ -132,7 +132,7 @@ def test_methods_interleave_and_rotate():
 
     img = np.zeros((4, 6), np.uint8)
     samples = [StereoSample(img, img, None, None, 8, f"s{i}", "d") for i in range(3)]
-    rows = core.run_bench(samples, {"x": make("x"), "y": make("y")}, progress=False)
+    rows = core.run_bench(samples, {"x": make("x"), "y": make("y")}, progress=False, warmup=False)
     assert order == ["x", "y", "y", "x", "x", "y"]
     assert [(r["scene"], r["method"]) for r in rows] == [
         ("s0", "x"), ("s0", "y"), ("s1", "x"), ("s1", "y"), ("s2", "x"), ("s2", "y")]
