@@ -119,8 +119,9 @@ def fit_gain_offset(left_vals: np.ndarray, right_vals: np.ndarray, trim_sigma: f
         for _ in range(2):
             g, o = np.polyfit(x[keep], y[keep], 1)
             res = y - (g * x + o)
-            mad = 1.4826 * np.median(np.abs(res[keep] - np.median(res[keep])))
-            keep = np.abs(res) <= max(trim_sigma * mad, 1e-9) if mad > 0 else keep
+            med = np.median(res[keep])
+            mad = 1.4826 * np.median(np.abs(res[keep] - med))
+            keep = np.abs(res - med) <= max(trim_sigma * mad, 1e-9)
         gains.append(float(g))
         offsets.append(float(o))
     return PhotometricCorrection(tuple(gains), tuple(offsets))

@@ -92,7 +92,7 @@ def plan_rig(hfov_deg: float, width: int, z_range: tuple[float, float], baseline
         d_min, d_max = f * b / z_max, f * b / z_min
         rows.append(PlanRow(
             baseline_m=float(b), d_min=d_min, d_max=d_max,
-            ndisp=int(math.ceil(d_max) - math.floor(d_min) + 1),
+            ndisp=int(math.ceil(d_max - 1e-9) - math.floor(d_min + 1e-9) + 1),
             dz_near_1px=depth_step(z_min, f, b), dz_far_1px=depth_step(z_max, f, b),
             dz_near_sub=depth_step(z_min, f, b, subpixel), dz_far_sub=depth_step(z_max, f, b, subpixel),
             overlap_m=f * b / width))
