@@ -47,7 +47,7 @@ def _num(v: Any, name: str, lo: float | None = None, hi: float | None = None, in
 
 def _choice(v: Any, name: str, options) -> str:
     if v not in options:
-        raise ConfigError(f"{name} must be one of {', '.join(options)}, got {v!r}")
+        raise ConfigError(f"{name} must be one of {', '.join(map(str, options))}, got {v!r}")
     return v
 
 

@@ -1,0 +1,37 @@
+"""`rapnet disparity` on tiny files and on the bundled pair."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from rapnet.cli import main
+from rapnet.io import read_disparity, read_image, write_image
+
+
+def test_disparity_on_files(tmp_path, capsys):
+    rng = np.random.default_rng(0)
+    wide = rng.integers(0, 256, (24, 64), dtype=np.uint8)
+    write_image(tmp_path / "l.png", wide[:, :58])
+    write_image(tmp_path / "r.png", wide[:, 6:64])
+    rc = main(["disparity", str(tmp_path / "l.png"), str(tmp_path / "r.png"), "--method", "sad",
+               "--ndisp", "10", "--out", str(tmp_path / "d.pfm"), "--png", str(tmp_path / "d.png")])
+    assert rc == 0
+    d = read_disparity(tmp_path / "d.pfm")
+    assert d.shape == (24, 58) and (d[5:-5, 14:-5] == 6).all()
+    assert read_image(tmp_path / "d.png").shape == (24, 58, 3)
+    out = capsys.readouterr().out
+    assert "s/MPix" in out and "density 100.0 %" in out
+    assert not list(tmp_path.glob(".*tmp*"))  # nothing half-written left behind
+
+
+def test_bundled_pair_prints_bad2(tmp_path, capsys):
+    assert main(["disparity", "--method", "sad", "--out", str(tmp_path / "t.png")]) == 0
+    out = capsys.readouterr().out
+    assert "384x288, disparities [0, 16)" in out and "bad-2" in out
+    assert read_disparity(tmp_path / "t.png").shape == (288, 384)
+
+
+def test_errors_exit_1(capsys):
+    assert main(["disparity", "--method", "nope"]) == 1
+    assert "known presets" in capsys.readouterr().err
+    assert main(["disparity", "only-left.png"]) == 1

@@ -1,0 +1,132 @@
+"""StereoMatcher: presets, config validation before any work, bad input, a known shift."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rapnet.errors import ConfigError, ShapeError, ValueRangeError
+from rapnet.stereo import StereoConfig, StereoMatcher, list_presets, load_config
+
+
+def _pair(d_true=4, shape=(30, 70), seed=0):
+    rng = np.random.default_rng(seed)
+    wide = rng.integers(0, 256, (shape[0], shape[1] + d_true), dtype=np.uint8)
+    return wide[:, :shape[1]], wide[:, d_true:d_true + shape[1]]
+
+
+def test_required_presets_exist():
+    assert {"sad", "ssd", "zsad", "lssad", "ncc", "census-wta", "census-sgm", "graphcut"} <= set(list_presets())
+
+
+@pytest.mark.parametrize("name", ["sad", "ssd", "zsad", "lssad", "ncc", "census-wta", "census-sgm", "graphcut"])
+def test_every_preset_recovers_a_known_shift(name):
+    left, right = _pair()
+    m = StereoMatcher.from_preset(name)
+    d = m.compute(left, right, 0, 10)
+    assert d.shape == left.shape
+    inner = d.data[5:-5, 14:-6]
+    assert np.nanmean(np.abs(inner - 4) < 0.5) > 0.97
+    assert set(m.timings) == {"cost", "optimise", "refine", "total"}
+
+
+def test_cost_volume_and_default_range():
+    left, right = _pair()
+    m = StereoMatcher.from_preset("sad", ndisp=12)
+    cv = m.cost_volume(left, right)
+    assert cv.shape == (30, 70, 12) and cv.d_min == 0
+    assert m.compute(left, right, d_min=2).shape == left.shape
+
+
+def test_colour_input_and_colour_matching():
+    rng = np.random.default_rng(2)
+    wide = rng.integers(0, 256, (20, 54, 3), dtype=np.uint8)
+    left, right = wide[:, :50], wide[:, 4:54]
+    for colour in (False, True):
+        d = StereoMatcher.from_preset("sad", color=colour).compute(left, right, 0, 8)
+        assert (d.data[3:-3, 10:-5] == 4).all()
+
+
+def test_overrides_merge_into_sections():
+    cfg = load_config("census-sgm", optimise={"p2": 64}, cost={"window": [7, 9]})
+    assert cfg.optimise.p2 == 64 and cfg.optimise.paths == 8
+    assert cfg.cost.params["window"] == (7, 9)
+    cfg = load_config("census-sgm", optimise={"name": "wta"})
+    assert cfg.optimise.name == "wta"
+
+
+def test_unknown_preset_lists_the_known_ones():
+    with pytest.raises(ConfigError, match="unknown stereo preset 'nope'; known presets: .*census-sgm"):
+        StereoMatcher.from_preset("nope")
+
+
+@pytest.mark.parametrize(
+    "overrides, message",
+    [
+        ({"cost": {"windw": 5}}, "unknown parameter\\(s\\) windw"),
+        ({"cost": {"window": 4}}, "odd"),
+        ({"cost": {"name": "nope"}}, "unknown cost 'nope'"),
+        ({"optimise": {"p1": -1}}, "sgm p1 must be a number >= 0"),
+        ({"optimise": {"p1": 40, "p2": 10}}, "p2 >= p1"),
+        ({"optimise": {"paths": 6}}, "sgm paths must be one of 4, 8"),
+        ({"optimise": {"name": "bp"}}, "optimise: name must be one of wta, sgm, graphcut"),
+        ({"optimise": {"pp": 1}}, "unknown key\\(s\\) pp"),
+        ({"refine": [{"name": "median", "size": 4}]}, "median size must be one of 1, 3, 5"),
+        ({"refine": [{"name": "blur"}]}, "unknown refinement step 'blur'"),
+        ({"refine": [{"name": "subpixel", "method": "cubic"}]}, "subpixel method"),
+        ({"ndisp": 0}, "ndisp must be an integer >= 1"),
+        ({"colour": True}, "unknown key\\(s\\) colour"),
+    ],
+)
+def test_bad_config_values(overrides, message):
+    with pytest.raises(ConfigError, match=message):
+        load_config("census-sgm", **overrides)
+
+
+def test_impossible_orders_fail_at_config_time():
+    with pytest.raises(ConfigError, match="'lr_check' reads the cost volume, so it must come before 'median'"):
+        load_config("sad", refine=["median", "lr_check"])
+    with pytest.raises(ConfigError, match="graphcut leaves no winners"):
+        load_config("graphcut", refine=["subpixel"])
+    with pytest.raises(ConfigError, match="appears 2 times"):
+        load_config("sad", refine=["median", "median"])
+    with pytest.raises(ConfigError, match="'cost' is required"):
+        StereoConfig.from_dict({"optimise": "wta"})
+
+
+def test_yaml_file_path(tmp_path):
+    p = tmp_path / "mine.yaml"
+    p.write_text("cost: {name: zsad, window: 3}\nrefine: [subpixel]\n")
+    m = StereoMatcher.from_preset(p)
+    assert m.config.name == "mine" and m.config.cost.name == "zsad"
+    p.write_text("cost: [1, 2\n")
+    with pytest.raises(Exception, match="not valid YAML"):
+        StereoMatcher.from_preset(p)
+
+
+def test_bad_input_raises_named_errors():
+    left, right = _pair()
+    m = StereoMatcher.from_preset("sad")
+    with pytest.raises(ShapeError, match="same size"):
+        m.compute(left, right[:, :-1], 0, 8)
+    with pytest.raises(ValueRangeError, match="does not fit an image 70 pixels wide"):
+        m.compute(left, right, 0, 80)
+    with pytest.raises(ValueRangeError, match="does not fit"):
+        StereoMatcher.from_preset("sad", ndisp=100).compute(left, right)
+    bad = left.astype(np.float32)
+    bad[3, 3] = np.nan
+    with pytest.raises(ValueRangeError, match="NaN"):
+        m.compute(bad, right.astype(np.float32), 0, 8)
+
+
+@pytest.mark.slow
+def test_bundled_tsukuba_end_to_end():
+    from rapnet.cli.disparity import BUNDLED_PAIR
+    from rapnet.io import read_disparity, read_image
+
+    left, right = read_image(BUNDLED_PAIR / "left.png"), read_image(BUNDLED_PAIR / "right.png")
+    gt = read_disparity(BUNDLED_PAIR / "gt.pfm")
+    d = StereoMatcher.from_preset("census-sgm").compute(left, right, 0, 16).data
+    v = np.isfinite(gt)
+    bad2 = (~np.isfinite(d[v]) | (np.abs(np.nan_to_num(d[v]) - gt[v]) > 2)).mean()
+    assert bad2 < 0.08  # measured 3.7 % (SGBM 3-way about 10 % on this pair's dataset)
