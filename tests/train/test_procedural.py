@@ -1,0 +1,32 @@
+"""Procedural layered pairs: the disparity is exact where the pixel is visible in both views."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.ndimage import map_coordinates
+
+from rapnet.io import open_dataset
+from rapnet.train.procedural import procedural_pair, write_procedural_dataset
+
+
+def test_visible_pixels_match_their_right_pixel():
+    rng = np.random.default_rng(0)
+    left, right, gt, ok = procedural_pair(rng, 60, 80, 16)
+    assert left.shape == right.shape == gt.shape == ok.shape == (60, 80)
+    assert ok.mean() > 0.5 and np.isfinite(gt[ok]).all()
+    assert (gt[ok] >= 0).all() and (gt[ok] < 16).all()
+    ys, xs = np.nonzero(ok)
+    xr = xs - gt[ys, xs]
+    assert (xr >= -0.5).all()
+    err = np.abs(left[ys, xs].astype(float) - map_coordinates(right.astype(float), [ys, xr], order=1))
+    # exact geometry; only the right view's linear resampling of the texture differs
+    assert np.median(err) <= 2.0
+    # a wrong disparity (off by 3 px) matches far worse
+    bad = np.abs(left[ys, xs].astype(float) - map_coordinates(right.astype(float), [ys, xr - 3], order=1))
+    assert np.median(bad) > 3 * max(np.median(err), 0.5)
+
+
+def test_written_dataset_reads_back(tmp_path):
+    write_procedural_dataset(tmp_path / "p", 2, seed=3, height=40, width=50, max_disp=8)
+    s = open_dataset(tmp_path / "p")
+    assert len(s) == 2 and s[0].ndisp == 8 and s[0].gt.shape == (40, 50)
