@@ -58,10 +58,11 @@ def _score(sample: StereoSample, method: str, disp: Disparity, seconds: float) -
     return row
 
 
-def warm_up(sample: StereoSample, methods: Mapping[str, Method], rows: int = 24) -> None:
+def warm_up(sample: StereoSample, methods: Mapping[str, Method], rows: int = 64) -> None:
     """Run every method once, untimed, on a strip of ``sample`` (JIT compiles, caches, pools).
 
-    The strip keeps the full width so the sample's disparity range still fits.
+    The strip keeps the full width so the sample's disparity range still fits, and is
+    64 rows high because libelas aborts the process on strips of 24-40 rows.
     """
     h = min(rows, sample.left.shape[0])
     left = np.ascontiguousarray(sample.left[:h])

@@ -18,7 +18,7 @@ from typing import Callable
 
 import numpy as np
 
-from rapnet.errors import ConfigError
+from rapnet.errors import ConfigError, ShapeError
 from rapnet.types import Disparity, check_pair_images
 
 __all__ = [
@@ -215,6 +215,10 @@ def opencv_sgbm(block_size: int = 5, uniqueness: int = 10, speckle_window: int =
     return run
 
 
+ELAS_MIN_SIZE = 64
+"""Smallest height/width passed to libelas: it aborted (heap corruption) on 30-40 row strips."""
+
+
 def elas(preset: str = "middlebury", **params) -> Method:
     """ELAS (Geiger et al. 2010) through the pyelas bindings, libelas's own presets.
 
@@ -251,6 +255,11 @@ def elas(preset: str = "middlebury", **params) -> Method:
 
     def run(left: np.ndarray, right: np.ndarray, ndisp: int) -> Disparity:
         check_pair_images(left, right)
+        if min(left.shape[:2]) < ELAS_MIN_SIZE:
+            raise ShapeError(
+                f"ELAS needs images of at least {ELAS_MIN_SIZE}x{ELAS_MIN_SIZE} px (libelas "
+                f"aborts the process on smaller ones), got {left.shape[1]}x{left.shape[0]}"
+            )
         e.disp_min, e.disp_max = 0, int(ndisp) - 1  # libelas's range is inclusive
         d, _ = e.process(_gray_u8(left), _gray_u8(right))
         d = np.asarray(d, dtype=np.float32)

@@ -83,7 +83,7 @@ def test_bench_json_schema_table_and_plot(tmp_path, tiny_dataset, fake_method):
     assert fake_a["density"] == pytest.approx(100 * 62 / 64)
     assert fake_a["epe"] == pytest.approx(1.0)
     assert fake_a["bad_2_nonocc"] == pytest.approx(0.0)  # nonocc excludes columns 0-3
-    assert fake_method == [(24, 16), (40, 16), (40, 16), (40, 16)]  # untimed warm-up strip first
+    assert fake_method == [(40, 16), (40, 16), (40, 16), (40, 16)]  # untimed warm-up strip first
     summary = {s["method"]: s for s in doc["summary"]}
     assert set(summary) == {"opencv-bm", "test-fake"}
     s = summary["test-fake"]

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from rapnet.bench import peers
-from rapnet.errors import ConfigError
+from rapnet.errors import ConfigError, ShapeError
 from rapnet.metrics import bad_pixel_rate
 from rapnet.types import Disparity
 
@@ -56,6 +56,8 @@ def test_elas_peer_or_clear_error(rng):
     inner = np.zeros_like(gt, bool)
     inner[10:-10, 20:-10] = True
     assert bad_pixel_rate(d, gt, 1.0, inner) < 5.0
+    with pytest.raises(ShapeError, match="at least 64x64"):
+        method(left[:40], right[:40], 16)
 
 
 def test_unknown_method_lists_known_ones():
