@@ -1,0 +1,120 @@
+"""One rendered sample: scene -> physics -> render -> camera effects -> ground truth.
+
+:func:`render_sample` is deterministic in (family config, rig, seed, index): the sample's
+generator is ``numpy.random.default_rng(SeedSequence([seed, index]))`` and every draw goes
+through it; timings are returned separately (never written into the sample).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from rapnet.render.config import BinConfig, FlyingConfig, RoomsConfig, config_to_dict
+from rapnet.render.groundtruth import depth_to_disparity_inf, nonoccluded, warp_check
+from rapnet.render.renderer import StereoRenderer
+from rapnet.render.rig import RenderRig
+from rapnet.render.scene import SceneBuilder
+from rapnet.render.sensor import apply_sensor, draw_sensor
+
+__all__ = ["Sample", "sample_rng", "render_sample", "STAGES"]
+
+STAGES = ("scene", "physics", "render", "post", "write")
+
+
+def sample_rng(seed: int, index: int) -> np.random.Generator:
+    """The generator of sample ``index`` of a run with ``seed`` (same on every machine)."""
+    return np.random.Generator(np.random.PCG64(np.random.SeedSequence([int(seed), int(index)])))
+
+
+@dataclass
+class Sample:
+    """A rendered sample, ready for the writer.
+
+    Attributes:
+        left, right: uint8 (H, W, 3) RGB, after camera effects.
+        gt, gt_right: float32 (H, W) disparities, +inf unknown.
+        depth, depth_right: float32 (H, W) metres, +inf unknown.
+        nonocc: bool (H, W).
+        masks: uint16 (H, W) instance ids (0 = nothing).
+        objects: list of object dicts (pose in the left camera frame).
+        meta: JSON-ready metadata (every choice).
+        times: seconds per stage.
+    """
+
+    left: np.ndarray
+    right: np.ndarray
+    gt: np.ndarray
+    gt_right: np.ndarray
+    depth: np.ndarray
+    depth_right: np.ndarray
+    nonocc: np.ndarray
+    masks: np.ndarray
+    objects: list
+    meta: dict
+    times: dict = field(default_factory=dict)
+
+
+def _ndisp(gt: np.ndarray) -> int:
+    fin = gt[np.isfinite(gt)]
+    dmax = float(fin.max()) if fin.size else 16.0
+    return int(np.ceil((dmax + 1.0) / 16.0) * 16)
+
+
+def render_sample(rig: RenderRig, family: str, cfg, seed: int, index: int, renderer: StereoRenderer) -> Sample:
+    """Render sample ``index`` of family ``family`` with config ``cfg`` and ``renderer``."""
+    from rapnet.render.bin import build_bin, settle
+    from rapnet.render.families import build_flying, build_rooms
+
+    times = {}
+    t0 = time.perf_counter()
+    rng = sample_rng(seed, index)
+    b = SceneBuilder(rng, rig)
+    builders = {"bin": (BinConfig, build_bin), "flying": (FlyingConfig, build_flying), "rooms": (RoomsConfig, build_rooms)}
+    cls, build = builders[family]
+    if not isinstance(cfg, cls):
+        raise TypeError(f"family {family!r} needs a {cls.__name__}, got {type(cfg).__name__}")
+    choices = build(b, cfg)
+    sensor = draw_sensor(rng, cfg.sensor)
+    model, data, g2i = b.compile()
+    t1 = time.perf_counter()
+    times["scene"] = t1 - t0
+    physics = settle(model, data, cfg.physics_steps) if family == "bin" else None
+    t2 = time.perf_counter()
+    times["physics"] = t2 - t1
+    views = renderer.render(model, data)
+    t3 = time.perf_counter()
+    times["render"] = t3 - t2
+    f, bl = rig.focal_px, rig.baseline_m
+    gt = depth_to_disparity_inf(views.left_depth, f, bl)
+    gt_r = depth_to_disparity_inf(views.right_depth, f, bl)
+    nonocc = nonoccluded(gt, gt_r)
+    masks = np.where(views.left_geom >= 0, g2i[np.maximum(views.left_geom, 0)], 0).astype(np.uint16)
+    clean_check = warp_check(views.left_rgb, views.right_rgb, gt, nonocc)
+    left = apply_sensor(views.left_rgb, sensor["left"])
+    right = apply_sensor(views.right_rgb, sensor["right"])
+    objects = b.object_list(model, data)
+    counts = np.bincount(masks.ravel(), minlength=len(b.instances) + 1)
+    for o in objects:
+        o["pixels"] = int(counts[o["id"]])
+    fin = np.isfinite(gt)
+    meta = {
+        "dataset": f"rapnet_render_{family}", "family": family, "seed": int(seed), "index": int(index),
+        "ndisp": _ndisp(gt), "width": rig.width, "height": rig.height, "size": [rig.width, rig.height],
+        "rig": rig.summary(), "scene": choices, "physics": physics, "textures": b.textures, "lights": b.lights,
+        "sensor": sensor, "config": config_to_dict(cfg),
+        "gt_min": round(float(gt[fin].min()), 4) if fin.any() else None,
+        "gt_max": round(float(gt[fin].max()), 4) if fin.any() else None,
+        "gt_valid_fraction": round(float(fin.mean()), 5), "nonocc_fraction": round(float(nonocc.mean()), 5),
+        "warp_check_clean_nonocc": clean_check,
+        "warp_check_nonocc": warp_check(left, right, gt, nonocc),
+        "gt_encoding": "gt.pfm: float32 LEFT disparity d = f*b/z (x_right = x_left - d), +inf unknown; "
+                       "gt_right.pfm: RIGHT disparity (x_left = x_right + d); depth.pfm: left z metres, +inf unknown; "
+                       "masks.png: uint16 instance ids (objects.json), 0 = none",
+        "mujoco": b.mujoco.__version__,
+    }
+    t4 = time.perf_counter()
+    times["post"] = t4 - t3
+    return Sample(left, right, gt, gt_r, views.left_depth, views.right_depth, nonocc, masks, objects, meta, times)
