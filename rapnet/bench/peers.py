@@ -27,6 +27,7 @@ __all__ = [
     "METHOD_MODULES",
     "register_method",
     "known_methods",
+    "preset_names",
     "get_method",
     "opencv_bm",
     "opencv_sgbm",
@@ -71,7 +72,7 @@ def register_method(name: str, factory: MethodFactory, *, replace: bool = False)
     _REGISTRY[name] = factory
 
 
-def _preset_names() -> list[str]:
+def preset_names() -> list[str]:
     """Stereo presets shipped with rapnet (YAML files under configs/stereo/)."""
     here = Path(__file__).resolve().parents[1]
     names: set[str] = set()
@@ -84,7 +85,7 @@ def _preset_names() -> list[str]:
 def known_methods() -> list[str]:
     """Registered method names followed by the rapnet presets found on disk."""
     _load_method_modules()
-    return sorted(_REGISTRY) + [n for n in _preset_names() if n not in _REGISTRY]
+    return sorted(_REGISTRY) + [n for n in preset_names() if n not in _REGISTRY]
 
 
 def _preset_method(name: str, **options) -> Method:
@@ -98,7 +99,7 @@ def _preset_method(name: str, **options) -> Method:
     try:
         matcher = StereoMatcher.from_preset(name, **options)
     except (ConfigError, FileNotFoundError) as exc:
-        if name in _preset_names():
+        if name in preset_names():
             raise  # a preset that exists but is invalid: its own message says why
         raise ConfigError(
             f"unknown method {name!r}: {exc}; known methods: {', '.join(known_methods())}"

@@ -22,8 +22,11 @@ def register(subparsers) -> None:
                    help="dataset folder of scenes, or one scene folder (repeatable)")
     p.add_argument("--suite", action="append", default=[], choices=["robustness"],
                    help="generated suite with exact ground truth (repeatable; combines with --data)")
+    from rapnet.bench.peers import preset_names
+
     p.add_argument("--method", required=True, metavar="A,B,...",
-                   help="comma-separated methods: opencv-bm, opencv-sgbm, elas, or rapnet presets")
+                   help="comma-separated methods: peers opencv-bm, opencv-sgbm, elas (needs "
+                        "pyelas), or rapnet presets (" + ", ".join(preset_names()) + ")")
     p.add_argument("--json", required=True, metavar="OUT.json", help="results file (written atomically)")
     p.add_argument("--plot", metavar="OUT.png", help="bad-2 against s/MPix per method")
     p.add_argument("--seed", type=int, default=0, help="seed of the generated suites (default 0)")
