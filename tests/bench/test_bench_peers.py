@@ -106,3 +106,16 @@ def test_method_modules_register_on_first_lookup(tmp_path, monkeypatch):
     monkeypatch.setattr(peers, "METHOD_MODULES", ["h2_no_such_module"])
     with pytest.raises(ConfigError, match="cannot load the methods of h2_no_such_module"):
         peers.get_method("opencv-bm")
+
+
+@pytest.mark.parametrize("name, limit", [("opencv-bm", 14.0), ("opencv-sgbm", 7.5), ("elas", 6.0)])
+def test_peers_on_a_real_pair(shared_stereo, name, limit):
+    """Tuning guard: tsukuba bad-2 (all pixels, holes count) measured 11.6 / 6.1 / 4.7 %."""
+    from rapnet.io import read_scene
+
+    s = read_scene(shared_stereo / "middlebury2001" / "tsukuba")
+    try:
+        method = peers.get_method(name)
+    except ConfigError:
+        pytest.skip(f"{name} is not installed")
+    assert bad_pixel_rate(method(s.left, s.right, s.ndisp).data, s.gt, 2.0) < limit
