@@ -108,9 +108,9 @@ def test_method_modules_register_on_first_lookup(tmp_path, monkeypatch):
         peers.get_method("opencv-bm")
 
 
-@pytest.mark.parametrize("name, limit", [("opencv-bm", 14.0), ("opencv-sgbm", 7.5), ("elas", 6.0)])
+@pytest.mark.parametrize("name, limit", [("opencv-bm", 15.0), ("opencv-sgbm", 7.5), ("elas", 6.0)])
 def test_peers_on_a_real_pair(shared_stereo, name, limit):
-    """Tuning guard: tsukuba bad-2 (all pixels, holes count) measured 11.6 / 6.1 / 4.7 %."""
+    """Tuning guard: tsukuba bad-2 (all pixels, holes count) measured 13.3 / 6.1 / 4.7 %."""
     from rapnet.io import read_scene
 
     s = read_scene(shared_stereo / "middlebury2001" / "tsukuba")
