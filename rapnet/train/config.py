@@ -160,13 +160,15 @@ class ValConfig:
     Attributes:
         every: steps between validations (0 = never).
         datasets: real development sets (validation only, never trained on).
-        max_rendered: rendered validation scenes evaluated (0 = none).
+        rendered: folders of rendered validation scenes (besides the held-out split).
+        max_rendered: rendered validation scenes evaluated per folder (0 = none).
         sgm: also run SGM (the project's ``rapnet.optim`` SGM) when it is importable.
         sgm_p1, sgm_p2: SGM penalties for the learned cost (in cost units).
     """
 
     every: int = 500
     datasets: tuple[str, ...] = ()
+    rendered: tuple[str, ...] = ()
     max_rendered: int = 8
     sgm: bool = True
     sgm_p1: float = 1.0
@@ -175,6 +177,7 @@ class ValConfig:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "datasets", tuple(str(p) for p in self.datasets))
+        object.__setattr__(self, "rendered", tuple(str(p) for p in self.rendered))
         if self.every < 0 or self.max_rendered < 0:
             raise ConfigError("val.every and val.max_rendered must be >= 0")
         _positive("val", sgm_p1=self.sgm_p1, sgm_p2=self.sgm_p2)

@@ -99,6 +99,8 @@ class Trainer:
                                    cfg.data.augment)
         self.val_samples = val_samples
         self._rendered_val = rendered_val[: cfg.val.max_rendered]
+        for root in cfg.val.rendered:
+            self._rendered_val += find_scenes(root)[: cfg.val.max_rendered]
         self.log = MetricsLog(self.out, resume=resume) if self.dist.is_main else None
         if resume:
             self._resume()

@@ -8,6 +8,7 @@ whose estimate is more than 2 px off or missing (all pixels, occluded included).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Iterable, Optional
 
 import numpy as np
@@ -52,7 +53,7 @@ def load_val_sets(dataset_dirs: Iterable[str], rendered: Iterable = ()) -> list[
         s = read_scene(p)
         if s.gt is not None:
             ndisp = int(s.ndisp)
-            out.append(ValSample(s.left, s.right, s.gt, ndisp, "rendered", s.name))
+            out.append(ValSample(s.left, s.right, s.gt, ndisp, f"render-{Path(p).parent.name}", s.name))
     return out
 
 

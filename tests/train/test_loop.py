@@ -63,8 +63,8 @@ def test_training_lowers_the_loss_and_validates(syn):
     t.run()
     losses = [r["loss"] for r in t.log.rows if "loss" in r]
     assert np.mean(losses[-5:]) < 0.8 * first
-    val = [r for r in t.log.rows if "rendered/wta_bad2" in r]
-    assert val and 0.0 <= val[-1]["rendered/wta_bad2"] <= 1.0
+    val = [r for r in t.log.rows if "render-syn/wta_bad2" in r]
+    assert val and 0.0 <= val[-1]["render-syn/wta_bad2"] <= 1.0
     assert (syn / "run" / "best.safetensors").is_file()
 
 
