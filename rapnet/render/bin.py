@@ -48,8 +48,8 @@ def _add_brick(b: SceneBuilder, size: str, colour: str, pos, quat) -> None:
     rgb = np.asarray(LEGO_PALETTE[colour], np.float64)
     key = f"brick_{colour}"
     if key not in b.cache:  # one plastic per colour and scene
-        tex = b.texture("weak", colour=rgb * rng.uniform(0.9, 1.05), size=64)
-        b.cache[key] = b.material(tex, specular=rng.uniform(0.3, 0.9), shininess=rng.uniform(0.4, 1.0))
+        b.cache[key] = b.weak_material(rgb / 255.0 * rng.uniform(0.92, 1.08), specular=rng.uniform(0.3, 0.9),
+                                       shininess=rng.uniform(0.4, 1.0))
     mat = b.cache[key]
     inst = b.add_instance(f"brick_{nx}x{ny}", pos, quat, free=True, colour=colour, rgb=tuple(rgb / 255),
                           size_m=full.tolist(), info={"studs": [nx, ny]})
@@ -77,9 +77,9 @@ def _tray(b: SceneBuilder, L: float, W: float, H: float, t: float) -> np.ndarray
     """Add the tray (inner L x W, walls H high, t thick) on the table; returns its 8 rim corners."""
     rng = b.rng
     if rng.random() < 0.5:
-        mat = b.material(b.texture("weak"), specular=rng.uniform(0, 0.5))
+        mat = b.weak_material(specular=rng.uniform(0, 0.5))
     else:
-        mat = b.material(b.texture(cube=False), texrepeat=(2, 2))
+        mat = b.material(b.texture(cube=False), texrepeat=(rng.uniform(2, 12),) * 2)
     tray = b.add_instance("tray", (0, 0, 0), colour="random", size_m=(L + 2 * t, W + 2 * t, H + t))
     b.add_geom(tray, "box", ((L + 2 * t) / 2, (W + 2 * t) / 2, t / 2), mat, pos=(0, 0, t / 2), collide=False)
     for sx in (-1, 1):

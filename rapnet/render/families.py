@@ -36,7 +36,7 @@ def _random_object(b: SceneBuilder, pos, scale: float, quat, cls_prefix: str = "
     kind = str(rng.choice(_PRIMS))
     s = scale / 2 * rng.uniform(0.3, 1.0, 3)
     if rng.random() < weak_p:
-        mat = b.material(b.texture("weak"), specular=rng.uniform(0, 1))
+        mat = b.weak_material(specular=rng.uniform(0, 1))
     else:
         mat = b.random_material(cube=True)
     inst = b.add_instance(f"{cls_prefix}{kind}", pos, quat, colour="random", size_m=(2 * s).tolist())
@@ -72,7 +72,8 @@ def build_flying(b: SceneBuilder, cfg: FlyingConfig) -> dict:
         p_cam = np.array([u * tan_h * z, v * tan_v * z, z])
         scale = 2 * tan_h * z * rng.uniform(*cfg.size_fraction)
         _random_object(b, R @ p_cam, scale, random_rotation(rng), weak_p=cfg.weak_texture_p)
-    b.random_lights(centre=R @ np.array([0, 0, 1.0]), radius=2.0, n_range=(1, 4))
+    b.random_lights(centre=R @ np.array([0, 0, 1.0]), radius=2.0, n_range=(1, 4), ambient=(0.25, 0.6),
+                    directional_p=0.7)
     return {"objects": n, "background": {"depth_m": round(float(zb), 5), "tilt_deg": round(float(np.degrees(tilt)), 4)}}
 
 
@@ -81,8 +82,10 @@ def _surface_material(b: SceneBuilder, cfg: RoomsConfig, repeat: float) -> str:
     spec = rng.uniform(0.5, 1.0) if rng.random() < cfg.specular_p else rng.uniform(0.0, 0.3)
     shin = rng.uniform(0.5, 1.0) if spec > 0.5 else rng.uniform(0.05, 0.5)
     if rng.random() < cfg.weak_texture_p:
-        return b.material(b.texture("weak"), specular=spec, shininess=shin)
-    return b.material(b.texture(cube=False), specular=spec, shininess=shin, texrepeat=(repeat, repeat))
+        return b.weak_material(specular=spec, shininess=shin)
+    tint = rng.uniform(0.75, 1.0, 3)
+    return b.material(b.pooled_texture(cube=False), rgba=(*tint, 1.0), specular=spec, shininess=shin,
+                      texrepeat=(repeat, repeat))
 
 
 def _box(b: SceneBuilder, cls: str, centre, half, yaw: float, mat: str, quat=None) -> None:

@@ -13,6 +13,7 @@
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
 __all__ = ["depth_to_disparity_inf", "nonoccluded", "warp_right_to_left", "warp_check"]
@@ -49,7 +50,7 @@ def nonoccluded(disp_left: np.ndarray, disp_right: np.ndarray, tol_px: float = 0
 
 
 def warp_right_to_left(right: np.ndarray, disp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The right view sampled at x - d (linear), and where that sample exists.
+    """The right view sampled at x - d (bilinear, cv2.remap), and where that sample exists.
 
     Args:
         right: (H, W) or (H, W, C) image.
@@ -58,42 +59,41 @@ def warp_right_to_left(right: np.ndarray, disp: np.ndarray) -> tuple[np.ndarray,
         (warped float32 like ``right``, valid bool (H, W)).
     """
     h, w = disp.shape
-    img = np.asarray(right, np.float32)
-    xs = np.arange(w, dtype=np.float64)[None, :] - np.where(np.isfinite(disp), disp, np.nan)
+    xs = np.arange(w, dtype=np.float32)[None, :] - np.asarray(disp, np.float32)
     valid = np.isfinite(xs) & (xs >= 0) & (xs <= w - 1)
-    xs = np.where(valid, xs, 0.0)
-    x0 = np.floor(xs).astype(np.int64)
-    x1 = np.minimum(x0 + 1, w - 1)
-    a = (xs - x0).astype(np.float32)
-    rows = np.arange(h)[:, None]
-    if img.ndim == 3:
-        a = a[..., None]
-    warped = (1 - a) * img[rows, x0] + a * img[rows, x1]
-    return warped.astype(np.float32), valid
+    map_x = np.where(valid, xs, -10.0).astype(np.float32)
+    map_y = np.broadcast_to(np.arange(h, dtype=np.float32)[:, None], (h, w)).copy()
+    warped = cv2.remap(np.asarray(right, np.float32), map_x, map_y, cv2.INTER_LINEAR,
+                       borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+    return warped, valid
 
 
 def _gray(img: np.ndarray) -> np.ndarray:
     img = np.asarray(img, np.float32)
     if img.ndim == 3:
-        return img @ np.array([0.299, 0.587, 0.114], np.float32)  # RGB order
+        return cv2.cvtColor(img, cv2.COLOR_RGB2GRAY)
     return img
 
 
-def warp_check(left: np.ndarray, right: np.ndarray, disp: np.ndarray, mask: np.ndarray | None = None) -> dict:
+def warp_check(left: np.ndarray, right: np.ndarray, disp: np.ndarray, mask: np.ndarray | None = None,
+               controls: bool = True) -> dict:
     """Photometric error of the ground truth against wrong disparities (grey levels).
 
     Args:
         left, right: RGB (H, W, 3) or grey images, 0..255.
         disp: (H, W) left disparity, non-finite = unknown.
         mask: optional bool (H, W) of pixels to count (e.g. non-occluded).
+        controls: also measure 0.5x and 2x the disparity (a +1 px shift always).
     Returns:
         dict with ``n_valid``, ``mae_gt``, ``mae_zero``, ``ratio`` (gt/zero), and
-        ``control`` errors for 0.5x and 2x the disparity and a +1 px shift.
+        ``control`` errors for a +1 px shift (and 0.5x, 2x).
     """
     L, R = _gray(left), _gray(right)
-    d = np.where(np.isfinite(disp), disp, np.nan).astype(np.float64)
+    d = np.where(np.isfinite(disp), disp, np.nan).astype(np.float32)
     base = np.isfinite(d) if mask is None else (np.asarray(mask, bool) & np.isfinite(d))
-    cases = {"gt": d, "zero": np.zeros_like(d), "0.5": 0.5 * d, "2.0": 2.0 * d, "plus1px": d + 1.0}
+    cases = {"gt": d, "zero": np.zeros_like(d), "plus1px": d + 1.0}
+    if controls:
+        cases.update({"0.5": 0.5 * d, "2.0": 2.0 * d})
     warped = {k: warp_right_to_left(R, v) for k, v in cases.items()}
     sel = base.copy()
     for _, v in warped.values():
@@ -102,5 +102,4 @@ def warp_check(left: np.ndarray, right: np.ndarray, disp: np.ndarray, mask: np.n
     mae = {k: (float(np.abs(L[sel] - w[sel]).mean()) if n else float("nan")) for k, (w, _) in warped.items()}
     return {"n_valid": n, "mae_gt": round(mae["gt"], 4), "mae_zero": round(mae["zero"], 4),
             "ratio": round(mae["gt"] / mae["zero"], 4) if n and mae["zero"] > 0 else None,
-            "control": {"0.5": round(mae["0.5"], 4), "2.0": round(mae["2.0"], 4),
-                        "plus1px": round(mae["plus1px"], 4)}}
+            "control": {k: round(v, 4) for k, v in mae.items() if k not in ("gt", "zero")}}

@@ -109,7 +109,7 @@ def render_sample(rig: RenderRig, family: str, cfg, seed: int, index: int, rende
         "gt_max": round(float(gt[fin].max()), 4) if fin.any() else None,
         "gt_valid_fraction": round(float(fin.mean()), 5), "nonocc_fraction": round(float(nonocc.mean()), 5),
         "warp_check_clean_nonocc": clean_check,
-        "warp_check_nonocc": warp_check(left, right, gt, nonocc),
+        "warp_check_nonocc": warp_check(left, right, gt, nonocc, controls=False),
         "gt_encoding": "gt.pfm: float32 LEFT disparity d = f*b/z (x_right = x_left - d), +inf unknown; "
                        "gt_right.pfm: RIGHT disparity (x_left = x_right + d); depth.pfm: left z metres, +inf unknown; "
                        "masks.png: uint16 instance ids (objects.json), 0 = none",

@@ -77,6 +77,10 @@ class SceneBuilder:
         self.T_world_cam = np.eye(4)
         self.cache: dict = {}  # per-scene reuse (e.g. one material per brick colour)
         self._n_mat = 0
+        # textures are shared: each scene draws a pool, objects pick from it (with their own
+        # tint, specular and scale); texture upload dominates the per-scene GPU set-up
+        self.pool_size = int(rng.integers(6, 16))
+        self._pool: dict = {True: [], False: []}
 
     def _setup_spec(self) -> None:
         s, mj = self.spec, self.mujoco
@@ -132,8 +136,29 @@ class SceneBuilder:
         m.reflectance = float(reflectance)
         return name
 
-    def random_material(self, cube: bool = True, weights: dict | None = None, texrepeat=(1.0, 1.0)) -> str:
-        return self.material(self.texture(cube=cube, weights=weights), texrepeat=texrepeat)
+    def pooled_texture(self, cube: bool = True) -> str:
+        """A texture of the scene's pool: new until the pool is full, then a random member."""
+        pool = self._pool[bool(cube)]
+        if len(pool) < self.pool_size:
+            pool.append(self.texture(cube=cube))
+            return pool[-1]
+        return pool[int(self.rng.integers(len(pool)))]
+
+    def weak(self) -> str:
+        """The scene's near-uniform light texture; a material's rgba gives it its colour."""
+        if "weak" not in self.cache:
+            self.cache["weak"] = self.texture("weak", colour=np.full(3, 255.0 * self.rng.uniform(0.88, 0.97)))
+        return self.cache["weak"]
+
+    def weak_material(self, rgb=None, specular: float | None = None, shininess: float | None = None) -> str:
+        """Plain paint of colour ``rgb`` (0..1, random when None)."""
+        rgb = self.rng.uniform(0.05, 1.0, 3) if rgb is None else np.clip(np.asarray(rgb, float), 0.0, 1.0)
+        return self.material(self.weak(), rgba=(*rgb, 1.0), specular=specular, shininess=shininess)
+
+    def random_material(self, cube: bool = True, texrepeat=(1.0, 1.0)) -> str:
+        """A material on a pooled texture with a random light tint."""
+        tint = self.rng.uniform(0.75, 1.0, 3)
+        return self.material(self.pooled_texture(cube), rgba=(*tint, 1.0), texrepeat=texrepeat)
 
     # ------------------------------------------------------------------- geometry
     def add_instance(self, cls: str, pos, quat=(1, 0, 0, 0), free: bool = False, colour: str = "",
@@ -192,7 +217,8 @@ class SceneBuilder:
                             "ambient": round(float(ambient), 4), "directional": bool(directional),
                             "castshadow": bool(castshadow)})
 
-    def random_lights(self, centre, radius: float, n_range=(1, 4), shadow_p: float = 0.4, bounds=None) -> None:
+    def random_lights(self, centre, radius: float, n_range=(1, 4), shadow_p: float = 0.4, bounds=None,
+                      ambient=(0.15, 0.45), directional_p: float = 0.4) -> None:
         """1..n lights above ``centre`` at distance ~``radius``; at most one casts shadows.
 
         ``bounds`` = (low (3,), high (3,)) keeps the lights inside a box (a room).
@@ -201,7 +227,7 @@ class SceneBuilder:
         n = int(rng.integers(n_range[0], n_range[1] + 1))
         total = rng.uniform(0.7, 1.4)
         shadow_at = int(rng.integers(n)) if rng.random() < shadow_p else -1
-        amb = float(rng.uniform(0.15, 0.45))
+        amb = float(rng.uniform(*ambient))
         for k in range(n):
             az, el = rng.uniform(0, 2 * np.pi), rng.uniform(np.radians(25), np.radians(85))
             d = radius * rng.uniform(0.8, 2.0)
@@ -210,7 +236,7 @@ class SceneBuilder:
                 pos = np.clip(pos, bounds[0], bounds[1])
             direction = np.asarray(centre) + rng.normal(0, 0.2 * radius, 3) - pos
             self.add_light(pos, direction / np.linalg.norm(direction), diffuse=total / n * rng.uniform(0.6, 1.4),
-                           specular=rng.uniform(0.0, 0.6), directional=bool(rng.random() < 0.4),
+                           specular=rng.uniform(0.0, 0.6), directional=bool(rng.random() < directional_p),
                            castshadow=(k == shadow_at), ambient=amb / n, cutoff=float(rng.uniform(50, 90)),
                            exponent=float(rng.uniform(0.0, 3.0)))
 

@@ -81,18 +81,24 @@ def draw_sensor(rng: np.random.Generator, cfg: SensorConfig) -> dict:
 
 
 def apply_sensor(rgb: np.ndarray, s: dict) -> np.ndarray:
-    """Apply one camera's settings ``s`` (from :func:`draw_sensor`) to a uint8 RGB image."""
-    x = rgb.astype(np.float32) / 255.0
-    x = x * (float(s["gain"]) * np.asarray(s["wb_rgb"], np.float32))[None, None, :]
-    x = np.clip(x, 0.0, 1.0) ** (1.0 / float(s["gamma"]))
+    """Apply one camera's settings ``s`` (from :func:`draw_sensor`) to a uint8 RGB image.
+
+    Gain, white balance and gamma go through one 256-entry table per channel; blur,
+    then signal-dependent noise (sigma^2 = read^2 + shot^2 * level), then JPEG.
+    """
+    levels = np.arange(256, dtype=np.float64) / 255.0
+    gains = float(s["gain"]) * np.asarray(s["wb_rgb"], np.float64)
+    lut = np.stack([np.clip(levels * g, 0.0, 1.0) ** (1.0 / float(s["gamma"])) * 255.0 for g in gains], axis=1)
+    out = np.empty_like(rgb)
+    for c in range(3):
+        out[..., c] = np.clip(np.rint(lut[:, c]), 0, 255).astype(np.uint8)[rgb[..., c]]
     if s["blur_sigma_px"] > 0:
-        x = cv2.GaussianBlur(x, (0, 0), float(s["blur_sigma_px"]))
-    x *= 255.0
+        out = cv2.GaussianBlur(out, (0, 0), float(s["blur_sigma_px"]))
     if s["noise_read"] > 0 or s["noise_shot"] > 0:
         nrng = np.random.default_rng(int(s["noise_seed"]))
-        sigma = np.sqrt(float(s["noise_read"]) ** 2 + float(s["noise_shot"]) ** 2 * x)
-        x = x + sigma * nrng.standard_normal(x.shape, dtype=np.float32)
-    out = np.clip(np.rint(x), 0, 255).astype(np.uint8)
+        sigma = np.sqrt(float(s["noise_read"]) ** 2 + float(s["noise_shot"]) ** 2 * np.arange(256)).astype(np.float32)
+        x = out.astype(np.float32) + sigma[out] * nrng.standard_normal(out.shape, dtype=np.float32)
+        out = np.clip(np.rint(x), 0, 255).astype(np.uint8)
     if s["jpeg_quality"]:
         ok, buf = cv2.imencode(".jpg", out[..., ::-1], [cv2.IMWRITE_JPEG_QUALITY, int(s["jpeg_quality"])])
         if ok:

@@ -40,7 +40,7 @@ def sample_name(index: int) -> str:
 
 
 def _png(path: Path, img: np.ndarray) -> None:
-    if not cv2.imwrite(str(path), img, [cv2.IMWRITE_PNG_COMPRESSION, 3]):
+    if not cv2.imwrite(str(path), img, [cv2.IMWRITE_PNG_COMPRESSION, 1]):
         raise DatasetError(f"OpenCV could not write {path}")
 
 
