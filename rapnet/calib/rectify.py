@@ -136,6 +136,19 @@ class RectificationMaps:
         m2x, m2y = cv2.initUndistortRectifyMap(calib.K2, calib.D2, calib.R2, calib.P2, size, cv2.CV_32FC1)
         return cls(m1x, m1y, m2x, m2y, calib, rectified_calibration(calib))
 
+    @classmethod
+    def from_file(cls, path, image_size: Optional[tuple[int, int]] = None, alpha: float = 0.0) -> "RectificationMaps":
+        """Maps of a rig file (OpenCV YAML), checked against the frames' (width, height)."""
+        from rapnet.io.calibration import load_calibration
+
+        calib = load_calibration(path)
+        if image_size is not None and tuple(image_size) != tuple(calib.image_size):
+            w, h = calib.image_size
+            raise CalibrationError(
+                f"{path} is a calibration for {w}x{h} images, the frames are {image_size[0]}x{image_size[1]}; "
+                f"calibrate at this resolution, set the cameras to {w}x{h}, or use StereoCalibration.scaled()")
+        return cls.from_calibration(calib, alpha)
+
     @property
     def shape(self) -> tuple[int, int]:
         return int(self.map1x.shape[0]), int(self.map1x.shape[1])
@@ -170,6 +183,11 @@ class CvRectifier:
 
 class KorniaRectifier:
     """Rectify (B, C, H, W) float tensors with kornia's remap.
+
+    With ``dtype=torch.float64`` the result matches ``cv2.remap`` on float32 frames to
+    ~2e-5 grey levels (0..255 images). In float32 the normalised sampling coordinates
+    carry ~1e-5 px of rounding, which on the sharpest edges of a 0..255 image shows as
+    up to ~6e-3 grey levels (mean ~1e-5): harmless for matching, but not bit-equal.
 
     Args:
         maps: maps from :meth:`RectificationMaps.from_calibration`.

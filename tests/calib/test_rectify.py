@@ -36,7 +36,6 @@ def test_cv_and_kornia_agree_float32(maps, views):
 
 
 def test_kornia_batches_and_colour(maps, views):
-    rng = np.random.default_rng(0)
     imgs = np.stack([np.dstack([v, v[::-1], v[:, ::-1]]) for v in views.left[:2]]).astype(np.float32)
     t = torch.from_numpy(imgs.transpose(0, 3, 1, 2).copy())
     out_l, out_r = KorniaRectifier(maps, dtype=torch.float64)(t, t)
@@ -44,7 +43,6 @@ def test_kornia_batches_and_colour(maps, views):
     cv = CvRectifier(maps)
     a, _ = cv.rectify_images(imgs[1], imgs[1])
     np.testing.assert_allclose(out_l[1].numpy().transpose(1, 2, 0), a, atol=1e-3)
-    assert rng is not None
 
 
 def test_rectified_rows_match(maps, views, board):
@@ -97,3 +95,13 @@ def test_rectified_calibration_needs_rectification():
     c = StereoCalibration.ideal(64, 48, 60.0, 0.05)
     with pytest.raises(CalibrationError, match="stereo_rectify"):
         rectified_calibration(StereoCalibration(c.K1, c.D1, c.K2, c.D2, c.R, c.T, c.image_size))
+
+
+def test_rig_file_for_another_resolution(result, tmp_path):
+    from rapnet.io.calibration import save_calibration
+
+    save_calibration(tmp_path / "rig.yaml", result.calib)
+    maps = RectificationMaps.from_file(tmp_path / "rig.yaml", (320, 240))
+    np.testing.assert_allclose(maps.calib.P2, result.calib.P2, atol=1e-9)
+    with pytest.raises(CalibrationError, match="calibration for 320x240 images, the frames are 640x480"):
+        RectificationMaps.from_file(tmp_path / "rig.yaml", (640, 480))
