@@ -30,7 +30,7 @@ from rapnet.cost import compute_cost
 from rapnet.errors import ConfigError, FormatError
 from rapnet.io.images import to_gray_float
 from rapnet.optim import fill_holes, graphcut, index_to_disparity, lr_check, median_filter, sgm, subpixel
-from rapnet.optim import uniqueness, wta_index
+from rapnet.optim import uniqueness, winners, wta_index
 from rapnet.stereo_config import StereoConfig
 from rapnet.types import CostVolume, Disparity, check_pair_images
 
@@ -148,22 +148,25 @@ class StereoMatcher:
         opt = cfg.optimise
         if opt.name == "graphcut":
             disp = graphcut(cv, lam=opt.lam, smoothness=opt.smoothness, tau=opt.tau, cycles=opt.cycles).data
-            idx = None
+            idx = right_idx = None
         else:
             if opt.name == "sgm":
                 guide = (L if L.ndim == 2 else to_gray_float(L)) if opt.p2_gamma > 0 else None
                 cv = sgm(cv, opt.p1, opt.p2, opt.paths, opt.p2_gamma, guide, opt.backend)
-            idx = wta_index(cv)
+            if any(s.name == "lr_check" for s in cfg.refine):
+                idx, right_idx = winners(cv)
+            else:
+                idx, right_idx = wta_index(cv), None
             disp = index_to_disparity(idx, cv.d_min)
         t2 = time.perf_counter()
         for step in cfg.refine:
-            disp = self._refine(step, disp, cv, idx)
+            disp = self._refine(step, disp, cv, idx, right_idx)
         t3 = time.perf_counter()
         self.timings = {"cost": t1 - t0, "optimise": t2 - t1, "refine": t3 - t2, "total": t3 - t0}
         return Disparity(disp.astype(np.float32, copy=False))
 
     @staticmethod
-    def _refine(step, disp: np.ndarray, cv: CostVolume, idx: np.ndarray | None) -> np.ndarray:
+    def _refine(step, disp: np.ndarray, cv: CostVolume, idx, right_idx) -> np.ndarray:
         name = step.name
         if name == "subpixel":
             valid = np.isfinite(disp)
@@ -171,7 +174,7 @@ class StereoMatcher:
             out[~valid] = np.nan
             return out
         if name == "lr_check":
-            return lr_check(disp, cv, step.max_diff)
+            return lr_check(disp, cv, step.max_diff, right_idx)
         if name == "uniqueness":
             return uniqueness(disp, cv, idx, step.ratio)
         if name == "median":

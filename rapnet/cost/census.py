@@ -22,25 +22,28 @@ __all__ = ["census_transform", "census", "hamming_volume"]
 
 
 @numba.njit(cache=True, parallel=True)
-def _census_kernel(img: np.ndarray, wh: int, ww: int) -> np.ndarray:  # pragma: no cover - compiled
-    h, w = img.shape
+def _census_kernel(padded: np.ndarray, wh: int, ww: int) -> np.ndarray:  # pragma: no cover - compiled
+    """Census of the interior of an edge-padded image; offsets outside, pixels inside (vectorises)."""
     ry, rx = wh // 2, ww // 2
-    nbits = wh * ww - 1
-    words = (nbits + 63) // 64
+    h, w = padded.shape[0] - 2 * ry, padded.shape[1] - 2 * rx
+    words = (wh * ww - 1 + 63) // 64
     out = np.zeros((h, w, words), np.uint64)
     for y in numba.prange(h):
-        for x in range(w):
-            c = img[y, x]
-            bit = 0
-            for dy in range(-ry, ry + 1):
-                yy = min(max(y + dy, 0), h - 1)
-                for dx in range(-rx, rx + 1):
-                    if dy == 0 and dx == 0:
-                        continue
-                    xx = min(max(x + dx, 0), w - 1)
-                    if img[yy, xx] < c:
-                        out[y, x, bit >> 6] |= np.uint64(1) << np.uint64(bit & 63)
-                    bit += 1
+        centre = padded[y + ry, rx:rx + w]
+        acc = np.zeros(w, np.uint64)
+        bit = 0
+        for dy in range(wh):
+            row = padded[y + dy]
+            for dx in range(ww):
+                if dy == ry and dx == rx:
+                    continue
+                sh = np.uint64(bit & 63)
+                for x in range(w):
+                    acc[x] |= np.uint64(row[x + dx] < centre[x]) << sh
+                bit += 1
+                if (bit & 63) == 0 or bit == wh * ww - 1:
+                    out[y, :, (bit - 1) >> 6] = acc
+                    acc[:] = 0
     return out
 
 
@@ -57,15 +60,24 @@ def _hamming_kernel(cl: np.ndarray, cr: np.ndarray, d_min: int, ndisp: int, out:
     h, w, words = cl.shape
     for y in numba.prange(h):
         for x in range(w):
-            for i in range(ndisp):
-                xr = x - (d_min + i)
-                if xr < 0 or xr >= w:
-                    out[y, x, i] = np.inf
-                    continue
-                s = np.uint64(0)
-                for k in range(words):
-                    s += _popcount(cl[y, x, k] ^ cr[y, xr, k])
-                out[y, x, i] += np.float32(s)
+            # indices i whose right pixel x - d_min - i lies inside [0, w)
+            lo = max(0, x - d_min - w + 1)
+            hi = min(ndisp, x - d_min + 1)
+            for i in range(0, min(lo, ndisp)):
+                out[y, x, i] = np.inf
+            for i in range(max(hi, 0), ndisp):
+                out[y, x, i] = np.inf
+            base = x - d_min
+            if words == 1:
+                a = cl[y, x, 0]
+                for i in range(lo, hi):
+                    out[y, x, i] += np.float32(_popcount(a ^ cr[y, base - i, 0]))
+            else:
+                for i in range(lo, hi):
+                    s = np.uint64(0)
+                    for k in range(words):
+                        s += _popcount(cl[y, x, k] ^ cr[y, base - i, k])
+                    out[y, x, i] += np.float32(s)
 
 
 def census_transform(img: np.ndarray, window: int | tuple = 7) -> np.ndarray:
@@ -79,7 +91,8 @@ def census_transform(img: np.ndarray, window: int | tuple = 7) -> np.ndarray:
         uint64 (H, W, words), bit k of the string in word k // 64 (row-major neighbour order).
     """
     wh, ww = parse_window(window)
-    return _census_kernel(np.ascontiguousarray(img, np.float32), wh, ww)
+    padded = np.pad(np.asarray(img, np.float32), ((wh // 2, wh // 2), (ww // 2, ww // 2)), mode="edge")
+    return _census_kernel(padded, wh, ww)
 
 
 def hamming_volume(cl: np.ndarray, cr: np.ndarray, d_min: int, d_max: int, out: np.ndarray | None = None) -> np.ndarray:

@@ -63,11 +63,14 @@ def subpixel(cv: CostVolume, idx: np.ndarray, method: str = "parabola") -> np.nd
     return (index_to_disparity(idx, cv.d_min) + off).astype(np.float32)
 
 
-def lr_check(disp: np.ndarray, cv: CostVolume, max_diff: float = 1.0) -> np.ndarray:
+def lr_check(disp: np.ndarray, cv: CostVolume, max_diff: float = 1.0, right_idx: np.ndarray | None = None) -> np.ndarray:
     """Invalidate pixels whose right-view disparity disagrees (occlusions, mismatches).
 
     The right disparity comes from the same volume (C_R(x_r, d) = C_L(x_r + d, d)); a left
     pixel x with disparity d stays valid when |d - d_R(round(x - d))| <= max_diff.
+
+    Args:
+        right_idx: the right WTA indices if already computed (:func:`rapnet.optim.winners`).
 
     Returns:
         A copy of ``disp`` with NaN where the check fails.
@@ -75,7 +78,7 @@ def lr_check(disp: np.ndarray, cv: CostVolume, max_diff: float = 1.0) -> np.ndar
     if max_diff < 0:
         raise ValueRangeError(f"lr_check max_diff must be >= 0, got {max_diff}")
     H, W = disp.shape
-    d_right = index_to_disparity(right_wta_index(cv), cv.d_min)
+    d_right = index_to_disparity(right_wta_index(cv) if right_idx is None else right_idx, cv.d_min)
     out = disp.copy()
     valid = np.isfinite(disp)
     xs = np.arange(W)[None, :] - np.where(valid, disp, 0.0)

@@ -21,7 +21,9 @@ from __future__ import annotations
 import numpy as np
 
 from rapnet.errors import ConfigError, ShapeError, ValueRangeError
-from rapnet.optim._sgm_kernels import sgm_horizontal, sgm_sweep
+import threading
+
+from rapnet.optim._sgm_kernels import combine, finite_max, sgm_pass
 from rapnet.types import CostVolume
 
 __all__ = ["sgm", "PATHS_4", "PATHS_8"]
@@ -77,26 +79,32 @@ def sgm(
             raise ShapeError(f"SGM guide must be (H, W) = {(H, W)}, got {guide.shape}")
     else:
         guide = np.zeros((1, 1), np.float32)
-    cost, inf = _finite_cost(cv.cost)
     if backend == "numba":
-        S = _sgm_numba(cost, guide, float(p1), float(p2), float(p2_gamma), paths)
+        S = _sgm_numba(cv.cost, guide, float(p1), float(p2), float(p2_gamma), paths)
     elif backend == "libsgm":
+        cost, inf = _finite_cost(cv.cost)
         S = _sgm_libsgm(cost, float(p1), float(p2), paths, p2_gamma)
+        if inf is not None:
+            S[inf] = np.inf
     else:
         raise ConfigError(f"unknown SGM backend {backend!r}; known: numba, libsgm")
-    if inf is not None:
-        S[inf] = np.inf
     return CostVolume(S, cv.d_min)
 
 
 def _sgm_numba(cost, guide, p1, p2, gamma, paths) -> np.ndarray:
-    S = np.zeros_like(cost)
-    for dy, dx in PATHS_8[:paths]:
-        if dy == 0:
-            sgm_horizontal(cost, S, guide, dx, np.float32(p1), np.float32(p2), np.float32(gamma))
-        else:
-            sgm_sweep(cost, S, guide, dy, dx, np.float32(p1), np.float32(p2), np.float32(gamma))
-    return S
+    """Two sweeps (forward and backward, each computing half the paths) in two threads."""
+    f = np.float32
+    cap = f(finite_max(cost))
+    fwd, bwd = np.empty_like(cost), np.empty_like(cost)
+    args = (guide, paths == 8, cap, f(p1), f(p2), f(gamma))
+    worker = threading.Thread(target=sgm_pass, args=(cost, bwd, args[0], False) + args[1:])
+    worker.start()
+    try:
+        sgm_pass(cost, fwd, args[0], True, *args[1:])
+    finally:
+        worker.join()
+    combine(cost, fwd, bwd)
+    return fwd
 
 
 def _sgm_libsgm(cost, p1, p2, paths, gamma) -> np.ndarray:

@@ -14,15 +14,12 @@ import numpy as np
 
 from rapnet.types import CostVolume, Disparity
 
-__all__ = ["wta", "wta_index", "right_wta_index", "index_to_disparity"]
+__all__ = ["wta", "wta_index", "right_wta_index", "winners", "index_to_disparity"]
 
 
 def wta_index(cv: CostVolume) -> np.ndarray:
     """Index (int32 (H, W)) of the lowest cost per pixel; -1 where every sample is +inf."""
-    idx = np.argmin(cv.cost, axis=2).astype(np.int32)
-    best = np.take_along_axis(cv.cost, idx[:, :, None], axis=2)[:, :, 0]
-    idx[~np.isfinite(best)] = -1
-    return idx
+    return _winners(cv.cost, cv.d_min, False)[0]
 
 
 def index_to_disparity(idx: np.ndarray, d_min: int) -> np.ndarray:
@@ -42,20 +39,39 @@ def wta(cv: CostVolume) -> Disparity:
 
 
 @numba.njit(cache=True, parallel=True)
-def _right_wta(cost: np.ndarray, d_min: int) -> np.ndarray:  # pragma: no cover - compiled
+def _winners(cost: np.ndarray, d_min: int, want_right: bool):  # pragma: no cover - compiled
+    """Left and (optionally) right WTA indices in one pass over the volume."""
     H, W, D = cost.shape
-    out = np.full((H, W), -1, np.int32)
+    left = np.full((H, W), -1, np.int32)
+    right = np.full((H, W) if want_right else (1, 1), -1, np.int32)
     for y in numba.prange(H):
-        for xr in range(W):
+        rbest = np.full(W, np.inf, np.float32)
+        for x in range(W):
             best = np.inf
+            bi = -1
             for i in range(D):
-                x = xr + d_min + i
-                if 0 <= x < W:
+                c = cost[y, x, i]
+                if c < best:
+                    best = c
+                    bi = i
+            left[y, x] = bi
+            if want_right:
+                for i in range(D):
+                    xr = x - d_min - i
                     c = cost[y, x, i]
-                    if c < best:
-                        best = c
-                        out[y, xr] = i
-    return out
+                    if 0 <= xr < W and c < rbest[xr]:
+                        rbest[xr] = c
+                        right[y, xr] = i
+    return left, right
+
+
+def winners(cv: CostVolume) -> tuple[np.ndarray, np.ndarray]:
+    """Left and right WTA indices (int32 (H, W) each, -1 where none) in one pass.
+
+    The right index of right pixel x_r is the lowest C_L(x_r + d, d) over d (ties: the
+    smallest left x, i.e. the smallest disparity).
+    """
+    return _winners(cv.cost, cv.d_min, True)
 
 
 def right_wta_index(cv: CostVolume) -> np.ndarray:
@@ -64,4 +80,4 @@ def right_wta_index(cv: CostVolume) -> np.ndarray:
     Returns:
         int32 (H, W) index per right pixel (disparity ``d_min + index``), -1 where none.
     """
-    return _right_wta(cv.cost, cv.d_min)
+    return _winners(cv.cost, cv.d_min, True)[1]

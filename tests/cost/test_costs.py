@@ -139,3 +139,23 @@ def test_bad_inputs():
         compute_cost("sad", a, a, 0, 2, windw=3)
     with pytest.raises(ConfigError, match="unknown cost 'nope'; known costs: .*census"):
         compute_cost("nope", a, a, 0, 2)
+
+
+@pytest.mark.parametrize("window", [(3, 5), 9])
+def test_census_transform_matches_a_plain_reference(window):
+    rng = np.random.default_rng(11)
+    img = rng.integers(0, 256, (7, 11)).astype(np.float32)
+    wh, ww = (window, window) if isinstance(window, int) else window
+    got = census_transform(img, window)
+    for y in range(7):
+        for x in range(11):
+            bits, k = 0, 0
+            for dy in range(-(wh // 2), wh // 2 + 1):
+                for dx in range(-(ww // 2), ww // 2 + 1):
+                    if dy == 0 and dx == 0:
+                        continue
+                    yy, xx = min(max(y + dy, 0), 6), min(max(x + dx, 0), 10)
+                    bits |= int(img[yy, xx] < img[y, x]) << k
+                    k += 1
+            words = [int(w) for w in got[y, x]]
+            assert sum(w << (64 * i) for i, w in enumerate(words)) == bits

@@ -7,7 +7,7 @@ import pytest
 
 from rapnet.errors import ConfigError, ShapeError, ValueRangeError
 from rapnet.optim import PATHS_4, PATHS_8, sgm, wta_index
-from rapnet.optim._sgm_kernels import sgm_horizontal, sgm_sweep
+from rapnet.optim._sgm_kernels import sgm_pass
 from rapnet.types import CostVolume
 
 
@@ -38,18 +38,24 @@ def reference_path(C, dy, dx, p1, p2, guide=None, gamma=0.0):
     return L
 
 
-@pytest.mark.parametrize("direction", PATHS_8)
-def test_each_direction_matches_reference(direction, rng):
+SWEEPS = {  # (forward, eight) -> the directions one sweep computes
+    (True, False): [(0, 1), (1, 0)],
+    (False, False): [(0, -1), (-1, 0)],
+    (True, True): [(0, 1), (1, 0), (1, 1), (1, -1)],
+    (False, True): [(0, -1), (-1, 0), (-1, -1), (-1, 1)],
+}
+
+
+@pytest.mark.parametrize("sweep", list(SWEEPS))
+@pytest.mark.parametrize("gamma", [0.0, 10.0])
+def test_each_sweep_matches_reference(sweep, gamma, rng):
     C = rng.integers(0, 20, (6, 7, 5)).astype(np.float32)
     guide = rng.integers(0, 255, (6, 7)).astype(np.float32)
-    dy, dx = direction
-    for gamma in (0.0, 10.0):
-        S = np.zeros_like(C)
-        if dy == 0:
-            sgm_horizontal(C, S, guide, dx, np.float32(2), np.float32(9), np.float32(gamma))
-        else:
-            sgm_sweep(C, S, guide, dy, dx, np.float32(2), np.float32(9), np.float32(gamma))
-        np.testing.assert_allclose(S, reference_path(C, dy, dx, 2, 9, guide, gamma), rtol=1e-6)
+    S = np.zeros_like(C)
+    f = np.float32
+    sgm_pass(C, S, guide, sweep[0], sweep[1], f(1e9), f(2), f(9), f(gamma))
+    expected = sum(reference_path(C, dy, dx, 2, 9, guide, gamma) for dy, dx in SWEEPS[sweep])
+    np.testing.assert_allclose(S, expected, rtol=1e-6)
 
 
 @pytest.mark.parametrize("paths", [4, 8])
