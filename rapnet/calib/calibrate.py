@@ -240,7 +240,8 @@ def calibrate_stereo(det: ViewDetections, board: Board, options: CalibrationOpti
         det: corners from :func:`detect_views`.
         board: the board (its square size sets the metric scale of T).
         options: model and outlier settings.
-        drop_outliers: calibrate again without the views flagged as outliers.
+        drop_outliers: drop the worst flagged view and calibrate again, until no view
+            is flagged.
 
     Raises:
         CalibrationError: fewer than ``options.min_views`` usable views, or a rig that
@@ -258,16 +259,17 @@ def calibrate_stereo(det: ViewDetections, board: Board, options: CalibrationOpti
     calib, rms, mono, per_view = _fit(board, cl, cr, det.image_size, options)
     mask = flag_outliers(per_view, options.outlier_factor, options.outlier_floor_px)
     dropped: list[str] = []
-    if drop_outliers and mask.any():
-        keep = ~mask
-        if int(keep.sum()) < options.min_views:
+    # One bad view pulls the fit and inflates its neighbours' errors: drop the worst
+    # flagged view only, refit, and look again.
+    while drop_outliers and mask.any():
+        if len(names) - 1 < options.min_views:
             raise CalibrationError(
-                f"dropping {int(mask.sum())} outlier views would leave {int(keep.sum())} "
-                f"(need {options.min_views}); take more views")
-        dropped = [n for n, m in zip(names, mask) if m]
-        names = [n for n, m in zip(names, mask) if not m]
-        cl = [c for c, m in zip(cl, mask) if not m]
-        cr = [c for c, m in zip(cr, mask) if not m]
+                f"dropping outlier views would leave fewer than {options.min_views}; take more views "
+                f"(already dropped: {dropped})")
+        worst = int(np.argmax(np.where(mask, per_view.max(axis=1), -1.0)))
+        dropped.append(names.pop(worst))
+        cl.pop(worst)
+        cr.pop(worst)
         calib, rms, mono, per_view = _fit(board, cl, cr, det.image_size, options)
         mask = flag_outliers(per_view, options.outlier_factor, options.outlier_floor_px)
     calib = stereo_rectify(calib, alpha=options.alpha)

@@ -155,8 +155,10 @@ def plot_report(path: str | os.PathLike, res: StereoResult, rectified_pair: Opti
 
     w, h = res.calib.image_size
     rows = 2 if rectified_pair is not None else 1
-    fig, axes = plt.subplots(rows, 2, figsize=(10, 3.8 * rows), squeeze=False)
-    for ax, corners, side in ((axes[0, 0], res.corners_left, "left"), (axes[0, 1], res.corners_right, "right")):
+    fig = plt.figure(figsize=(10, 3.8 * rows))
+    grid = fig.add_gridspec(rows, 2)
+    top = (fig.add_subplot(grid[0, 0]), fig.add_subplot(grid[0, 1]))
+    for ax, corners, side in ((top[0], res.corners_left, "left"), (top[1], res.corners_right, "right")):
         frac, counts = coverage(corners, (w, h), cells)
         ax.imshow(counts > 0, extent=(0, w, h, 0), cmap="Greens", vmin=0, vmax=1.5, alpha=0.6)
         for c in corners:
@@ -166,7 +168,7 @@ def plot_report(path: str | os.PathLike, res: StereoResult, rectified_pair: Opti
         ax.set_title(f"{side}: corners cover {frac:.0%} of {cells[0]}x{cells[1]} cells")
     if rectified_pair is not None:
         pair = np.hstack([np.atleast_3d(rectified_pair[0])[:, :, 0], np.atleast_3d(rectified_pair[1])[:, :, 0]])
-        ax = plt.subplot(2, 1, 2)
+        ax = fig.add_subplot(grid[1, :])
         ax.imshow(pair, cmap="gray")
         for y in np.linspace(0, h - 1, 16):
             ax.axhline(y, color="lime", lw=0.5)

@@ -92,3 +92,15 @@ def test_options_validated():
         CalibrationOptions(corner_method="magic")
     with pytest.raises(ConfigError, match="alpha"):
         CalibrationOptions(alpha=2.0)
+
+
+def test_only_the_bad_view_is_dropped(detections, board):
+    # The right frame of view 7 was taken a moment late: its board moved by (2.5, 1.5) px.
+    # That view pulls the fit, so its neighbours' errors grow too; dropping one view at a
+    # time removes it alone.
+    right = list(detections.right)
+    right[7] = right[7] + np.array([2.5, 1.5], np.float32)
+    det = type(detections)(detections.names, detections.left, right, detections.image_size)
+    assert "view007" in calibrate_stereo(det, board).outliers
+    res = calibrate_stereo(det, board, drop_outliers=True)
+    assert res.dropped == ["view007"] and len(res.names) == 9 and res.rms_px < 0.3
