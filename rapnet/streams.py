@@ -32,7 +32,7 @@ from rapnet.errors import FormatError, NotConnectedError, ShapeError
 from rapnet.types import StereoPair
 
 __all__ = ["PairSource", "CapturePairSource", "SideBySidePairSource", "FolderPairSource", "StageTimes",
-           "StereoStream"]
+           "StereoStream", "main"]
 
 Device = Union[int, str, os.PathLike]
 _IMAGE_EXT = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".pgm", ".ppm"}
@@ -295,3 +295,71 @@ class StereoStream:
     def __exit__(self, *exc) -> None:
         self.close()
 
+
+
+def _device(text: str) -> Device:
+    return int(text) if text.isdigit() else text
+
+
+def main(argv: Optional[list[str]] = None) -> int:
+    """``python -m rapnet.streams``: read pairs, rectify them, print per-stage timings.
+
+    Examples::
+
+        python -m rapnet.streams --cameras 0 1 --rig rig.yaml --frames 100
+        python -m rapnet.streams --side-by-side 0 --rig rig.yaml --kornia
+        python -m rapnet.streams --folders L R --rig rig.yaml --photometric p.json --save out/
+    """
+    import argparse
+    import sys
+
+    from rapnet.errors import RapnetError
+
+    ap = argparse.ArgumentParser(prog="python -m rapnet.streams", description="rectified stereo frame pairs")
+    src = ap.add_mutually_exclusive_group(required=True)
+    src.add_argument("--cameras", nargs=2, metavar=("LEFT", "RIGHT"), help="two camera indices (or videos)")
+    src.add_argument("--side-by-side", metavar="DEV", help="one camera index or video holding left|right")
+    src.add_argument("--videos", nargs=2, metavar=("LEFT", "RIGHT"), help="two video files")
+    src.add_argument("--folders", nargs=2, metavar=("LEFT", "RIGHT"), help="two image folders or globs")
+    ap.add_argument("--rig", help="rig file (OpenCV YAML) to rectify with; without it frames pass through")
+    ap.add_argument("--kornia", action="store_true", help="rectify with kornia on tensors instead of cv2")
+    ap.add_argument("--photometric", help="photometric correction JSON from `rapnet calibrate --photometric`")
+    ap.add_argument("--frames", type=int, default=100, help="stop after this many pairs")
+    ap.add_argument("--save", help="write rectified pairs here as NNNNNN_left.png / _right.png")
+    args = ap.parse_args(argv)
+    try:
+        if args.cameras:
+            source: PairSource = CapturePairSource(_device(args.cameras[0]), _device(args.cameras[1]))
+        elif args.side_by_side:
+            source = SideBySidePairSource(_device(args.side_by_side))
+        elif args.videos:
+            source = CapturePairSource(args.videos[0], args.videos[1])
+        else:
+            source = FolderPairSource(args.folders[0], args.folders[1])
+        rectifier = None
+        if args.rig:
+            from rapnet.calib.photometric import load_photometric
+            from rapnet.calib.rectify import CvRectifier, KorniaRectifier, RectificationMaps
+
+            maps = RectificationMaps.from_file(args.rig)  # each frame's size is checked against it
+            phot = load_photometric(args.photometric) if args.photometric else None
+            rectifier = KorniaRectifier(maps, photometric=phot) if args.kornia else CvRectifier(maps, phot)
+        with StereoStream(source, rectifier) as stream:
+            for i, pair in enumerate(stream.take(args.frames)):
+                if args.save:
+                    from rapnet.io.images import write_image
+
+                    for side, img in (("left", pair.left), ("right", pair.right)):
+                        write_image(Path(args.save) / f"{i:06d}_{side}.png", np.clip(img, 0, 255).astype(np.uint8))
+        n = stream.times.count("total")
+        print(f"{n} pairs: {stream.times.format()}")
+        if source.times.mean_ms().get("grab skew") is not None:
+            print(f"grab skew between the cameras: {source.times.mean_ms()['grab skew']:.2f} ms mean")
+    except RapnetError as exc:
+        print(f"rapnet.streams: error: {exc}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

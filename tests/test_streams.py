@@ -116,3 +116,24 @@ def test_stage_times():
     t.add("total", 0.01)
     assert t.mean_ms()["read"] == pytest.approx(3.0) and t.last_ms()["read"] == pytest.approx(4.0)
     assert "100.0 pairs/s" in t.format()
+
+
+def test_streams_command(folders, tmp_path, capsys):
+    from rapnet.calib.photometric import PhotometricCorrection, save_photometric
+    from rapnet.io.calibration import save_calibration
+    from rapnet.streams import main
+
+    root, left, right = folders
+    save_calibration(tmp_path / "rig.yaml", StereoCalibration.ideal(64, 48, 60.0, 0.05))
+    save_photometric(tmp_path / "p.json", PhotometricCorrection((1.0,), (10.0,)))
+    rc = main(["--folders", str(root / "L"), str(root / "R"), "--rig", str(tmp_path / "rig.yaml"),
+               "--photometric", str(tmp_path / "p.json"), "--save", str(tmp_path / "out"), "--frames", "2"])
+    assert rc == 0
+    assert "2 pairs: read" in capsys.readouterr().out
+    saved = cv2.imread(str(tmp_path / "out" / "000001_right.png"))
+    # An ideal rig rectifies to itself; the correction adds 10 grey levels.
+    inner = (slice(2, -2), slice(2, -2))
+    assert np.abs(saved[inner].astype(int) - np.clip(right[1][inner].astype(int) + 10, 0, 255)).max() <= 1
+    save_calibration(tmp_path / "big.yaml", StereoCalibration.ideal(128, 96, 60.0, 0.05))
+    assert main(["--folders", str(root / "L"), str(root / "R"), "--rig", str(tmp_path / "big.yaml")]) == 1
+    assert "calibration is for 128x96" in capsys.readouterr().err

@@ -104,3 +104,13 @@ def test_only_the_bad_view_is_dropped(detections, board):
     assert "view007" in calibrate_stereo(det, board).outliers
     res = calibrate_stereo(det, board, drop_outliers=True)
     assert res.dropped == ["view007"] and len(res.names) == 9 and res.rms_px < 0.3
+
+
+def test_views_without_board_are_skipped(views, board, rig):
+    right = list(views.right)
+    right[2] = np.full_like(right[2], 100)  # the board left the right camera's view
+    det = detect_views(views.left, right, board)
+    assert det.skipped() == {"view002": "board not found in right"} and len(det.usable) == 9
+    res = calibrate_stereo(det, board)
+    assert "view002" not in res.names and res.skipped == {"view002": "board not found in right"}
+    assert res.calib.baseline_m == pytest.approx(np.linalg.norm(rig.calib.T), rel=0.01)
