@@ -19,7 +19,7 @@ DEFAULT_PRESET = "luo9n"
 def luo_cost(left: np.ndarray, right: np.ndarray, d_min: int, d_max: int, *,
              weights: Optional[str] = None, preset: str = DEFAULT_PRESET,
              output: str = "neg_log_softmax", scale: float = 1.0, device: Optional[str] = None,
-             threads: Optional[int] = None, block: int = 64):
+             threads: Optional[int] = None, block: int = 64, aggregate: int = 1):
     """Learned cost volume of a rectified pair.
 
     Args:
@@ -33,6 +33,7 @@ def luo_cost(left: np.ndarray, right: np.ndarray, d_min: int, d_max: int, *,
         device: torch device; default CUDA when present, else CPU.
         threads: torch CPU threads (default: leave torch's setting).
         block: correlation block width in columns.
+        aggregate: odd box-filter side averaging the cost per disparity (1 = none).
 
     Returns:
         CostVolume (H, W, d_max - d_min), float32, lower is better, +inf outside the image.
@@ -45,4 +46,4 @@ def luo_cost(left: np.ndarray, right: np.ndarray, d_min: int, d_max: int, *,
         torch.set_num_threads(int(threads))
     device = device or ("cuda" if torch.cuda.is_available() else "cpu")
     net = get_model(weights, preset, device)
-    return LuoCost(net, output, scale, block)(left, right, d_min, d_max)
+    return LuoCost(net, output, scale, block, aggregate)(left, right, d_min, d_max)

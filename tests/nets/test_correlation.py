@@ -82,3 +82,15 @@ def test_registered_as_luo(tmp_path):
     cv = compute_cost("luo", left, right, 0, 5, weights=str(p), device="cpu", scale=2.0)
     want = LuoCost(net)(left, right, 0, 5)
     assert np.allclose(cv.cost, want.cost * 2.0, atol=1e-5)
+
+
+def test_box_aggregate_ignores_inf():
+    from rapnet.nets.cost import box_aggregate
+
+    c = torch.arange(12, dtype=torch.float32).reshape(1, 4, 3)  # (H=1, W=4, D=3)
+    c[0, 0, 1:] = float("inf")
+    out = box_aggregate(c, 3)
+    assert torch.isinf(out[0, 0, 1:]).all()
+    # pixel 1, disparity 1: mean of pixels 0..2 without the +inf one -> (4 + 7) / 2
+    assert float(out[0, 1, 1]) == 5.5
+    assert float(out[0, 1, 0]) == (0 + 3 + 6) / 3 and float(out[0, 3, 2]) == (8 + 11) / 2
