@@ -7,7 +7,8 @@ Run::
 The rig is the synthetic one of :mod:`rapnet.calib.synthetic` scaled to the size asked
 (distorted, toed-in cameras, so the maps are not trivial). Times are per *pair* (both
 images), median of ``repeat`` runs after a warm-up; the maps are computed once and
-their cost is reported apart. The cv2 path runs on uint8 and float32 frames; the
+their cost is reported apart. The cv2 path runs on uint8 frames (float maps, and fixed-point maps)
+and on float32 frames; the
 kornia path on (B, C, H, W) float32 and float64 tensors. Also reported: the largest
 difference between the two paths on float32 frames of a rendered board (grey levels).
 """
@@ -69,6 +70,7 @@ def bench_rectification(width: int = 640, height: int = 480, channels: int = 3, 
         left, right = cv2.cvtColor(left, cv2.COLOR_GRAY2BGR), cv2.cvtColor(right, cv2.COLOR_GRAY2BGR)
     lf, rf = left.astype(np.float32), right.astype(np.float32)
     cv = CvRectifier(maps)
+    cv_fixed = CvRectifier(maps, fixed_point=True)
     k32 = KorniaRectifier(maps, device=device)
     k64 = KorniaRectifier(maps, device=device, dtype=torch.float64)
     sync = torch.cuda.synchronize if str(device).startswith("cuda") else (lambda: None)
@@ -87,6 +89,7 @@ def bench_rectification(width: int = 640, height: int = 480, channels: int = 3, 
            "torch_threads": torch.get_num_threads(), "maps_ms": maps_ms}
     with torch.inference_mode():
         out["cv2_uint8_ms"] = _median_time(lambda: cv.rectify_images(left, right), repeat) * 1000
+        out["cv2_uint8_fixed_point_ms"] = _median_time(lambda: cv_fixed.rectify_images(left, right), repeat) * 1000
         out["cv2_float32_ms"] = _median_time(lambda: cv.rectify_images(lf, rf), repeat) * 1000
         out["kornia_float32_ms"] = _median_time(synced(lambda: k32(tl32, tr32)), repeat) * 1000
         out["kornia_float64_ms"] = _median_time(synced(lambda: k64(tl64, tr64)), repeat) * 1000

@@ -155,13 +155,26 @@ class RectificationMaps:
 
 
 class CvRectifier:
-    """Rectify numpy frames with ``cv2.remap`` (bilinear, zero outside the raw image)."""
+    """Rectify numpy frames with ``cv2.remap`` (bilinear, zero outside the raw image).
+
+    Args:
+        maps: the float32 maps.
+        photometric: optional correction applied to the rectified right image.
+        interpolation: a cv2 interpolation flag.
+        fixed_point: for uint8 frames, use maps converted once to OpenCV's fixed-point
+            form (``cv2.convertMaps``, 1/32 px steps): about 4x faster here, but no longer
+            equal to the float path (a few grey levels on sharp edges).
+    """
 
     def __init__(self, maps: RectificationMaps, photometric: Optional[PhotometricCorrection] = None,
-                 interpolation: int = cv2.INTER_LINEAR) -> None:
+                 interpolation: int = cv2.INTER_LINEAR, fixed_point: bool = False) -> None:
         self.maps = maps
         self.photometric = photometric
         self.interpolation = interpolation
+        self._fixed = None
+        if fixed_point:
+            self._fixed = (cv2.convertMaps(maps.map1x, maps.map1y, cv2.CV_16SC2),
+                           cv2.convertMaps(maps.map2x, maps.map2y, cv2.CV_16SC2))
 
     def rectify_images(self, left: np.ndarray, right: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Rectified (left, right), same dtype and channels as the input."""
@@ -169,8 +182,12 @@ class CvRectifier:
         check_image_size(self.maps.calib, left.shape)
         m = self.maps
         kw = dict(interpolation=self.interpolation, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
-        lr = cv2.remap(left, m.map1x, m.map1y, **kw)
-        rr = cv2.remap(right, m.map2x, m.map2y, **kw)
+        if self._fixed is not None and left.dtype == np.uint8:
+            (a1, a2), (b1, b2) = self._fixed
+        else:
+            (a1, a2), (b1, b2) = (m.map1x, m.map1y), (m.map2x, m.map2y)
+        lr = cv2.remap(left, a1, a2, **kw)
+        rr = cv2.remap(right, b1, b2, **kw)
         if self.photometric is not None:
             rr = self.photometric.apply(rr)
         return lr, rr

@@ -105,3 +105,15 @@ def test_rig_file_for_another_resolution(result, tmp_path):
     np.testing.assert_allclose(maps.calib.P2, result.calib.P2, atol=1e-9)
     with pytest.raises(CalibrationError, match="calibration for 320x240 images, the frames are 640x480"):
         RectificationMaps.from_file(tmp_path / "rig.yaml", (640, 480))
+
+
+def test_fixed_point_uint8_close_to_float(maps, views):
+    a = CvRectifier(maps).rectify_images(views.left[0], views.right[0])
+    b = CvRectifier(maps, fixed_point=True).rectify_images(views.left[0], views.right[0])
+    diff = np.abs(a[0].astype(int) - b[0].astype(int))
+    assert diff.max() <= 8 and diff.mean() < 0.2
+    # float frames keep the exact float maps
+    f = CvRectifier(maps, fixed_point=True).rectify_images(views.left[0].astype(np.float32),
+                                                             views.right[0].astype(np.float32))
+    np.testing.assert_array_equal(f[0], CvRectifier(maps).rectify_images(views.left[0].astype(np.float32),
+                                                                         views.right[0].astype(np.float32))[0])
