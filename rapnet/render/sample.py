@@ -108,6 +108,7 @@ def render_sample(rig: RenderRig, family: str, cfg, seed: int, index: int, rende
         "gt_min": round(float(gt[fin].min()), 4) if fin.any() else None,
         "gt_max": round(float(gt[fin].max()), 4) if fin.any() else None,
         "gt_valid_fraction": round(float(fin.mean()), 5), "nonocc_fraction": round(float(nonocc.mean()), 5),
+        "clean_mean_rgb": [round(float(v), 3) for v in views.left_rgb.reshape(-1, 3).mean(axis=0)],
         "warp_check_clean_nonocc": clean_check,
         "warp_check_nonocc": warp_check(left, right, gt, nonocc, controls=False),
         "gt_encoding": "gt.pfm: float32 LEFT disparity d = f*b/z (x_right = x_left - d), +inf unknown; "

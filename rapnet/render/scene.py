@@ -235,9 +235,12 @@ class SceneBuilder:
             if bounds is not None:
                 pos = np.clip(pos, bounds[0], bounds[1])
             direction = np.asarray(centre) + rng.normal(0, 0.2 * radius, 3) - pos
+            directional = bool(rng.random() < directional_p)
+            # shadows only from spot lights: MuJoCo's directional shadow box (shadowclip x extent)
+            # leaves a room-sized scene entirely in shadow
             self.add_light(pos, direction / np.linalg.norm(direction), diffuse=total / n * rng.uniform(0.6, 1.4),
-                           specular=rng.uniform(0.0, 0.6), directional=bool(rng.random() < directional_p),
-                           castshadow=(k == shadow_at), ambient=amb / n, cutoff=float(rng.uniform(50, 90)),
+                           specular=rng.uniform(0.0, 0.6), directional=directional,
+                           castshadow=(k == shadow_at and not directional), ambient=amb / n, cutoff=float(rng.uniform(50, 90)),
                            exponent=float(rng.uniform(0.0, 3.0)))
 
     # --------------------------------------------------------------------- compile

@@ -108,3 +108,12 @@ def test_warp_check_recovers_a_known_shift():
     d[:, :5] = np.inf
     wc = warp_check(left, right, d)
     assert wc["mae_gt"] < 1e-4 and wc["mae_zero"] > 10 and wc["control"]["plus1px"] > 10
+
+
+@pytest.mark.parametrize("family", ["flying", "rooms"])
+def test_scenes_are_lit(renderer, family):
+    # MuJoCo's directional-light shadows once blackened whole rooms: every view must be lit
+    cfg = load_scene_config(family)
+    for index in range(6):
+        s = render_sample(RIG, family, cfg, 21, index, renderer)
+        assert max(s.meta["clean_mean_rgb"]) > 8, (index, s.meta["lights"])
