@@ -32,7 +32,7 @@ from rapnet.errors import FormatError, NotConnectedError, ShapeError
 from rapnet.types import StereoPair
 
 __all__ = ["PairSource", "CapturePairSource", "SideBySidePairSource", "FolderPairSource", "StageTimes",
-           "StereoStream", "main"]
+           "StereoStream", "add_stream_arguments", "run_stream", "main"]
 
 Device = Union[int, str, os.PathLike]
 _IMAGE_EXT = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".pgm", ".ppm"}
@@ -301,21 +301,8 @@ def _device(text: str) -> Device:
     return int(text) if text.isdigit() else text
 
 
-def main(argv: Optional[list[str]] = None) -> int:
-    """``python -m rapnet.streams``: read pairs, rectify them, print per-stage timings.
-
-    Examples::
-
-        python -m rapnet.streams --cameras 0 1 --rig rig.yaml --frames 100
-        python -m rapnet.streams --side-by-side 0 --rig rig.yaml --kornia
-        python -m rapnet.streams --folders L R --rig rig.yaml --photometric p.json --save out/
-    """
-    import argparse
-    import sys
-
-    from rapnet.errors import RapnetError
-
-    ap = argparse.ArgumentParser(prog="python -m rapnet.streams", description="rectified stereo frame pairs")
+def add_stream_arguments(ap) -> None:
+    """Add the stream options (source, rig, photometric, frames, save) to an argparse parser."""
     src = ap.add_mutually_exclusive_group(required=True)
     src.add_argument("--cameras", nargs=2, metavar=("LEFT", "RIGHT"), help="two camera indices (or videos)")
     src.add_argument("--side-by-side", metavar="DEV", help="one camera index or video holding left|right")
@@ -326,7 +313,30 @@ def main(argv: Optional[list[str]] = None) -> int:
     ap.add_argument("--photometric", help="photometric correction JSON from `rapnet calibrate --photometric`")
     ap.add_argument("--frames", type=int, default=100, help="stop after this many pairs")
     ap.add_argument("--save", help="write rectified pairs here as NNNNNN_left.png / _right.png")
-    args = ap.parse_args(argv)
+
+
+def main(argv: Optional[list[str]] = None) -> int:
+    """``python -m rapnet.streams``: read pairs, rectify them, print per-stage timings.
+
+    Examples::
+
+        python -m rapnet.streams --cameras 0 1 --rig rig.yaml --frames 100
+        python -m rapnet.streams --side-by-side 0 --rig rig.yaml --kornia
+        python -m rapnet.streams --folders L R --rig rig.yaml --photometric p.json --save out/
+    """
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="python -m rapnet.streams", description="rectified stereo frame pairs")
+    add_stream_arguments(ap)
+    return run_stream(ap.parse_args(argv))
+
+
+def run_stream(args) -> int:
+    """Run a stream from parsed :func:`add_stream_arguments` options; print the timings."""
+    import sys
+
+    from rapnet.errors import RapnetError
+
     try:
         if args.cameras:
             source: PairSource = CapturePairSource(_device(args.cameras[0]), _device(args.cameras[1]))

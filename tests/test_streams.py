@@ -137,3 +137,14 @@ def test_streams_command(folders, tmp_path, capsys):
     save_calibration(tmp_path / "big.yaml", StereoCalibration.ideal(128, 96, 60.0, 0.05))
     assert main(["--folders", str(root / "L"), str(root / "R"), "--rig", str(tmp_path / "big.yaml")]) == 1
     assert "calibration is for 128x96" in capsys.readouterr().err
+
+
+def test_rapnet_stream_subcommand(folders, tmp_path, capsys):
+    from rapnet.cli import main as rapnet_main
+
+    root, _, right = folders
+    rc = rapnet_main(["stream", "--folders", str(root / "L"), str(root / "R"),
+                      "--save", str(tmp_path / "out"), "--frames", "3"])
+    assert rc == 0
+    assert "3 pairs: read" in capsys.readouterr().out
+    np.testing.assert_array_equal(cv2.imread(str(tmp_path / "out" / "000002_right.png")), right[2])
