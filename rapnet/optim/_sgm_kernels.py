@@ -5,10 +5,14 @@ Path costs of a direction r = (dy, dx):
     L_r(p, d) = C(p, d) + min(L_r(p-r, d), L_r(p-r, d+-1) + P1, min_k L_r(p-r, k) + P2(p))
                 - min_k L_r(p-r, k)
 
-+inf costs count as ``cap`` (the largest finite cost). ``guide`` is a grey image used for the
-gradient-adapted P2 = max(P1, P2 / (1 + |I(p) - I(p-r)| / gamma)); gamma <= 0 keeps P2.
-The per-disparity loops are branch-free over a buffer padded with a large value at both
-ends so that LLVM vectorises them.
+The sweeps run on int16 costs (16 AVX2 lanes; the float32 form measured 2x slower):
+:func:`quantise` maps a float volume to int16 with ``q = round(min(C, cap) * scale)``,
++inf counting as ``cap`` (the largest finite cost), and the penalties are scaled alike.
+``scale`` is chosen by the caller so that 8 * (cap + P2) * scale stays below 32767, so no
+path sum can overflow (L_r <= C + P2). ``guide`` is a grey image for the gradient-adapted
+P2 = max(P1, P2 / (1 + |I(p) - I(p-r)| / gamma)); gamma <= 0 keeps P2 constant. The
+per-disparity loops are branch-free (ternary minima, the reduction in its own loop) over
+buffers padded with a large value at both ends, so that LLVM vectorises them.
 """
 
 from __future__ import annotations
@@ -16,62 +20,71 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-__all__ = ["sgm_pass", "finite_max", "combine"]
+__all__ = ["sgm_pass", "finite_max", "quantise", "combine", "Q_BOUND"]
 
-_BIG = np.float32(1e30)
-# no "ninf": inputs may hold +inf (clamped with min(c, cap)); NaN never occurs
-_FM = {"nnan", "nsz", "reassoc", "contract", "arcp"}
+_BIG = np.int16(16000)  # padding: above any path cost, and + P1 still fits int16
+Q_BOUND = 4000  # the caller keeps (cap + P2) * scale <= Q_BOUND: 8 paths sum to < 32767
 
 
-@numba.njit(cache=True, fastmath=_FM, inline="always")
+@numba.njit(cache=True, inline="always")
 def _p2(guide, y, x, yp, xp, p1, p2, gamma):  # pragma: no cover - compiled
     if gamma <= 0:
         return p2
     g = abs(guide[y, x] - guide[yp, xp])
-    return max(p1, p2 / (np.float32(1.0) + g / gamma))
+    return np.int16(max(np.float32(p1), np.float32(p2) / (np.float32(1.0) + g / gamma)) + np.float32(0.5))
 
 
-@numba.njit(cache=True, fastmath=_FM, inline="always")
-def _start(c, cap, cur):  # pragma: no cover - compiled
-    m = _BIG
-    for d in range(c.shape[0]):
-        v = min(c[d], cap)
-        cur[d + 1] = v
-        m = min(m, v)
-    return m
-
-
-@numba.njit(cache=True, fastmath=_FM, inline="always")
-def _step_cap(c, cap, prev, cur, p1, p2, mprev):  # pragma: no cover - compiled
-    D = c.shape[0]
-    jump = mprev + p2
+@numba.njit(cache=True, inline="always")
+def _min_of(cur, D):  # pragma: no cover - compiled
     m = _BIG
     for d in range(D):
-        v = min(min(prev[d + 1], jump), min(prev[d], prev[d + 2]) + p1)
-        v = min(c[d], cap) + v - mprev
-        cur[d + 1] = v
-        m = min(m, v)
+        v = cur[d + 1]
+        m = v if v < m else m
     return m
 
 
-@numba.njit(cache=True, fastmath=_FM, nogil=True)
-def sgm_pass(C, S, guide, forward, eight, cap, p1, p2, gamma):  # pragma: no cover - compiled
-    """One sweep over the image computing 2 (4-path mode) or 4 (8-path mode) directions at once.
+@numba.njit(cache=True, inline="always")
+def _start(c, cur):  # pragma: no cover - compiled
+    D = c.shape[0]
+    for d in range(D):
+        cur[d + 1] = c[d]
+    return _min_of(cur, D)
+
+
+@numba.njit(cache=True, inline="always")
+def _step(c, prev, cur, p1, p2, mprev):  # pragma: no cover - compiled
+    """cur[1:D+1] = c + min(prev[d], prev[d+-1] + p1, mprev + p2) - mprev; returns min(cur)."""
+    D = c.shape[0]
+    jump = np.int16(mprev + p2)
+    for d in range(D):
+        a = prev[d + 1]
+        b = prev[d]
+        e = prev[d + 2]
+        b = b if b < e else e
+        b = np.int16(b + p1)
+        a = a if a < jump else jump
+        a = a if a < b else b
+        cur[d + 1] = np.int16(c[d] + a - mprev)
+    return _min_of(cur, D)
+
+
+@numba.njit(cache=True, nogil=True)
+def sgm_pass(C, S, guide, forward, eight, p1, p2, gamma):  # pragma: no cover - compiled
+    """One sweep over an int16 volume computing 2 (4-path mode) or 4 (8-path mode) directions.
 
     forward=True visits rows top to bottom and pixels left to right and computes the
     directions (0, 1), (1, 0) and, with ``eight``, (1, 1), (1, -1); forward=False the
-    opposite four. ``S`` receives the sum of those paths (written, not added). Costs
-    above ``cap`` (the +inf samples) count as ``cap``. Single-threaded and nogil: the
-    two sweeps run in two threads.
+    opposite four. ``S`` (int16, like C) receives the sum of those paths (written, not
+    added). Single-threaded and nogil: the two sweeps run in two threads.
     """
     H, W, D = C.shape
     s = 1 if forward else -1
     nd = 3 if eight else 1  # row-to-row directions: vertical (+ two diagonals)
-    prev = np.full((nd, W + 2, D + 2), _BIG, np.float32)
-    cur = np.full((nd, W + 2, D + 2), _BIG, np.float32)
-    pmin = np.zeros((nd, W + 2), np.float32)
-    cmin = np.zeros((nd, W + 2), np.float32)
-    hb = np.full((2, D + 2), _BIG, np.float32)
+    prev = np.full((nd, W + 2, D + 2), _BIG, np.int16)
+    cur = np.full((nd, W + 2, D + 2), _BIG, np.int16)
+    pmin = np.zeros((nd, W + 2), np.int16)
+    cmin = np.zeros((nd, W + 2), np.int16)
+    hb = np.full((2, D + 2), _BIG, np.int16)
     for k in range(H):
         y = k if forward else H - 1 - k
         yp = y - s
@@ -79,27 +92,25 @@ def sgm_pass(C, S, guide, forward, eight, cap, p1, p2, gamma):  # pragma: no cov
         for j in range(W):
             x = j if forward else W - 1 - j
             c = C[y, x]
-            # horizontal path (from x - s in the same row)
-            a = hb[j & 1]
+            a = hb[j & 1]  # horizontal path, from x - s in the same row
             b = hb[1 - (j & 1)]
             if j == 0:
-                hm = _start(c, cap, a)
+                hm = _start(c, a)
             else:
-                pp2 = _p2(guide, y, x, y, x - s, p1, p2, gamma)
-                hm = _step_cap(c, cap, b, a, p1, pp2, hm)
+                hm = _step(c, b, a, p1, _p2(guide, y, x, y, x - s, p1, p2, gamma), hm)
+            out_s = S[y, x]
             for d in range(D):
-                S[y, x, d] = a[d + 1]
-            # row-to-row paths: vertical, then diagonals from x - s and x + s
-            for r in range(nd):
+                out_s[d] = a[d + 1]
+            for r in range(nd):  # vertical, then the diagonals from x - s and x + s
                 xs = x if r == 0 else (x - s if r == 1 else x + s)
                 out = cur[r, x + 1]
                 if k == 0 or xs < 0 or xs >= W:
-                    cmin[r, x + 1] = _start(c, cap, out)
+                    cmin[r, x + 1] = _start(c, out)
                 else:
                     pp2 = _p2(guide, y, x, yp, xs, p1, p2, gamma)
-                    cmin[r, x + 1] = _step_cap(c, cap, prev[r, xs + 1], out, p1, pp2, pmin[r, xs + 1])
+                    cmin[r, x + 1] = _step(c, prev[r, xs + 1], out, p1, pp2, pmin[r, xs + 1])
                 for d in range(D):
-                    S[y, x, d] += out[d + 1]
+                    out_s[d] = np.int16(out_s[d] + out[d + 1])
         prev, cur = cur, prev
         pmin, cmin = cmin, pmin
 
@@ -120,12 +131,29 @@ def finite_max(C):  # pragma: no cover - compiled
     return rows.max()
 
 
-@numba.njit(cache=True, parallel=True, fastmath=False)
-def combine(C, A, B):  # pragma: no cover - compiled
-    """A += B in place, +inf where C is +inf."""
+@numba.njit(cache=True, parallel=True)
+def quantise(C, cap, scale):  # pragma: no cover - compiled
+    """int16 round(min(C, cap) * scale); +inf counts as cap."""
     H, W, D = C.shape
+    out = np.empty((H, W, D), np.int16)
     for y in numba.prange(H):
         for x in range(W):
             for d in range(D):
-                v = A[y, x, d] + B[y, x, d]
-                A[y, x, d] = np.inf if C[y, x, d] == np.inf else v
+                v = C[y, x, d]
+                v = v if v < cap else cap
+                out[y, x, d] = np.int16(v * scale + np.float32(0.5))
+    return out
+
+
+@numba.njit(cache=True, parallel=True)
+def combine(C, A, B, scale):  # pragma: no cover - compiled
+    """float32 (A + B) / scale, +inf where C is +inf."""
+    H, W, D = C.shape
+    out = np.empty((H, W, D), np.float32)
+    inv = np.float32(1.0) / scale
+    for y in numba.prange(H):
+        for x in range(W):
+            for d in range(D):
+                v = np.float32(np.int32(A[y, x, d]) + np.int32(B[y, x, d])) * inv
+                out[y, x, d] = np.inf if C[y, x, d] == np.inf else v
+    return out

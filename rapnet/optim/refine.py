@@ -15,9 +15,10 @@ the integer winner indices of :func:`rapnet.optim.wta.wta_index`.
 from __future__ import annotations
 
 import cv2
+import numba
 import numpy as np
 
-from rapnet.errors import ConfigError, ValueRangeError
+from rapnet.errors import ConfigError, ShapeError, ValueRangeError
 from rapnet.optim.wta import index_to_disparity, right_wta_index
 from rapnet.types import CostVolume
 
@@ -26,14 +27,25 @@ __all__ = ["subpixel", "lr_check", "uniqueness", "median_filter", "fill_holes", 
 SUBPIXEL_METHODS = ("parabola", "equiangular")
 
 
-def _neighbours(cv: CostVolume, idx: np.ndarray):
-    D = cv.ndisp
-    safe = np.clip(idx, 0, D - 1)[:, :, None]
-    c0 = np.take_along_axis(cv.cost, safe, 2)[:, :, 0]
-    cm = np.take_along_axis(cv.cost, np.clip(safe - 1, 0, D - 1), 2)[:, :, 0]
-    cp = np.take_along_axis(cv.cost, np.clip(safe + 1, 0, D - 1), 2)[:, :, 0]
-    inner = (idx > 0) & (idx < D - 1)
-    return c0, cm, cp, inner
+@numba.njit(cache=True, parallel=True)
+def _subpixel_kernel(cost, idx, d_min, equiangular):  # pragma: no cover - compiled
+    H, W, D = cost.shape
+    out = np.empty((H, W), np.float32)
+    for y in numba.prange(H):
+        for x in range(W):
+            i = idx[y, x]
+            if i < 0:
+                out[y, x] = np.nan
+                continue
+            off = np.float32(0.0)
+            if 0 < i < D - 1:
+                cm, c0, cp = cost[y, x, i - 1], cost[y, x, i], cost[y, x, i + 1]
+                if cm < np.inf and cp < np.inf:
+                    den = 2.0 * max(cm - c0, cp - c0) if equiangular else 2.0 * (cm - 2.0 * c0 + cp)
+                    if den > 0:
+                        off = min(max((cm - cp) / den, -0.5), 0.5)
+            out[y, x] = np.float32(d_min + i) + off
+    return out
 
 
 def subpixel(cv: CostVolume, idx: np.ndarray, method: str = "parabola") -> np.ndarray:
@@ -51,16 +63,10 @@ def subpixel(cv: CostVolume, idx: np.ndarray, method: str = "parabola") -> np.nd
     """
     if method not in SUBPIXEL_METHODS:
         raise ConfigError(f"unknown subpixel method {method!r}; known: {', '.join(SUBPIXEL_METHODS)}")
-    c0, cm, cp, inner = _neighbours(cv, idx)
-    ok = inner & np.isfinite(cm) & np.isfinite(cp)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        if method == "parabola":
-            den = 2.0 * (cm - 2.0 * c0 + cp)
-        else:
-            den = 2.0 * np.maximum(cm - c0, cp - c0)
-        off = np.where(ok & (den > 0), (cm - cp) / den, 0.0)
-    off = np.clip(np.nan_to_num(off, nan=0.0, posinf=0.0, neginf=0.0), -0.5, 0.5)
-    return (index_to_disparity(idx, cv.d_min) + off).astype(np.float32)
+    idx = np.ascontiguousarray(idx, np.int32)
+    if idx.shape != cv.shape[:2]:
+        raise ShapeError(f"winner indices must be {cv.shape[:2]}, got {idx.shape}")
+    return _subpixel_kernel(cv.cost, idx, cv.d_min, method == "equiangular")
 
 
 def lr_check(disp: np.ndarray, cv: CostVolume, max_diff: float = 1.0, right_idx: np.ndarray | None = None) -> np.ndarray:

@@ -23,7 +23,7 @@ import numpy as np
 from rapnet.errors import ConfigError, ShapeError, ValueRangeError
 import threading
 
-from rapnet.optim._sgm_kernels import combine, finite_max, sgm_pass
+from rapnet.optim._sgm_kernels import Q_BOUND, combine, finite_max, quantise, sgm_pass
 from rapnet.types import CostVolume
 
 __all__ = ["sgm", "PATHS_4", "PATHS_8"]
@@ -91,20 +91,31 @@ def sgm(
     return CostVolume(S, cv.d_min)
 
 
+def sgm_scale(cap: float, p2: float) -> float:
+    """Quantisation scale of the int16 kernels: (cap + P2) * scale <= Q_BOUND.
+
+    An integer when possible, so integer costs and penalties stay exact.
+    """
+    top = max(float(cap) + float(p2), 1e-12)
+    s = Q_BOUND / top
+    return float(np.floor(s)) if s >= 1.0 else s
+
+
 def _sgm_numba(cost, guide, p1, p2, gamma, paths) -> np.ndarray:
-    """Two sweeps (forward and backward, each computing half the paths) in two threads."""
-    f = np.float32
-    cap = f(finite_max(cost))
-    fwd, bwd = np.empty_like(cost), np.empty_like(cost)
-    args = (guide, paths == 8, cap, f(p1), f(p2), f(gamma))
-    worker = threading.Thread(target=sgm_pass, args=(cost, bwd, args[0], False) + args[1:])
+    """Quantise to int16, then two sweeps (forward, backward; half the paths each) in two threads."""
+    cap = float(finite_max(cost))
+    scale = sgm_scale(cap, p2)
+    q = quantise(cost, np.float32(cap), np.float32(scale))
+    i16 = np.int16
+    args = (guide, paths == 8, i16(round(p1 * scale)), i16(round(p2 * scale)), np.float32(gamma / 1.0))
+    fwd, bwd = np.empty_like(q), np.empty_like(q)
+    worker = threading.Thread(target=sgm_pass, args=(q, bwd, args[0], False) + args[1:])
     worker.start()
     try:
-        sgm_pass(cost, fwd, args[0], True, *args[1:])
+        sgm_pass(q, fwd, args[0], True, *args[1:])
     finally:
         worker.join()
-    combine(cost, fwd, bwd)
-    return fwd
+    return combine(cost, fwd, bwd, np.float32(scale))
 
 
 def _sgm_libsgm(cost, p1, p2, paths, gamma) -> np.ndarray:

@@ -38,30 +38,40 @@ def wta(cv: CostVolume) -> Disparity:
     return Disparity(index_to_disparity(wta_index(cv), cv.d_min))
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True, parallel=True, fastmath={"nnan", "nsz", "reassoc", "arcp", "contract"})
 def _winners(cost: np.ndarray, d_min: int, want_right: bool):  # pragma: no cover - compiled
-    """Left and (optionally) right WTA indices in one pass over the volume."""
+    """Left and (optionally) right WTA indices in one pass over each row.
+
+    Minimum first (a vectorised reduction), then the first index holding it: ties go to
+    the smallest disparity, as np.argmin. Right view: walk C_L(x_r + d, d) per right pixel.
+    """
     H, W, D = cost.shape
     left = np.full((H, W), -1, np.int32)
     right = np.full((H, W) if want_right else (1, 1), -1, np.int32)
     for y in numba.prange(H):
-        rbest = np.full(W, np.inf, np.float32)
         for x in range(W):
-            best = np.inf
-            bi = -1
+            c = cost[y, x]
+            m = np.float32(np.inf)
             for i in range(D):
-                c = cost[y, x, i]
-                if c < best:
-                    best = c
-                    bi = i
-            left[y, x] = bi
-            if want_right:
+                v = c[i]
+                m = v if v < m else m
+            if m < np.inf:
                 for i in range(D):
-                    xr = x - d_min - i
-                    c = cost[y, x, i]
-                    if 0 <= xr < W and c < rbest[xr]:
-                        rbest[xr] = c
-                        right[y, xr] = i
+                    if c[i] == m:
+                        left[y, x] = i
+                        break
+        if want_right:
+            for xr in range(W):
+                lo = max(0, -d_min - xr)
+                hi = min(D, W - d_min - xr)
+                m = np.float32(np.inf)
+                bi = -1
+                for i in range(lo, hi):
+                    v = cost[y, xr + d_min + i, i]
+                    better = v < m
+                    m = v if better else m
+                    bi = i if better else bi
+                right[y, xr] = bi
     return left, right
 
 

@@ -47,15 +47,32 @@ SWEEPS = {  # (forward, eight) -> the directions one sweep computes
 
 
 @pytest.mark.parametrize("sweep", list(SWEEPS))
-@pytest.mark.parametrize("gamma", [0.0, 10.0])
-def test_each_sweep_matches_reference(sweep, gamma, rng):
+def test_each_sweep_matches_reference(sweep, rng):
+    C = rng.integers(0, 20, (6, 7, 5)).astype(np.int16)
+    S = np.zeros_like(C)
+    sgm_pass(C, S, np.zeros((1, 1), np.float32), sweep[0], sweep[1], np.int16(2), np.int16(9), np.float32(0))
+    expected = sum(reference_path(C.astype(np.float64), dy, dx, 2, 9) for dy, dx in SWEEPS[sweep])
+    np.testing.assert_array_equal(S, expected)
+
+
+@pytest.mark.parametrize("paths", [4, 8])
+def test_gradient_adapted_p2_matches_reference(paths, rng):
     C = rng.integers(0, 20, (6, 7, 5)).astype(np.float32)
     guide = rng.integers(0, 255, (6, 7)).astype(np.float32)
-    S = np.zeros_like(C)
-    f = np.float32
-    sgm_pass(C, S, guide, sweep[0], sweep[1], f(1e9), f(2), f(9), f(gamma))
-    expected = sum(reference_path(C, dy, dx, 2, 9, guide, gamma) for dy, dx in SWEEPS[sweep])
-    np.testing.assert_allclose(S, expected, rtol=1e-6)
+    out = sgm(CostVolume(C), p1=2, p2=9, paths=paths, p2_gamma=10.0, guide=guide)
+    dirs = PATHS_4 if paths == 4 else PATHS_8
+    expected = sum(reference_path(C, dy, dx, 2, 9, guide, 10.0) for dy, dx in dirs)
+    # the int16 kernels round the adapted P2 to 1/scale (scale = 4000 // (19 + 9) = 142)
+    np.testing.assert_allclose(out.cost, expected, atol=0.05 * paths)
+    plain = sgm(CostVolume(C), p1=2, p2=9, paths=paths).cost
+    assert np.abs(out.cost - plain).max() > 0.5  # the adaptation is in effect
+
+
+def test_float_costs_are_quantised_finely(rng):
+    C = rng.random((5, 6, 4)).astype(np.float32)
+    out = sgm(CostVolume(C), p1=0.1, p2=0.4, paths=8).cost
+    expected = sum(reference_path(C, dy, dx, 0.1, 0.4) for dy, dx in PATHS_8)
+    np.testing.assert_allclose(out, expected, atol=8 * 2e-3)
 
 
 @pytest.mark.parametrize("paths", [4, 8])
