@@ -37,15 +37,12 @@ def register(subparsers) -> None:
 def _samples(args: argparse.Namespace):
     """(lazy iterable of samples, count) over every --data folder and --suite."""
     from rapnet.bench.suites import make_suite
-    from rapnet.io import dataset_name, iter_scenes
+    from rapnet.io import iter_scenes
 
     suites = [make_suite(name, seed=args.seed) for name in args.suite]
-    # count scenes up front (cheap: one folder listing each) so the bar has a length
-    counts = []
-    for d in args.data:
-        n = sum(1 for _ in _scene_dirs(Path(d)))
-        counts.append(n)
-        dataset_name(d)  # raises early on a missing folder
+    # count scenes up front (one folder listing each, raising early on a missing folder)
+    # so the bar has a length; KITTI folders count 0 and leave the bar open-ended
+    counts = [sum(1 for _ in _scene_dirs(Path(d))) for d in args.data]
 
     def gen():
         for d in args.data:
