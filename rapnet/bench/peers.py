@@ -238,9 +238,9 @@ def elas(preset: str = "middlebury", **params) -> Method:
     except ImportError as exc:
         raise ConfigError(
             "method 'elas' needs the optional pyelas bindings, which are not installed; "
-            "install the extra with: CFLAGS=\"-I$(python -c 'import numpy; "
-            "print(numpy.get_include())')\" pip install --no-build-isolation pyelas "
-            "(or: pip install 'rapnet[elas]' with the same CFLAGS)"
+            "install the extra with: NPI=$(python -c 'import numpy; print(numpy.get_include())') "
+            "&& CFLAGS=-I$NPI CPPFLAGS=-I$NPI pip install --no-build-isolation pyelas "
+            "(pyelas is C++: CFLAGS alone did not reach g++ here; CPPFLAGS does)"
         ) from exc
     presets = {"middlebury": pyelas.PRESET_MIDDLEBURY, "robotics": pyelas.PRESET_ROBOTICS}
     if preset not in presets:

@@ -50,7 +50,7 @@ def test_elas_peer_or_clear_error(rng):
     try:
         method = peers.get_method("elas")
     except ConfigError as exc:
-        assert "pip install --no-build-isolation pyelas" in str(exc)
+        assert "pip install --no-build-isolation pyelas" in str(exc) and "CPPFLAGS" in str(exc)
         return
     d = method(left, right, 16).data
     inner = np.zeros_like(gt, bool)
