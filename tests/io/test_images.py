@@ -64,3 +64,14 @@ def test_unreadable_image(tmp_path):
 def test_atomic_write_leaves_no_temporary(tmp_path):
     write_image(tmp_path / "a.png", np.zeros((2, 2), np.uint8))
     assert [p.name for p in tmp_path.iterdir()] == ["a.png"]
+
+
+def test_atomic_write_respects_umask(tmp_path):
+    import os
+
+    old = os.umask(0o022)
+    try:
+        write_image(tmp_path / "m.png", np.zeros((2, 2), np.uint8))
+    finally:
+        os.umask(old)
+    assert (tmp_path / "m.png").stat().st_mode & 0o777 == 0o644
