@@ -26,11 +26,14 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from rapnet.cost import compute_cost
+from rapnet.cost import check_disparity_range, compute_cost, get_cost
+from rapnet.cost.census import census, census_int16
+from rapnet.cost.window import parse_window
 from rapnet.errors import ConfigError, FormatError
 from rapnet.io.images import to_gray_float
-from rapnet.optim import fill_holes, graphcut, index_to_disparity, lr_check, median_filter, sgm, subpixel
+from rapnet.optim import fill_holes, graphcut, index_to_disparity, lr_check, lr_consistency, median_filter, sgm, subpixel
 from rapnet.optim import uniqueness, winners, wta_index
+from rapnet.optim.sgm import sgm_scale, sgm_winners_int16
 from rapnet.stereo_config import StereoConfig
 from rapnet.types import CostVolume, Disparity, check_pair_images
 
@@ -91,12 +94,19 @@ class StereoMatcher:
 
     Args:
         config: a validated :class:`StereoConfig`.
+        fast: allow the fused census + SGM path (int16 costs, no float volume built;
+            same result as the general chain except that samples outside the image
+            count as the largest *possible* census cost instead of the largest one seen).
+
+    Attributes:
+        timings: seconds of the last :meth:`compute` per stage (cost, optimise, refine, total).
     """
 
-    def __init__(self, config: StereoConfig):
+    def __init__(self, config: StereoConfig, fast: bool = True):
         if not isinstance(config, StereoConfig):
             raise ConfigError(f"StereoMatcher needs a StereoConfig, got {type(config).__name__}")
         self.config = config
+        self.fast = bool(fast)
         self.timings: dict[str, float] = {}
 
     @classmethod
@@ -143,6 +153,8 @@ class StereoMatcher:
         t0 = time.perf_counter()
         L, R = self._prepare(left, right)
         d_min, d_max = self._range(L.shape[1], d_min, d_max)
+        if self._fast_path_applies():
+            return self._compute_fast(L, R, d_min, d_max, t0)
         cv = compute_cost(cfg.cost.name, L, R, d_min, d_max, **cfg.cost.params)
         t1 = time.perf_counter()
         opt = cfg.optimise
@@ -161,6 +173,38 @@ class StereoMatcher:
         t2 = time.perf_counter()
         for step in cfg.refine:
             disp = self._refine(step, disp, cv, idx, right_idx)
+        t3 = time.perf_counter()
+        self.timings = {"cost": t1 - t0, "optimise": t2 - t1, "refine": t3 - t2, "total": t3 - t0}
+        return Disparity(disp.astype(np.float32, copy=False))
+
+    def _fast_path_applies(self) -> bool:
+        cfg = self.config
+        return (
+            self.fast and cfg.cost.name == "census" and get_cost("census") is census
+            and parse_window(cfg.cost.params.get("aggregate", 1)) == (1, 1)
+            and cfg.optimise.name == "sgm" and cfg.optimise.backend == "numba"
+            and all(s.name != "uniqueness" for s in cfg.refine)
+        )
+
+    def _compute_fast(self, L: np.ndarray, R: np.ndarray, d_min: int, d_max: int, t0: float) -> Disparity:
+        """census (int16) -> fused SGM + winners -> the map steps; no float volume."""
+        cfg, opt = self.config, self.config.optimise
+        check_pair_images(L, R)
+        check_disparity_range(L.shape[1], d_min, d_max)
+        win = parse_window(cfg.cost.params.get("window", 7))
+        channels = 1 if L.ndim == 2 else L.shape[2]
+        scale = sgm_scale(channels * (win[0] * win[1] - 1), opt.p2)
+        q, _ = census_int16(L, R, d_min, d_max, win, int(scale))
+        t1 = time.perf_counter()
+        sub = next((s.method for s in cfg.refine if s.name == "subpixel"), None)
+        guide = (L if L.ndim == 2 else to_gray_float(L)) if opt.p2_gamma > 0 else None
+        disp, right_idx = sgm_winners_int16(q, d_min, scale, opt.p1, opt.p2, opt.paths, opt.p2_gamma, guide, sub)
+        t2 = time.perf_counter()
+        for step in cfg.refine:
+            if step.name == "lr_check":
+                disp = lr_consistency(disp, index_to_disparity(right_idx, d_min), step.max_diff)
+            elif step.name != "subpixel":
+                disp = self._refine(step, disp, None, None, None)
         t3 = time.perf_counter()
         self.timings = {"cost": t1 - t0, "optimise": t2 - t1, "refine": t3 - t2, "total": t3 - t0}
         return Disparity(disp.astype(np.float32, copy=False))

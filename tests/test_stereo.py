@@ -130,3 +130,19 @@ def test_bundled_tsukuba_end_to_end():
     v = np.isfinite(gt)
     bad2 = (~np.isfinite(d[v]) | (np.abs(np.nan_to_num(d[v]) - gt[v]) > 2)).mean()
     assert bad2 < 0.08  # measured 3.7 % (SGBM 3-way about 10 % on this pair's dataset)
+
+
+@pytest.mark.parametrize("overrides", [{}, {"optimise": {"paths": 4}}, {"color": True},
+                                       {"optimise": {"p2_gamma": 20.0}}])
+def test_fused_census_sgm_agrees_with_the_general_chain(overrides):
+    rng = np.random.default_rng(4)
+    base = rng.integers(0, 256, (40, 90, 3), dtype=np.uint8)
+    left, right = base[:, :80], base[:, 6:86]
+    noisy = np.clip(right.astype(int) + rng.integers(-20, 21, right.shape), 0, 255).astype(np.uint8)
+    cfg = load_config("census-sgm", **overrides)
+    fast = StereoMatcher(cfg).compute(left, noisy, 0, 16).data
+    slow = StereoMatcher(cfg, fast=False).compute(left, noisy, 0, 16).data
+    same = (np.isnan(fast) & np.isnan(slow)) | (np.abs(fast - slow) < 1e-3)
+    # they differ only in what an out-of-image sample costs (possible vs observed maximum)
+    assert same[:, 16:].mean() > 0.99
+    assert np.nanmean(np.abs(fast[:, 16:] - 6) < 1) > 0.95

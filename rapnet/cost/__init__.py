@@ -25,6 +25,11 @@ from rapnet.nets.learned import luo_cost as _luo_cost  # noqa: E402
 
 register_cost("luo", _luo_cost, overwrite=True)
 
+# the learned cost on onnxruntime (rapnet.runtime): never imports torch
+from rapnet.runtime.learned import luo_onnx_cost as _luo_onnx_cost  # noqa: E402
+
+register_cost("luo-onnx", _luo_onnx_cost, overwrite=True)
+
 __all__ = [
     "CostFunction", "register_cost", "get_cost", "list_costs", "compute_cost", "cost_parameters",
     "check_disparity_range",

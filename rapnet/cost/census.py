@@ -18,7 +18,7 @@ import numpy as np
 from rapnet.cost.window import as_channels, box_sum, parse_window
 from rapnet.types import CostVolume
 
-__all__ = ["census_transform", "census", "hamming_volume"]
+__all__ = ["census_transform", "census", "hamming_volume", "census_int16"]
 
 
 @numba.njit(cache=True, parallel=True)
@@ -80,6 +80,25 @@ def _hamming_kernel(cl: np.ndarray, cr: np.ndarray, d_min: int, ndisp: int, out:
                     out[y, x, i] += np.float32(s)
 
 
+@numba.njit(cache=True, parallel=True)
+def _hamming_q_kernel(cl, cr, d_min, ndisp, scale, fill, out):  # pragma: no cover - compiled
+    h, w, words = cl.shape
+    for y in numba.prange(h):
+        for x in range(w):
+            lo = max(0, x - d_min - w + 1)
+            hi = min(ndisp, x - d_min + 1)
+            for i in range(0, min(lo, ndisp)):
+                out[y, x, i] += fill
+            for i in range(max(hi, 0), ndisp):
+                out[y, x, i] += fill
+            base = x - d_min
+            for i in range(lo, hi):
+                s = np.uint64(0)
+                for k in range(words):
+                    s += _popcount(cl[y, x, k] ^ cr[y, base - i, k])
+                out[y, x, i] += np.int16(s) * scale
+
+
 def census_transform(img: np.ndarray, window: int | tuple = 7) -> np.ndarray:
     """Census bit strings of a grey image.
 
@@ -138,3 +157,25 @@ def _aggregate(vol: np.ndarray, agg: tuple[int, int]) -> np.ndarray:
             vol.shape[0], vol.shape[1], -1)
     out[inf] = np.inf
     return out
+
+
+def census_int16(
+    left: np.ndarray, right: np.ndarray, d_min: int, d_max: int, window: int | tuple = 7, scale: int = 1
+) -> tuple[np.ndarray, int]:
+    """Census/Hamming costs as scaled int16, for the fused SGM path of :mod:`rapnet.stereo`.
+
+    Samples outside the right image hold the largest possible cost (all bits differ).
+
+    Returns:
+        (int16 (H, W, D) costs times ``scale``, cap) where cap is the largest possible
+        unscaled cost (channels * (h*w - 1)).
+    """
+    win = parse_window(window)
+    L, R = as_channels(left), as_channels(right)
+    cap = L.shape[2] * (win[0] * win[1] - 1)
+    out = np.zeros((L.shape[0], L.shape[1], d_max - d_min), np.int16)
+    for c in range(L.shape[2]):
+        fill = np.int16(scale * (win[0] * win[1] - 1))
+        _hamming_q_kernel(census_transform(L[:, :, c], win), census_transform(R[:, :, c], win),
+                          int(d_min), int(d_max - d_min), np.int16(scale), fill, out)
+    return out, cap

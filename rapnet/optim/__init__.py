@@ -7,12 +7,12 @@
 """
 
 from rapnet.optim.graphcut import energy, graphcut
-from rapnet.optim.refine import SUBPIXEL_METHODS, fill_holes, lr_check, median_filter, subpixel, uniqueness
+from rapnet.optim.refine import SUBPIXEL_METHODS, fill_holes, lr_check, lr_consistency, median_filter, subpixel, uniqueness
 from rapnet.optim.sgm import PATHS_4, PATHS_8, sgm
 from rapnet.optim.wta import index_to_disparity, right_wta_index, winners, wta, wta_index
 
 __all__ = [
     "sgm", "PATHS_4", "PATHS_8", "wta", "wta_index", "right_wta_index", "winners", "index_to_disparity",
-    "graphcut", "energy", "subpixel", "lr_check", "uniqueness", "median_filter", "fill_holes",
+    "graphcut", "energy", "subpixel", "lr_check", "lr_consistency", "uniqueness", "median_filter", "fill_holes",
     "SUBPIXEL_METHODS",
 ]

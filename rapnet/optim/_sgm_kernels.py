@@ -157,3 +157,61 @@ def combine(C, A, B, scale):  # pragma: no cover - compiled
                 v = np.float32(np.int32(A[y, x, d]) + np.int32(B[y, x, d])) * inv
                 out[y, x, d] = np.inf if C[y, x, d] == np.inf else v
     return out
+
+
+@numba.njit(cache=True, parallel=True)
+def winners_q(A, B, d_min, method, scale):  # pragma: no cover - compiled
+    """WTA of S = A + B (int16 sweep sums) with subpixel fit, and the right-view WTA.
+
+    Only disparities whose right pixel lies inside the image compete (the +inf samples of
+    the float path). method: 0 none, 1 parabola, 2 equiangular.
+
+    Returns:
+        (float32 (H, W) left disparities, NaN where none; int32 (H, W) right indices, -1).
+    """
+    H, W, D = A.shape
+    disp = np.empty((H, W), np.float32)
+    right = np.full((H, W), -1, np.int32)
+    for y in numba.prange(H):
+        srow = np.empty(D, np.int32)
+        for x in range(W):
+            lo = max(0, x - d_min - W + 1)
+            hi = min(D, x - d_min + 1)
+            if hi <= lo:
+                disp[y, x] = np.nan
+                continue
+            a = A[y, x]
+            b = B[y, x]
+            for i in range(D):
+                srow[i] = np.int32(a[i]) + np.int32(b[i])
+            m = np.int32(2147483647)
+            for i in range(lo, hi):
+                v = srow[i]
+                m = v if v < m else m
+            bi = lo
+            for i in range(lo, hi):
+                if srow[i] == m:
+                    bi = i
+                    break
+            off = np.float32(0.0)
+            if method > 0 and bi - 1 >= lo and bi + 1 < hi:
+                cm = np.float32(srow[bi - 1])
+                c0 = np.float32(m)
+                cp = np.float32(srow[bi + 1])
+                den = 2.0 * max(cm - c0, cp - c0) if method == 2 else 2.0 * (cm - 2.0 * c0 + cp)
+                if den > 0:
+                    off = min(max((cm - cp) / den, -0.5), 0.5)
+            disp[y, x] = np.float32(d_min + bi) + off
+        for xr in range(W):
+            lo = max(0, -d_min - xr)
+            hi = min(D, W - d_min - xr)
+            m = np.int32(2147483647)
+            bi = -1
+            for i in range(lo, hi):
+                x = xr + d_min + i
+                v = np.int32(A[y, x, i]) + np.int32(B[y, x, i])
+                better = v < m
+                m = v if better else m
+                bi = i if better else bi
+            right[y, xr] = bi
+    return disp, right

@@ -22,7 +22,7 @@ from rapnet.errors import ConfigError, ShapeError, ValueRangeError
 from rapnet.optim.wta import index_to_disparity, right_wta_index
 from rapnet.types import CostVolume
 
-__all__ = ["subpixel", "lr_check", "uniqueness", "median_filter", "fill_holes", "SUBPIXEL_METHODS"]
+__all__ = ["subpixel", "lr_check", "lr_consistency", "uniqueness", "median_filter", "fill_holes", "SUBPIXEL_METHODS"]
 
 SUBPIXEL_METHODS = ("parabola", "equiangular")
 
@@ -83,16 +83,29 @@ def lr_check(disp: np.ndarray, cv: CostVolume, max_diff: float = 1.0, right_idx:
     """
     if max_diff < 0:
         raise ValueRangeError(f"lr_check max_diff must be >= 0, got {max_diff}")
-    H, W = disp.shape
     d_right = index_to_disparity(right_wta_index(cv) if right_idx is None else right_idx, cv.d_min)
+    return lr_consistency(disp, d_right, max_diff)
+
+
+def lr_consistency(disp: np.ndarray, disp_right: np.ndarray, max_diff: float = 1.0) -> np.ndarray:
+    """Left-right check against a right-view disparity map (right referenced, x_l = x_r + d).
+
+    Returns:
+        A copy of ``disp`` with NaN where |d - d_R(round(x - d))| > max_diff or x - d
+        leaves the image.
+    """
+    if max_diff < 0:
+        raise ValueRangeError(f"lr_check max_diff must be >= 0, got {max_diff}")
+    if disp_right.shape != disp.shape:
+        raise ShapeError(f"right disparity {disp_right.shape} differs from the left {disp.shape}")
+    H, W = disp.shape
     out = disp.copy()
     valid = np.isfinite(disp)
-    xs = np.arange(W)[None, :] - np.where(valid, disp, 0.0)
-    xr = np.rint(xs).astype(np.int64)
+    xr = np.rint(np.arange(W)[None, :] - np.where(valid, disp, 0.0)).astype(np.int64)
     inside = valid & (xr >= 0) & (xr < W)
     rows = np.broadcast_to(np.arange(H)[:, None], (H, W))
     dr = np.full((H, W), np.nan, np.float32)
-    dr[inside] = d_right[rows[inside], xr[inside]]
+    dr[inside] = disp_right[rows[inside], xr[inside]]
     with np.errstate(invalid="ignore"):
         bad = ~inside | ~(np.abs(disp - dr) <= max_diff)
     out[bad] = np.nan

@@ -23,10 +23,10 @@ import numpy as np
 from rapnet.errors import ConfigError, ShapeError, ValueRangeError
 import threading
 
-from rapnet.optim._sgm_kernels import Q_BOUND, combine, finite_max, quantise, sgm_pass
+from rapnet.optim._sgm_kernels import Q_BOUND, combine, finite_max, quantise, sgm_pass, winners_q
 from rapnet.types import CostVolume
 
-__all__ = ["sgm", "PATHS_4", "PATHS_8"]
+__all__ = ["sgm", "sgm_scale", "sgm_winners_int16", "PATHS_4", "PATHS_8"]
 
 PATHS_4 = ((0, 1), (0, -1), (1, 0), (-1, 0))
 PATHS_8 = PATHS_4 + ((1, 1), (1, -1), (-1, 1), (-1, -1))
@@ -101,13 +101,9 @@ def sgm_scale(cap: float, p2: float) -> float:
     return float(np.floor(s)) if s >= 1.0 else s
 
 
-def _sgm_numba(cost, guide, p1, p2, gamma, paths) -> np.ndarray:
-    """Quantise to int16, then two sweeps (forward, backward; half the paths each) in two threads."""
-    cap = float(finite_max(cost))
-    scale = sgm_scale(cap, p2)
-    q = quantise(cost, np.float32(cap), np.float32(scale))
-    i16 = np.int16
-    args = (guide, paths == 8, i16(round(p1 * scale)), i16(round(p2 * scale)), np.float32(gamma / 1.0))
+def _sweeps(q, guide, p1q, p2q, gamma, paths):
+    """The two int16 sweeps (forward in this thread, backward in a second one)."""
+    args = (guide, paths == 8, np.int16(p1q), np.int16(p2q), np.float32(gamma))
     fwd, bwd = np.empty_like(q), np.empty_like(q)
     worker = threading.Thread(target=sgm_pass, args=(q, bwd, args[0], False) + args[1:])
     worker.start()
@@ -115,7 +111,43 @@ def _sgm_numba(cost, guide, p1, p2, gamma, paths) -> np.ndarray:
         sgm_pass(q, fwd, args[0], True, *args[1:])
     finally:
         worker.join()
+    return fwd, bwd
+
+
+def _sgm_numba(cost, guide, p1, p2, gamma, paths) -> np.ndarray:
+    """Quantise to int16, sweep, and return the float32 sum (+inf kept)."""
+    cap = float(finite_max(cost))
+    scale = sgm_scale(cap, p2)
+    q = quantise(cost, np.float32(cap), np.float32(scale))
+    fwd, bwd = _sweeps(q, guide, round(p1 * scale), round(p2 * scale), gamma, paths)
     return combine(cost, fwd, bwd, np.float32(scale))
+
+
+def sgm_winners_int16(
+    q: np.ndarray, d_min: int, scale: float, p1: float, p2: float, paths: int = 8, p2_gamma: float = 0.0,
+    guide: np.ndarray | None = None, subpixel: str | None = "parabola",
+) -> tuple[np.ndarray, np.ndarray]:
+    """Fused SGM for int16 costs already scaled (e.g. :func:`rapnet.cost.census.census_int16`).
+
+    Aggregates like :func:`sgm` and picks the winners without building the float volume:
+    the fast path of StereoMatcher for census + SGM. Only disparities whose right pixel
+    lies inside the image compete.
+
+    Args:
+        q: int16 (H, W, D) costs times ``scale``; (max cost + P2) * scale <= Q_BOUND.
+        d_min: disparity of index 0.
+        p1, p2: penalties in unscaled cost units.
+        subpixel: None, "parabola" or "equiangular".
+
+    Returns:
+        (float32 (H, W) left disparities, NaN where none; int32 (H, W) right WTA indices).
+    """
+    if paths not in (4, 8):
+        raise ConfigError(f"SGM paths must be 4 or 8, got {paths!r}")
+    g = np.zeros((1, 1), np.float32) if guide is None or p2_gamma <= 0 else np.asarray(guide, np.float32)
+    fwd, bwd = _sweeps(q, g, round(p1 * scale), round(p2 * scale), p2_gamma, paths)
+    method = {None: 0, "parabola": 1, "equiangular": 2}[subpixel]
+    return winners_q(fwd, bwd, int(d_min), method, np.float32(scale))
 
 
 def _sgm_libsgm(cost, p1, p2, paths, gamma) -> np.ndarray:
