@@ -24,6 +24,9 @@ def register(subparsers) -> None:
     p.add_argument("--scene", default=None, help="scene config YAML (default: configs/scenes/<family>.yaml)")
     p.add_argument("--lean", action="store_true",
                    help="skip the optional gt_right.pfm and depth.pfm (about 2.5 MB less per 640x480 pair)")
+    p.add_argument("--raw", action="store_true",
+                   help="also write an unrectified pair (lens distortion, misaligned right camera) with its "
+                        "true calibration: raw_left.png, raw_right.png, raw_calib.yaml, raw_depth.pfm")
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=run)
 
@@ -49,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
     cfg = load_scene_config(args.family, args.scene)
     stats = render_dataset(rig, args.family, cfg, args.out, args.count, seed=args.seed, workers=args.workers,
                            start=args.start, progress=not args.no_progress, scene_config=args.scene or "default",
-                           extras=() if args.lean else ("gt_right", "depth"))
+                           extras=(() if args.lean else ("gt_right", "depth")) + (("raw",) if args.raw else ()))
     done = stats["done"]
     print(f"{done} rendered, {stats['skipped']} already there, into {args.out}")
     if done:

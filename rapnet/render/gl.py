@@ -96,8 +96,13 @@ def import_mujoco():
     """Import mujoco after choosing the backend (see :func:`select_backend`)."""
     if "mujoco" not in sys.modules:
         select_backend()
-    import mujoco
-
+    try:
+        import mujoco
+    except (ImportError, RuntimeError, OSError) as exc:  # e.g. an invalid MUJOCO_GL value
+        raise RenderError(
+            f"mujoco could not be imported with MUJOCO_GL={os.environ.get('MUJOCO_GL', '')!r} ({exc}); "
+            f"backends rapnet tries: {', '.join(BACKENDS)}; {_install_hint()}"
+        ) from exc
     return mujoco
 
 

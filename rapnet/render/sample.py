@@ -55,6 +55,7 @@ class Sample:
     objects: list
     meta: dict
     times: dict = field(default_factory=dict)
+    raw: dict | None = None  # unrectified views: left, right (uint8 RGB), depth (H, W), calib
 
 
 def _ndisp(gt: np.ndarray) -> int:
@@ -63,8 +64,13 @@ def _ndisp(gt: np.ndarray) -> int:
     return int(np.ceil((dmax + 1.0) / 16.0) * 16)
 
 
-def render_sample(rig: RenderRig, family: str, cfg, seed: int, index: int, renderer: StereoRenderer) -> Sample:
-    """Render sample ``index`` of family ``family`` with config ``cfg`` and ``renderer``."""
+def render_sample(rig: RenderRig, family: str, cfg, seed: int, index: int, renderer: StereoRenderer,
+                  raw=None) -> Sample:
+    """Render sample ``index`` of family ``family`` with config ``cfg`` and ``renderer``.
+
+    ``raw`` (a :class:`~rapnet.render.distort.RawConfig`) also makes the unrectified pair;
+    its draws use their own generator, so the rectified sample is the same with or without.
+    """
     from rapnet.render.bin import build_bin, settle
     from rapnet.render.families import build_flying, build_rooms
 
@@ -116,6 +122,19 @@ def render_sample(rig: RenderRig, family: str, cfg, seed: int, index: int, rende
                        "masks.png: uint16 instance ids (objects.json), 0 = none",
         "mujoco": b.mujoco.__version__,
     }
+    raw_out = None
+    if raw is not None:
+        from rapnet.render.distort import draw_raw_rig, make_raw_views
+
+        rrng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([int(seed), int(index), 1])))
+        calib, info = draw_raw_rig(rrng, rig, raw)
+        rl, rr, rd = make_raw_views(rig, calib, views.left_rgb, views.right_rgb, views.left_depth)
+        raw_out = {"left": apply_sensor(rl, sensor["left"]), "right": apply_sensor(rr, sensor["right"]),
+                   "depth": rd, "calib": calib}
+        meta["raw"] = dict(info, config=config_to_dict(raw),
+                           files="raw_left.png, raw_right.png (distorted, misaligned), raw_calib.yaml (true "
+                                 "K1 D1 K2 D2 R T), raw_depth.pfm (z of raw left pixels, +inf unknown)")
     t4 = time.perf_counter()
     times["post"] = t4 - t3
-    return Sample(left, right, gt, gt_r, views.left_depth, views.right_depth, nonocc, masks, objects, meta, times)
+    return Sample(left, right, gt, gt_r, views.left_depth, views.right_depth, nonocc, masks, objects, meta, times,
+                  raw_out)

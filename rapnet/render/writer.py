@@ -27,12 +27,14 @@ import numpy as np
 from rapnet.errors import ConfigError, DatasetError, RenderError
 from rapnet.render.rig import RenderRig
 
-__all__ = ["EXTRAS", "sample_name", "write_sample", "prepare_output", "render_dataset", "pending_indices"]
+__all__ = ["EXTRAS", "ALL_EXTRAS", "sample_name", "write_sample", "prepare_output", "render_dataset", "pending_indices"]
 
 _RUN_KEYS = ("family", "seed", "width", "height", "scene_config")
 
 #: Optional files of a sample (each ~1.2 MB at 640x480): right disparity, left depth.
 EXTRAS = ("gt_right", "depth")
+#: Every extra a run may ask for: also the unrectified pair (``raw_*``, see rapnet.render.distort).
+ALL_EXTRAS = EXTRAS + ("raw",)
 
 
 def sample_name(index: int) -> str:
@@ -64,6 +66,13 @@ def write_sample(out: Path, index: int, sample, extras=EXTRAS) -> Path:
         (tmp / "gt_right.pfm").write_bytes(encode_pfm(sample.gt_right))
     if "depth" in extras:
         (tmp / "depth.pfm").write_bytes(encode_pfm(sample.depth))
+    if "raw" in extras and sample.raw is not None:
+        from rapnet.io import save_calibration
+
+        _png(tmp / "raw_left.png", np.ascontiguousarray(sample.raw["left"][..., ::-1]))
+        _png(tmp / "raw_right.png", np.ascontiguousarray(sample.raw["right"][..., ::-1]))
+        (tmp / "raw_depth.pfm").write_bytes(encode_pfm(sample.raw["depth"]))
+        save_calibration(tmp / "raw_calib.yaml", sample.raw["calib"])
     _png(tmp / "nonocc.png", np.where(sample.nonocc, 255, 0).astype(np.uint8))
     _png(tmp / "masks.png", sample.masks.astype(np.uint16))
     (tmp / "objects.json").write_text(json.dumps(sample.objects, indent=1))
@@ -144,7 +153,12 @@ def _init_worker(rig: RenderRig, family: str, cfg, seed: int, out: str, extras=E
 def _work(index: int) -> tuple[int, dict, dict]:
     from rapnet.render.sample import render_sample
 
-    s = render_sample(_W["rig"], _W["family"], _W["cfg"], _W["seed"], index, _W["renderer"])
+    raw = None
+    if "raw" in _W["extras"]:
+        from rapnet.render.distort import RawConfig
+
+        raw = RawConfig()
+    s = render_sample(_W["rig"], _W["family"], _W["cfg"], _W["seed"], index, _W["renderer"], raw=raw)
     t = time.perf_counter()
     write_sample(_W["out"], index, s, _W["extras"])
     s.times["write"] = time.perf_counter() - t
@@ -175,9 +189,9 @@ def render_dataset(rig: RenderRig, family: str, cfg, out, count: int, seed: int 
         raise ConfigError(f"count must be at least 1, got {count}")
     if int(workers) < 1:
         raise ConfigError(f"workers must be at least 1, got {workers}")
-    bad = sorted(set(extras) - set(EXTRAS))
+    bad = sorted(set(extras) - set(ALL_EXTRAS))
     if bad:
-        raise ConfigError(f"unknown extras {bad}; expected a subset of {list(EXTRAS)}")
+        raise ConfigError(f"unknown extras {bad}; expected a subset of {list(ALL_EXTRAS)}")
     out = Path(out)
     run = {"family": family, "seed": int(seed), "width": rig.width, "height": rig.height, "scene_config": scene_config}
     prepare_output(out, rig, run)

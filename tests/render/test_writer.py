@@ -121,3 +121,17 @@ def test_bundled_rigs_and_scene():
     assert s.left.shape == (480, 640, 3) and s.meta["family"] == "bin"
     size = sum(p.stat().st_size for p in scene.rglob("*") if p.is_file())
     assert size < 2 * 1024 * 1024
+
+
+def test_raw_and_lean_extras(tmp_path):
+    from rapnet.io import load_calibration
+
+    cfg = load_scene_config("rooms")
+    render_dataset(RIG, "rooms", cfg, tmp_path / "raw", 1, seed=1, progress=False, extras=("raw",))
+    d = tmp_path / "raw" / "000000"
+    assert {"raw_left.png", "raw_right.png", "raw_depth.pfm", "raw_calib.yaml"} <= {p.name for p in d.iterdir()}
+    assert not (d / "depth.pfm").exists() and not (d / "gt_right.pfm").exists()
+    calib = load_calibration(d / "raw_calib.yaml")
+    assert calib.image_size == (160, 120) and np.linalg.norm(calib.T) == pytest.approx(0.06)
+    with pytest.raises(ConfigError, match="extras"):
+        render_dataset(RIG, "rooms", cfg, tmp_path / "x", 1, progress=False, extras=("colour",))
