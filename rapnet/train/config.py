@@ -99,6 +99,9 @@ class DataConfig:
         max_disp: disparities scored per pixel (D); pixels whose true disparity is beyond
             are masked out.
         max_scenes: cap on scenes read per folder (0 = all).
+        rescan_every: every this many steps, look for scenes that appeared in the train
+            folders since the start (data still being rendered) and add them; folders
+            missing at the start are then allowed. 0 = off (runs repeat exactly).
     """
 
     train: tuple[str, ...] = ()
@@ -108,6 +111,7 @@ class DataConfig:
     crop_width: int = 64
     max_disp: int = 96
     max_scenes: int = 0
+    rescan_every: int = 0
     augment: AugmentConfig = field(default_factory=AugmentConfig)
 
     def __post_init__(self) -> None:
@@ -122,6 +126,8 @@ class DataConfig:
         _positive("data", crop_height=self.crop_height, crop_width=self.crop_width, max_disp=self.max_disp)
         if not 0 <= self.val_fraction < 1:
             raise ConfigError(f"data.val_fraction must be in [0, 1), got {self.val_fraction}")
+        if self.rescan_every < 0:
+            raise ConfigError(f"data.rescan_every must be >= 0, got {self.rescan_every}")
         if self.max_scenes < 0:
             raise ConfigError(f"data.max_scenes must be >= 0, got {self.max_scenes}")
 

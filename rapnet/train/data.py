@@ -24,7 +24,7 @@ from rapnet.errors import DatasetError, ShapeError
 from rapnet.io.datasets import read_scene
 from rapnet.train.config import AugmentConfig
 
-__all__ = ["Scene", "find_scenes", "load_scenes", "split_scenes", "augment_pair", "CropSampler", "Batch"]
+__all__ = ["Scene", "find_scenes", "load_scene", "load_scenes", "split_scenes", "CropSampler", "Batch"]
 
 
 @dataclass
@@ -95,36 +95,6 @@ def split_scenes(paths: list[Path], val_fraction: float) -> tuple[list[Path], li
     return train, val
 
 
-def _augment_view(img: np.ndarray, rng: np.random.Generator, cfg: AugmentConfig) -> np.ndarray:
-    import cv2
-
-    g = rng.uniform(1 - cfg.gamma, 1 + cfg.gamma)
-    out = np.power(np.clip(img, 0.0, 1.0), g)
-    out = out * rng.uniform(1 - cfg.gain, 1 + cfg.gain) + rng.uniform(-cfg.bias, cfg.bias)
-    if rng.random() < cfg.blur_prob:
-        out = cv2.GaussianBlur(out, (0, 0), float(rng.uniform(0.3, 1.2)))
-    sigma = rng.uniform(0.0, cfg.noise)
-    if sigma > 0:
-        out = out + rng.standard_normal(out.shape).astype(np.float32) * np.float32(sigma)
-    return out.astype(np.float32)
-
-
-def augment_pair(scene: Scene, rng: np.random.Generator, cfg: AugmentConfig) -> Scene:
-    """Photometric differences between the views (gamma, gain, bias, blur, noise, drawn
-    per view) and a joint vertical flip (rows stay epipolar lines)."""
-    if not cfg.enabled:
-        return scene
-    left, right = _augment_view(scene.left, rng, cfg), _augment_view(scene.right, rng, cfg)
-    gt, valid = scene.gt, scene.valid
-    if rng.random() < cfg.vflip_prob:
-        left, right, gt, valid = left[::-1], right[::-1], gt[::-1], valid[::-1]
-    return Scene(left, right, gt, valid, scene.name)
-
-
-def _normalise(img: np.ndarray) -> np.ndarray:
-    return (img - img.mean()) / max(float(img.std()), 1e-6)
-
-
 @dataclass
 class Batch:
     """Tensors of one step.
@@ -158,52 +128,102 @@ class CropSampler:
     def __init__(self, groups: Sequence[Sequence[Scene]], weights: Optional[Sequence[float]],
                  receptive_field: int, crop_height: int, crop_width: int, max_disp: int,
                  augment: AugmentConfig) -> None:
-        self.groups = [list(g) for g in groups if len(g)]
-        if not self.groups:
+        self.groups = [list(g) for g in groups]
+        if not any(self.groups):
             raise DatasetError("no training scenes to sample from")
-        w = np.array(weights if weights else [1.0] * len(groups), dtype=np.float64)
-        w = w[[i for i, g in enumerate(groups) if len(g)]]
-        self.p = w / w.sum()
-        self.r, self.h, self.w, self.d = receptive_field, crop_height, crop_width, max_disp
+        self.w = np.array(weights if weights else [1.0] * len(groups), dtype=np.float64)
+        if len(self.w) != len(self.groups):
+            raise DatasetError(f"{len(self.w)} sampling weights for {len(self.groups)} groups of scenes")
+        self.r, self.h, self.w_crop, self.d = receptive_field, crop_height, crop_width, max_disp
         self.augment = augment
         for g in self.groups:
             for s in g:
-                if s.left.shape[0] < self.h or s.left.shape[1] < self.w:
-                    raise ShapeError(
-                        f"crop {self.h}x{self.w} (height x width) is larger than scene {s.name} "
-                        f"of {s.left.shape[0]}x{s.left.shape[1]}; choose a smaller crop"
-                    )
+                self._check(s)
+
+    def _check(self, s: Scene) -> None:
+        if s.left.shape[0] < self.h or s.left.shape[1] < self.w_crop:
+            raise ShapeError(
+                f"crop {self.h}x{self.w_crop} (height x width) is larger than scene {s.name} "
+                f"of {s.left.shape[0]}x{s.left.shape[1]}; choose a smaller crop"
+            )
+
+    def add_scenes(self, group: int, scenes: Sequence[Scene]) -> None:
+        """Append scenes to a group (data that arrived while training)."""
+        for s in scenes:
+            self._check(s)
+        self.groups[group].extend(scenes)
+
+    @property
+    def sizes(self) -> list[int]:
+        return [len(g) for g in self.groups]
 
     def crop(self, scene: Scene, rng: np.random.Generator):
-        """One crop (numpy): left, right strip, target, inside; see :class:`Batch`."""
-        f32 = lambda a: np.asarray(a, dtype=np.float32)  # noqa: E731  (scenes may be float16)
-        s = augment_pair(Scene(f32(scene.left), f32(scene.right), scene.gt, scene.valid, scene.name),
-                         rng, self.augment)
-        H, W = s.left.shape
-        half, h, w, D = self.r // 2, self.h, self.w, self.d
+        """One crop (numpy): left, right strip, target, inside; see :class:`Batch`.
+
+        Only the windows are augmented (fast); the per-image normalisation uses the
+        statistics of the whole augmented image (estimated on every 3rd pixel and row, the
+        noise variance added), and pixels outside the image are zero after it, exactly
+        as the full-image mode pads.
+        """
+        H, W = scene.left.shape
+        half, h, w, D = self.r // 2, self.h, self.w_crop, self.d
         y0 = int(rng.integers(0, H - h + 1))
         x0 = int(rng.integers(0, W - w + 1))
-        pad = half + D - 1  # the strip may start D - 1 columns left of the image
-        L = np.pad(_normalise(s.left), half)
-        Rr = np.pad(_normalise(s.right), ((half, half), (pad, half)))
-        left = L[y0:y0 + h + 2 * half, x0:x0 + w + 2 * half]
-        # image column x0 - (D - 1) sits at padded column x0 - (D - 1) + pad = x0 + half
-        right = Rr[y0:y0 + h + 2 * half, x0:x0 + w + D - 1 + 2 * half]
+        ys = np.arange(y0 - half, y0 + h + half)
+        lx = np.arange(x0 - half, x0 + w + half)
+        rx = np.arange(x0 - (D - 1) - half, x0 + w + half)
+        left = self._view(scene.left, ys, lx, rng)
+        right = self._view(scene.right, ys, rx, rng)
         xs = x0 + np.arange(w)
         inside = (xs[:, None] - np.arange(D)[None, :]) >= 0  # (w, D)
-        gt = s.gt[y0:y0 + h, x0:x0 + w]
-        ok = s.valid[y0:y0 + h, x0:x0 + w] & np.isfinite(gt)
+        gt = scene.gt[y0:y0 + h, x0:x0 + w]
+        ok = scene.valid[y0:y0 + h, x0:x0 + w] & np.isfinite(gt)
         t = np.where(ok, np.rint(np.nan_to_num(gt, nan=-1.0)), -1).astype(np.int64)
         t[(t >= D) | (t < 0) | (xs[None, :] - t < 0)] = -1
-        return left, right, t, inside
+        if self.augment.enabled and rng.random() < self.augment.vflip_prob:
+            left, right, t = left[::-1], right[::-1], t[::-1]  # rows stay epipolar lines
+        return np.ascontiguousarray(left), np.ascontiguousarray(right), np.ascontiguousarray(t), inside
+
+    def _view(self, img: np.ndarray, ys: np.ndarray, xs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """Window ``ys x xs`` of one view: augmented, normalised, zero outside the image."""
+        H, W = img.shape
+        win = np.asarray(img[np.clip(ys, 0, H - 1)][:, np.clip(xs, 0, W - 1)], dtype=np.float32)
+        outside = ((ys < 0) | (ys >= H))[:, None] | ((xs < 0) | (xs >= W))[None, :]
+        cfg = self.augment
+        if not cfg.enabled:
+            full = np.asarray(img, dtype=np.float32)
+            mean, std = float(full.mean()), float(full.std())
+        else:
+            g = rng.uniform(1 - cfg.gamma, 1 + cfg.gamma)
+            a, b = rng.uniform(1 - cfg.gain, 1 + cfg.gain), rng.uniform(-cfg.bias, cfg.bias)
+            blur = rng.random() < cfg.blur_prob
+            sigma_b = float(rng.uniform(0.3, 1.2))
+            sigma = float(rng.uniform(0.0, cfg.noise))
+            photo = lambda x: np.power(np.clip(x, 0.0, 1.0), g) * a + b  # noqa: E731
+            sub = photo(np.asarray(img[::3, ::3], dtype=np.float32))
+            mean, std = float(sub.mean()), float(np.sqrt(sub.var() + sigma ** 2))
+            win = photo(win)
+            if blur:
+                import cv2
+
+                win = cv2.GaussianBlur(win, (0, 0), sigma_b)
+            if sigma > 0:
+                win = win + rng.standard_normal(win.shape).astype(np.float32) * np.float32(sigma)
+        out = (win - mean) / max(std, 1e-6)
+        out[outside] = 0.0
+        return out.astype(np.float32)
 
     def sample(self, rng: np.random.Generator, batch_size: int) -> Batch:
         """A batch of ``batch_size`` crops as torch tensors."""
         import torch
 
+        active = [i for i, g in enumerate(self.groups) if g and self.w[i] > 0]
+        if not active:
+            raise DatasetError("no training scenes with a positive sampling weight")
+        p = self.w[active] / self.w[active].sum()
         parts = []
         for _ in range(batch_size):
-            g = self.groups[int(rng.choice(len(self.groups), p=self.p))]
+            g = self.groups[active[int(rng.choice(len(active), p=p))]]
             parts.append(self.crop(g[int(rng.integers(0, len(g)))], rng))
         stack = lambda i, dt: torch.from_numpy(np.ascontiguousarray(np.stack([p[i] for p in parts]), dtype=dt))  # noqa: E731
         return Batch(stack(0, np.float32)[:, None], stack(1, np.float32)[:, None],

@@ -51,6 +51,14 @@ def build_optimizer(cfg: OptimConfig, params) -> torch.optim.Optimizer:
     return torch.optim.SGD(params, lr=cfg.lr, momentum=cfg.momentum, weight_decay=cfg.weight_decay)
 
 
+def _key(p: Path) -> str:
+    """A scene's identity for rescans: its path and when its left image was written."""
+    try:
+        return f"{p}@{(Path(p) / 'left.png').stat().st_mtime_ns}"
+    except OSError:
+        return f"{p}@gone"
+
+
 def compact_scene(s: Scene) -> Scene:
     """Keep a scene in memory as float16 images (halves the footprint; 8-bit sources are exact)."""
     return Scene(s.left.astype(np.float16), s.right.astype(np.float16), s.gt, s.valid, s.name)
@@ -106,21 +114,52 @@ class Trainer:
             self._resume()
 
     # -- setup -----------------------------------------------------------------------------
+    def _scan(self, root: str) -> tuple[list[Path], list[Path]]:
+        d = self.cfg.data
+        if d.rescan_every and not Path(root).is_dir():
+            return [], []
+        try:
+            paths = find_scenes(root)
+        except DatasetError:
+            if d.rescan_every:
+                return [], []
+            raise
+        tr, va = split_scenes(paths, d.val_fraction)
+        return (tr[: d.max_scenes] if d.max_scenes else tr), va
+
     def _load_data(self) -> tuple[list[list[Scene]], list[Path]]:
         d = self.cfg.data
         if not d.train:
             raise ConfigError("data.train is empty: name at least one folder of rendered scenes")
         groups, val = [], []
+        self._loaded: list[set[str]] = []
         for root in d.train:
-            paths = find_scenes(root)
-            tr, va = split_scenes(paths, d.val_fraction)
-            if d.max_scenes:
-                tr = tr[: d.max_scenes]
+            tr, va = self._scan(root)
             groups.append([compact_scene(s) for s in load_scenes(tr, progress=self.cfg.progress and self.dist.is_main)])
+            self._loaded.append({_key(p) for p in tr})
             val += va
         if not any(groups):
             raise DatasetError(f"no training scenes in {list(d.train)}")
         return groups, val
+
+    def rescan(self) -> int:
+        """Load scenes that appeared in the train folders since the last scan; returns how many.
+
+        A scene still being written (unreadable) is skipped and tried again next time."""
+        added = 0
+        for i, root in enumerate(self.cfg.data.train):
+            tr, _ = self._scan(root)
+            new = [p for p in tr if _key(p) not in self._loaded[i]]
+            ok = []
+            for p in new:
+                try:
+                    ok.append(compact_scene(load_scenes([p])[0]))
+                    self._loaded[i].add(_key(p))
+                except Exception:  # half-written scene: retry at the next scan
+                    continue
+            self.sampler.add_scenes(i, ok)
+            added += len(ok)
+        return added
 
     def _resume(self) -> None:
         path = latest_checkpoint(self.out)
@@ -159,6 +198,7 @@ class Trainer:
                 "data": list(self.cfg.data.train), "batch_size": self.cfg.batch_size,
                 "crop": [self.cfg.data.crop_height, self.cfg.data.crop_width],
                 "max_disp": self.cfg.data.max_disp, "world_size": self.dist.world_size,
+                "scenes": dict(zip(self.cfg.data.train, self.sampler.sizes)) if hasattr(self, "sampler") else {},
                 "device": str(self.device), "torch_threads": torch.get_num_threads()}
 
     # -- one step ----------------------------------------------------------------------------
@@ -219,6 +259,12 @@ class Trainer:
         acc = []
         try:
             while self.step < end:
+                if cfg.data.rescan_every and self.step % cfg.data.rescan_every == 0 and self.step \
+                        and hasattr(self, "_loaded"):
+                    n_new = self.rescan()
+                    if n_new and self.log is not None:
+                        self.log.append({"step": self.step, "new_scenes": n_new,
+                                         "scenes": sum(self.sampler.sizes)})
                 m = self.train_step()
                 acc.append(m)
                 now = time.time()

@@ -59,10 +59,11 @@ def test_training_lowers_the_loss_and_validates(syn):
     cfg = _cfg(syn, steps=40, optim={"lr": 0.01}, val={"every": 40, "max_rendered": 2},
                checkpoint_every=0)
     t = Trainer(cfg)
-    first = t.train_step()["loss"]
     t.run()
-    losses = [r["loss"] for r in t.log.rows if "loss" in r]
-    assert np.mean(losses[-5:]) < 0.8 * first
+    rows = [r for r in t.log.rows if "loss" in r]
+    # the soft target's own entropy (~1.29 nats) bounds the loss from below
+    assert np.mean([r["loss"] for r in rows[-10:]]) < np.mean([r["loss"] for r in rows[:5]]) - 0.1
+    assert np.mean([r["acc2"] for r in rows[-10:]]) > np.mean([r["acc2"] for r in rows[:5]]) + 0.04
     val = [r for r in t.log.rows if "render-syn/wta_bad2" in r]
     assert val and 0.0 <= val[-1]["render-syn/wta_bad2"] <= 1.0
     assert (syn / "run" / "best.safetensors").is_file()
