@@ -91,3 +91,16 @@ def test_lr_schedule():
     assert abs(lr_at(cfg, 54, 104) - 0.5) < 1e-9 and lr_at(cfg, 104, 104) < 1e-9
     step = config_from_dict({"optim": {"lr": 1.0, "schedule": "step", "milestones": [2, 4], "gamma": 0.5}}).optim
     assert [lr_at(step, s, 10) for s in (0, 2, 5)] == [1.0, 0.5, 0.25]
+
+
+def test_rescan_adds_scenes_rendered_while_training(tmp_path):
+    write_synthetic_dataset(tmp_path / "syn", 2, seed=0, height=24, width=32, max_disp=8)
+    cfg = _cfg(tmp_path, steps=4, data={"train": [str(tmp_path / "syn"), str(tmp_path / "later")],
+                                        "rescan_every": 2, "val_fraction": 0.0},
+               checkpoint_every=0)
+    t = Trainer(cfg)  # the second folder does not exist yet: allowed with rescans
+    assert t.sampler.sizes == [2, 0]
+    write_synthetic_dataset(tmp_path / "later", 3, seed=1, height=24, width=32, max_disp=8)
+    t.run()
+    assert t.sampler.sizes == [2, 3]
+    assert any(r.get("new_scenes") == 3 for r in t.log.rows)
