@@ -52,7 +52,7 @@ def _popcount(v: np.uint64) -> np.uint64:  # pragma: no cover - compiled
     v = v - ((v >> np.uint64(1)) & np.uint64(0x5555555555555555))
     v = (v & np.uint64(0x3333333333333333)) + ((v >> np.uint64(2)) & np.uint64(0x3333333333333333))
     v = (v + (v >> np.uint64(4))) & np.uint64(0x0F0F0F0F0F0F0F0F)
-    return (v * np.uint64(0x0101010101010101)) >> np.uint64(56)
+    return (v * np.uint64(0x0101010101010101)) >> np.uint64(56)  # LLVM turns this idiom into popcnt
 
 
 @numba.njit(cache=True, parallel=True)
@@ -92,11 +92,17 @@ def _hamming_q_kernel(cl, cr, d_min, ndisp, scale, fill, out):  # pragma: no cov
             for i in range(max(hi, 0), ndisp):
                 out[y, x, i] += fill
             base = x - d_min
-            for i in range(lo, hi):
-                s = np.uint64(0)
-                for k in range(words):
-                    s += _popcount(cl[y, x, k] ^ cr[y, base - i, k])
-                out[y, x, i] += np.int16(s) * scale
+            if words == 1:
+                a = cl[y, x, 0]
+                row = out[y, x]
+                for i in range(lo, hi):
+                    row[i] += np.int16(_popcount(a ^ cr[y, base - i, 0])) * scale
+            else:
+                for i in range(lo, hi):
+                    s = np.uint64(0)
+                    for k in range(words):
+                        s += _popcount(cl[y, x, k] ^ cr[y, base - i, k])
+                    out[y, x, i] += np.int16(s) * scale
 
 
 def census_transform(img: np.ndarray, window: int | tuple = 7) -> np.ndarray:

@@ -174,6 +174,7 @@ def winners_q(A, B, d_min, method, scale):  # pragma: no cover - compiled
     right = np.full((H, W), -1, np.int32)
     for y in numba.prange(H):
         srow = np.empty(D, np.int32)
+        rbest = np.full(W, 2147483647, np.int32)
         for x in range(W):
             lo = max(0, x - d_min - W + 1)
             hi = min(D, x - d_min + 1)
@@ -184,6 +185,13 @@ def winners_q(A, B, d_min, method, scale):  # pragma: no cover - compiled
             b = B[y, x]
             for i in range(D):
                 srow[i] = np.int32(a[i]) + np.int32(b[i])
+            # right view: pixel x - d_min - i sees this sample; first (smallest i) minimum wins
+            base = x - d_min
+            for i in range(lo, hi):
+                v = srow[i]
+                if v < rbest[base - i]:
+                    rbest[base - i] = v
+                    right[y, base - i] = i
             m = np.int32(2147483647)
             for i in range(lo, hi):
                 v = srow[i]
@@ -202,16 +210,4 @@ def winners_q(A, B, d_min, method, scale):  # pragma: no cover - compiled
                 if den > 0:
                     off = min(max((cm - cp) / den, -0.5), 0.5)
             disp[y, x] = np.float32(d_min + bi) + off
-        for xr in range(W):
-            lo = max(0, -d_min - xr)
-            hi = min(D, W - d_min - xr)
-            m = np.int32(2147483647)
-            bi = -1
-            for i in range(lo, hi):
-                x = xr + d_min + i
-                v = np.int32(A[y, x, i]) + np.int32(B[y, x, i])
-                better = v < m
-                m = v if better else m
-                bi = i if better else bi
-            right[y, xr] = bi
     return disp, right
