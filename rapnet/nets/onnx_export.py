@@ -34,8 +34,8 @@ from rapnet.errors import ModelError
 from rapnet.io.atomic import atomic_path
 from rapnet.nets.luo import LuoNet, prepare_image
 
-__all__ = ["FORMAT", "export_onnx", "verify_onnx", "make_fp16", "make_int8", "test_images",
-           "NORMALIZATION"]
+__all__ = ["FORMAT", "NORMALIZATION", "export_onnx", "verify_onnx", "make_fp16", "make_int8",
+           "verification_images", "model_metadata", "variant_table", "export_checkpoint"]
 
 FORMAT = "rapnet-luo-features/1"
 NORMALIZATION = "per-image zero mean, unit std (grey = 0.114 B + 0.587 G + 0.299 R), zero padding R//2"
@@ -102,7 +102,7 @@ def export_onnx(net: LuoNet, path: str | os.PathLike, info: Optional[dict] = Non
     return _save(model, path)
 
 
-def test_images(data_root: Optional[str | os.PathLike] = None, limit: int = 2,
+def verification_images(data_root: Optional[str | os.PathLike] = None, limit: int = 2,
                 seed: int = 0) -> list[tuple[str, np.ndarray]]:
     """Images to verify an export on: random ones of odd sizes, and up to ``limit`` real
     left views from ``data_root`` (a folder of Middlebury-style scenes), if it exists."""
@@ -218,3 +218,107 @@ def make_int8(src: str | os.PathLike, dst: str | os.PathLike, calibration: Seque
     meta = {p.key: p.value for p in onnx.load(str(src)).metadata_props}
     _set_metadata(model, meta)
     return _save(_with_variant(model, "int8"), dst)
+
+
+def _time_features(path: str | os.PathLike, x: np.ndarray, threads: Optional[int], repeat: int = 3) -> float:
+    """Best-of-``repeat`` seconds of one forward pass of ``path`` on ``x``."""
+    import time
+
+    import onnxruntime as ort
+
+    opts = ort.SessionOptions()
+    if threads:
+        opts.intra_op_num_threads = int(threads)
+    sess = ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
+    name = sess.get_inputs()[0].name
+    sess.run(None, {name: x})
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        sess.run(None, {name: x})
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+@torch.no_grad()
+def variant_table(net: LuoNet, variants: dict[str, str | os.PathLike], image: np.ndarray,
+                  threads: Optional[int] = 2) -> list[dict]:
+    """Speed and accuracy of model variants on one image.
+
+    Args:
+        net: the torch reference.
+        variants: label -> ONNX file (e.g. fp32, fp16, int8).
+        image: (H, W[, 3]) image, e.g. a real left view resized to 640x480.
+        threads: onnxruntime threads.
+
+    Returns:
+        One dict per variant: variant, seconds, max_abs_diff and rel_diff of features
+        (max |diff| / max |feature|), wta_agree (fraction of pixels whose best of 64
+        disparities against the image itself shifted by 5 px agrees with torch's).
+    """
+    x = prepare_image(image, net.preset.in_channels)
+    ref = net(x).numpy()
+    rows = []
+    for label, path in variants.items():
+        sess = _session(path)
+        got = sess.run(None, {sess.get_inputs()[0].name: x.numpy()})[0]
+        d = float(np.abs(got - ref).max())
+        rows.append({"variant": label, "seconds": _time_features(path, x.numpy(), threads),
+                     "max_abs_diff": d, "rel_diff": d / max(float(np.abs(ref).max()), 1e-12),
+                     "wta_agree": _wta_agreement(ref[0], got[0])})
+    return rows
+
+
+def _wta_agreement(ref: np.ndarray, got: np.ndarray, shift: int = 5, ndisp: int = 64) -> float:
+    """Fraction of pixels whose WTA disparity (features vs the same features shifted) agrees."""
+    from rapnet.runtime.correlation import correlation_cost
+
+    fr_ref = np.ascontiguousarray(np.roll(ref, -shift, axis=2))
+    fr_got = np.ascontiguousarray(np.roll(got, -shift, axis=2))
+    a = correlation_cost(ref, fr_ref, 0, ndisp, output="neg_score").argmin(axis=2)
+    b = correlation_cost(got, fr_got, 0, ndisp, output="neg_score").argmin(axis=2)
+    return float((a == b)[:, ndisp:].mean())
+
+
+def export_checkpoint(checkpoint: str | os.PathLike, out: str | os.PathLike,
+                      data_root: Optional[str | os.PathLike] = None, tol: float = DEFAULT_TOL,
+                      fp16: bool = False, int8: bool = False) -> dict:
+    """Export a weights file or training checkpoint, verify it, optionally add variants.
+
+    Args:
+        checkpoint: ``.safetensors`` weights or ``.pt`` training checkpoint.
+        out: the fp32 ``.onnx`` file; variants go beside it as ``<stem>.fp16.onnx`` and
+            ``<stem>.int8.onnx``.
+        data_root: real scenes to verify on (and calibrate int8 with), if present.
+        tol: allowed max abs difference of fp32 features against torch.
+        fp16, int8: also write those variants (not held to ``tol``; see the table).
+
+    Returns:
+        ``{"model", "preset", "verify" (rows of verify_onnx), "variants" (label -> path),
+        "table" (rows of variant_table, when variants were made)}``.
+
+    Raises:
+        ModelError: unreadable checkpoint, or fp32 features beyond ``tol``.
+    """
+    import cv2
+
+    from rapnet.nets.weights import load_weights
+
+    net = load_weights(checkpoint)
+    out = Path(out)
+    export_onnx(net, out, info=getattr(net, "info", {}) or {})
+    images = verification_images(data_root)
+    report = {"model": str(out), "preset": net.preset.name, "verify": verify_onnx(net, out, images, tol),
+              "variants": {"fp32": str(out)}}
+    real = [im for name, im in images if not name.startswith("random")]
+    if fp16:
+        report["variants"]["fp16"] = str(make_fp16(out, out.with_suffix(".fp16.onnx")))
+    if int8:
+        calib = real or [im for _, im in images]
+        report["variants"]["int8"] = str(make_int8(out, out.with_suffix(".int8.onnx"), calib,
+                                                   net.preset.in_channels))
+    if fp16 or int8:
+        base = real[0] if real else images[-1][1]
+        big = cv2.resize(base, (640, 480), interpolation=cv2.INTER_LINEAR)
+        report["table"] = variant_table(net, report["variants"], big)
+    return report

@@ -1,0 +1,141 @@
+"""Correlation of feature maps over disparities in numpy (no torch), straight to costs.
+
+The score of disparity ``d`` at left pixel ``(x, y)`` is ``<fl[:, y, x], fr[:, y, x - d]>``
+(as :mod:`rapnet.nets.correlation`). For each block of ``block`` left columns, one batched
+matrix product over all rows, ``(H, bw, C) @ (H, C, bw + D - 1)``, scores the block against
+the right *strip* it can reach; a numba pass (parallel over rows) then reads the ``D``
+diagonals each left pixel needs and writes the final cost in the same pass: the
+log-softmax, the +inf of samples outside the right image, the scale. The
+``(H, W, D)`` score volume is never stored.
+
+Right features may cover another column range than the left ones (the ROI path matches a
+box against a wider right crop): ``right_x0`` says where the right map starts, in the
+left map's column coordinates, and ``right_limits`` which right columns are inside the
+full image (outside them the cost is +inf, as for a full frame).
+
+>>> import numpy as np
+>>> fl = np.ones((2, 1, 3), np.float32); fr = fl.copy()
+>>> correlation_cost(fl, fr, 0, 2, output="neg_score")[0]
+array([[-2., inf],
+       [-2., -2.],
+       [-2., -2.]], dtype=float32)
+"""
+
+from __future__ import annotations
+
+from typing import Optional
+
+import numba
+import numpy as np
+
+from rapnet.errors import ShapeError, ValueRangeError
+
+__all__ = ["OUTPUTS", "correlation_cost"]
+
+OUTPUTS = ("neg_log_softmax", "neg_score", "one_minus_prob")
+
+
+_POW2 = np.array([2.0 ** k for k in range(-127, 1)], np.float32)  # 2**k at index k + 127
+
+
+@numba.njit(cache=True, inline="always", fastmath=True)
+def _exp_neg(x, pow2):  # pragma: no cover - compiled
+    """exp(x) for x <= 0 in float32 (Cephes polynomial, relative error < 3e-7); 0 below -87."""
+    if x < -87.0:
+        return np.float32(0.0)
+    k = np.floor(x * np.float32(1.44269504) + np.float32(0.5))
+    r = x - k * np.float32(0.693359375) - k * np.float32(-2.12194440e-4)
+    y = ((((np.float32(1.9875691500e-4) * r + np.float32(1.3981999507e-3)) * r
+           + np.float32(8.3334519073e-3)) * r + np.float32(4.1665795894e-2)) * r
+         + np.float32(1.6666665459e-1)) * r + np.float32(5.0000001201e-1)
+    return (y * r * r + r + np.float32(1.0)) * pow2[np.int64(k) + 127]
+
+
+@numba.njit(cache=True, parallel=True, fastmath=True)
+def _diagonals_to_cost(S, out, x0, D, d_min, lo_x, hi_x, mode, scale, pow2):  # pragma: no cover - compiled
+    """out[y, x0 + a, i] = cost of S[y, a, a + D - 1 - i]; +inf where x - d is outside [lo_x, hi_x)."""
+    H, bw, _ = S.shape
+    inf = np.float32(np.inf)
+    for y in numba.prange(H):
+        for a in range(bw):
+            x = x0 + a
+            # valid i: lo_x <= x - d_min - i < hi_x
+            i_lo = max(0, x - d_min - hi_x + 1)
+            i_hi = min(D, x - d_min - lo_x + 1)
+            row = out[y, x]
+            if i_hi <= i_lo:
+                for i in range(D):
+                    row[i] = inf
+                continue
+            for i in range(i_lo):
+                row[i] = inf
+            for i in range(i_hi, D):
+                row[i] = inf
+            if mode == 1:
+                for i in range(i_lo, i_hi):
+                    row[i] = -S[y, a, a + D - 1 - i] * scale
+                continue
+            seg = S[y, a, a + D - i_hi:a + D - i_lo]  # seg[n - 1 - j] is index i_lo + j
+            n = seg.size
+            m = seg[0]
+            for j in range(1, n):
+                m = max(m, seg[j])
+            tot = np.float32(0.0)
+            for j in range(n):
+                tot += _exp_neg(seg[j] - m, pow2)
+            lse = m + np.float32(np.log(tot))
+            if mode == 0:
+                for j in range(n):
+                    row[i_lo + j] = (lse - seg[n - 1 - j]) * scale
+            else:
+                for j in range(n):
+                    row[i_lo + j] = (np.float32(1.0) - _exp_neg(seg[n - 1 - j] - lse, pow2)) * scale
+
+
+def correlation_cost(fl: np.ndarray, fr: np.ndarray, d_min: int, d_max: int,
+                     output: str = "neg_log_softmax", scale: float = 1.0, block: int = 64,
+                     right_x0: int = 0, right_limits: Optional[tuple[int, int]] = None) -> np.ndarray:
+    """Cost volume of two feature maps over disparities ``[d_min, d_max)``.
+
+    Args:
+        fl: (C, H, W) left features, float32.
+        fr: (C, H, Wr) right features; right column ``j`` is left-map column ``right_x0 + j``.
+        d_min, d_max: integer disparity range.
+        output: ``neg_log_softmax`` (-log p(d) over the valid disparities), ``neg_score``
+            (minus the dot product) or ``one_minus_prob`` (1 - p(d)).
+        scale: multiplies the cost, > 0.
+        block: left columns per matrix product.
+        right_x0: offset of the right map (see above); 0 for a full frame.
+        right_limits: ``[lo, hi)`` right columns (left-map coordinates) inside the image;
+            default the right map's extent ``[right_x0, right_x0 + Wr)``.
+
+    Returns:
+        float32 (H, W, D), lower is better, +inf where the right pixel is outside.
+    """
+    if fl.ndim != 3 or fr.ndim != 3 or fl.shape[:2] != fr.shape[:2]:
+        raise ShapeError(f"expected (C, H, W) feature maps of equal C and H, got {fl.shape} and {fr.shape}")
+    if output not in OUTPUTS:
+        raise ValueRangeError(f"unknown cost output {output!r}; expected one of {', '.join(OUTPUTS)}")
+    d_min, d_max = int(d_min), int(d_max)
+    if d_max <= d_min:
+        raise ValueRangeError(f"need d_min < d_max (range [d_min, d_max)), got {d_min}, {d_max}")
+    if not scale > 0:
+        raise ValueRangeError(f"cost scale must be > 0, got {scale}")
+    C, H, W = fl.shape
+    Wr, D = fr.shape[2], d_max - d_min
+    lo_x, hi_x = right_limits if right_limits is not None else (right_x0, right_x0 + Wr)
+    lo_x, hi_x = max(int(lo_x), right_x0), min(int(hi_x), right_x0 + Wr)
+    left = np.ascontiguousarray(fl.transpose(1, 2, 0))  # (H, W, C)
+    # strip column c holds the right feature at left-map column c - (d_max - 1)
+    strip = np.zeros((H, C, W + D - 1), np.float32)
+    s0, s1 = max(0, right_x0 + d_max - 1), min(W + D - 1, right_x0 + Wr + d_max - 1)
+    if s1 > s0:
+        j0 = s0 - (right_x0 + d_max - 1)
+        strip[:, :, s0:s1] = fr[:, :, j0:j0 + s1 - s0].transpose(1, 0, 2)
+    out = np.empty((H, W, D), np.float32)
+    mode = OUTPUTS.index(output)
+    for x0 in range(0, W, block):
+        x1 = min(W, x0 + block)
+        S = np.matmul(left[:, x0:x1], strip[:, :, x0:x1 + D - 1])  # (H, bw, bw + D - 1)
+        _diagonals_to_cost(S, out, x0, D, d_min, lo_x, hi_x, mode, np.float32(scale), _POW2)
+    return out

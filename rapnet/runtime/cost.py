@@ -1,0 +1,139 @@
+"""The learned cost on onnxruntime: image pair -> features -> :class:`CostVolume`, no torch.
+
+:class:`OnnxLuoCost` is the twin of :class:`rapnet.nets.cost.LuoCost` (same numbers
+within float rounding, tested); :func:`default_model` finds the shipped model
+``rapnet/weights/<preset>.onnx``.
+
+Beyond same-size pairs it matches *regions* (:meth:`OnnxLuoCost.region_volume`): a left
+window against a right window of other width, the ROI path's way of computing features
+only where they are needed.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+
+from rapnet.errors import ModelError, ShapeError, ValueRangeError
+from rapnet.runtime.correlation import OUTPUTS, correlation_cost
+from rapnet.runtime.session import FeatureModel, open_model
+from rapnet.types import CostVolume, check_pair_images
+
+__all__ = ["WEIGHTS_DIR", "default_model", "OnnxLuoCost"]
+
+WEIGHTS_DIR = Path(__file__).resolve().parent.parent / "weights"
+
+
+def default_model(preset: str = "luo9n") -> Path:
+    """``rapnet/weights/<preset>.onnx``; ModelError saying how to make it when it is missing."""
+    p = WEIGHTS_DIR / f"{preset}.onnx"
+    if p.is_file():
+        return p
+    st = WEIGHTS_DIR / f"{preset}.safetensors"
+    if st.is_file():
+        how = f"export the shipped weights: python export/export_onnx.py --checkpoint {st} --out {p}"
+    else:
+        how = (f"no weights for {preset!r} are shipped either: train them (rapnet train, see "
+               f"rapnet/configs/train/), then python export/export_onnx.py --checkpoint CKPT --out {p}")
+    have = sorted(q.name for q in WEIGHTS_DIR.glob("*.onnx")) if WEIGHTS_DIR.is_dir() else []
+    raise ModelError(f"no ONNX model for preset {preset!r} at {p} (ONNX models there: {have}); {how}")
+
+
+class OnnxLuoCost:
+    """An ONNX feature model ready to turn image pairs into cost volumes.
+
+    Args:
+        model: a :class:`FeatureModel`, or the path of an ``.onnx`` file (default: the
+            shipped model of ``preset``).
+        preset: preset of the shipped model, when ``model`` is not given.
+        threads: onnxruntime intra-op threads (default: onnxruntime's choice).
+        output: ``neg_log_softmax``, ``neg_score`` or ``one_minus_prob``.
+        scale: factor applied to the cost, > 0.
+        block: correlation block width in columns.
+    """
+
+    def __init__(self, model: FeatureModel | str | os.PathLike | None = None, preset: str = "luo9n",
+                 threads: Optional[int] = None, output: str = "neg_log_softmax", scale: float = 1.0,
+                 block: int = 64) -> None:
+        if output not in OUTPUTS:
+            raise ValueRangeError(f"unknown cost output {output!r}; expected one of {', '.join(OUTPUTS)}")
+        if not scale > 0:
+            raise ValueRangeError(f"cost scale must be > 0, got {scale}")
+        if not isinstance(model, FeatureModel):
+            model = open_model(model if model is not None else default_model(preset), threads)
+        self.model = model
+        self.output, self.scale, self.block = output, float(scale), int(block)
+        self.timings: dict[str, float] = {}
+
+    @property
+    def half(self) -> int:
+        """Context pixels the features read on each side (receptive_field // 2)."""
+        return self.model.half
+
+    def __call__(self, left: np.ndarray, right: np.ndarray, d_min: int, d_max: int,
+                 stats: Optional[tuple[float, float, float, float]] = None) -> CostVolume:
+        """Cost volume (H, W, d_max - d_min) of a same-size pair.
+
+        Args:
+            stats: (mean_l, std_l, mean_r, std_r) normalisation of the two views
+                (default: each image's own, as the torch path).
+        """
+        check_pair_images(left, right)
+        d_min, d_max = int(d_min), int(d_max)
+        if d_max <= d_min:
+            raise ValueRangeError(f"need d_min < d_max (range [d_min, d_max)), got {d_min}, {d_max}")
+        sl, sr = (None, None) if stats is None else (tuple(stats[:2]), tuple(stats[2:]))
+        fl = self.model.features(left, sl)
+        fr = self.model.features(right, sr)
+        cost = correlation_cost(fl, fr, d_min, d_max, self.output, self.scale, self.block)
+        return CostVolume(cost, d_min)
+
+    def region_volume(self, left: np.ndarray, right: np.ndarray, left_box: tuple[int, int, int, int],
+                      right_cols: tuple[int, int], d_min: int, d_max: int) -> CostVolume:
+        """Cost volume of a left window against the right columns it can reach.
+
+        Features are computed on the window plus ``half`` pixels of context (clipped to the
+        image, zero beyond it as the full frame pads), normalised with the full images'
+        statistics, so every cost equals the full-frame cost of the same pixel.
+
+        Args:
+            left, right: the full rectified images (same shape).
+            left_box: (x, y, w, h) window of the left image.
+            right_cols: [x0, x1) columns of the right image to match against (same rows).
+            d_min, d_max: disparity range.
+
+        Returns:
+            CostVolume (h, w, d_max - d_min); +inf where ``x - d`` leaves the right image
+            or ``right_cols``.
+        """
+        from rapnet.runtime.session import image_stats
+
+        check_pair_images(left, right)
+        H, W = left.shape[:2]
+        x, y, w, h = (int(v) for v in left_box)
+        r0, r1 = max(0, int(right_cols[0])), min(W, int(right_cols[1]))
+        if w < 1 or h < 1 or x < 0 or y < 0 or x + w > W or y + h > H or r1 <= r0:
+            raise ShapeError(f"region {left_box} / right columns {right_cols} do not fit a {W}x{H} image")
+        c = self.model.in_channels
+        fl = self._window_features(left, image_stats(left, c), x, x + w, y, y + h)
+        fr = self._window_features(right, image_stats(right, c), r0, r1, y, y + h)
+        # left-map column u is image column x + u: the right map starts at r0 - x
+        cost = correlation_cost(fl, fr, int(d_min), int(d_max), self.output, self.scale,
+                                self.block, right_x0=r0 - x, right_limits=(-x, W - x))
+        return CostVolume(cost, int(d_min))
+
+    def _window_features(self, img: np.ndarray, stats, x0: int, x1: int, y0: int, y1: int) -> np.ndarray:
+        """(C, y1 - y0, x1 - x0) features of a window, equal to the full frame's there."""
+        from rapnet.runtime.session import normalize_image
+
+        H, W = img.shape[:2]
+        k = self.half
+        cx0, cx1, cy0, cy1 = max(0, x0 - k), min(W, x1 + k), max(0, y0 - k), min(H, y1 + k)
+        x = normalize_image(img[cy0:cy1, cx0:cx1], self.model.in_channels, stats)
+        # the model pads k zeros on every side; where the window is inside the image that
+        # padding must be real pixels: give them, then cut the model's extra border off
+        f = self.model.run(x)[0]
+        return np.ascontiguousarray(f[:, y0 - cy0:y1 - cy0, x0 - cx0:x1 - cx0])

@@ -1,0 +1,172 @@
+"""The torch-free runtime: parity with the torch cost, correlation values, bad model files."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rapnet.errors import ModelError, ValueRangeError
+from rapnet.runtime.correlation import correlation_cost
+from rapnet.runtime.cost import OnnxLuoCost, default_model
+from rapnet.runtime.session import FeatureModel, normalize_image
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+@pytest.mark.parametrize("shape,d_min,d_max", [((19, 31), 0, 9), ((40, 64), 3, 20), ((33, 90), 0, 64)])
+@pytest.mark.parametrize("output", ["neg_log_softmax", "neg_score", "one_minus_prob"])
+def test_cost_equals_torch(net_and_model, shape, d_min, d_max, output):
+    from rapnet.nets.cost import LuoCost
+
+    net, path = net_and_model
+    rng = np.random.default_rng(shape[1] + d_min)
+    left = rng.integers(0, 256, shape, dtype=np.uint8)
+    right = np.roll(left, -4, axis=1)
+    ref = LuoCost(net, output, scale=2.0)(left, right, d_min, d_max).cost
+    got = OnnxLuoCost(path, output=output, scale=2.0, block=16, threads=1)(left, right, d_min, d_max)
+    assert got.shape == ref.shape and got.d_min == d_min
+    inf = np.isinf(ref)
+    assert np.array_equal(np.isinf(got.cost), inf)
+    assert np.abs(got.cost[~inf] - ref[~inf]).max() < 1e-4
+
+
+def test_normalize_matches_torch():
+    from rapnet.nets.luo import prepare_image
+
+    img = np.random.default_rng(0).integers(0, 256, (7, 9, 3), dtype=np.uint8)
+    for c in (1, 3):
+        assert np.allclose(normalize_image(img, c), prepare_image(img, c).numpy(), atol=1e-6)
+
+
+def test_correlation_hand_values():
+    # C=1, one row: left [1, 2, 3], right [4, 5, 6]; score(x, d) = l[x] * r[x - d]
+    fl = np.array([[[1.0, 2.0, 3.0]]], np.float32)
+    fr = np.array([[[4.0, 5.0, 6.0]]], np.float32)
+    c = correlation_cost(fl, fr, 0, 3, output="neg_score")[0]
+    inf = np.inf
+    assert np.array_equal(c, np.array([[-4, inf, inf], [-10, -8, inf], [-18, -15, -12]], np.float32))
+    # -log softmax over the valid disparities of x = 2: scores 18, 15, 12
+    s = np.array([18.0, 15.0, 12.0])
+    want = np.log(np.exp(s).sum()) - s
+    got = correlation_cost(fl, fr, 0, 3)[0, 2]
+    assert np.allclose(got, want, atol=1e-5)
+    assert correlation_cost(fl, fr, 0, 3)[0, 0, 0] == 0.0  # one valid disparity: p = 1
+
+
+def test_correlation_offset_right_map_equals_full():
+    rng = np.random.default_rng(3)
+    fl = rng.standard_normal((4, 5, 50)).astype(np.float32)
+    fr = rng.standard_normal((4, 5, 50)).astype(np.float32)
+    full = correlation_cost(fl, fr, 2, 12, block=8)
+    # left columns 20..35 against right columns 8..33 only, in left-window coordinates
+    part = correlation_cost(fl[:, :, 20:36], fr[:, :, 8:34], 2, 12, block=8, right_x0=8 - 20,
+                            right_limits=(-20, 30))
+    assert np.allclose(part, full[:, 20:36], atol=1e-5)
+    assert np.array_equal(np.isinf(part), np.isinf(full[:, 20:36]))
+
+
+def test_region_volume_equals_full_frame(net_and_model):
+    _, path = net_and_model
+    rng = np.random.default_rng(5)
+    left = rng.integers(0, 256, (40, 70), dtype=np.uint8)
+    right = np.roll(left, -3, axis=1)
+    cost = OnnxLuoCost(path, block=16)
+    full = cost(left, right, 1, 17).cost
+    for x, y, w, h in ((0, 0, 20, 12), (30, 10, 25, 20), (50, 28, 20, 12)):
+        reg = cost.region_volume(left, right, (x, y, w, h), (max(0, x - 16), min(70, x + w - 1)), 1, 17).cost
+        want = full[y:y + h, x:x + w]
+        assert np.array_equal(np.isinf(reg), np.isinf(want))
+        assert np.abs(reg[np.isfinite(reg)] - want[np.isfinite(want)]).max() < 1e-5
+
+
+def test_bad_arguments(net_and_model):
+    _, path = net_and_model
+    img = np.zeros((12, 20), np.uint8)
+    with pytest.raises(ValueRangeError, match="d_min < d_max"):
+        OnnxLuoCost(path)(img, img, 5, 5)
+    with pytest.raises(ValueRangeError, match="unknown cost output"):
+        OnnxLuoCost(path, output="prob")
+    with pytest.raises(ValueRangeError, match="scale"):
+        OnnxLuoCost(path, scale=0.0)
+
+
+def test_metadata(net_and_model):
+    _, path = net_and_model
+    m = FeatureModel(path, threads=1)
+    assert (m.name, m.receptive_field, m.channels, m.in_channels) == ("luo9n", 9, 32, 1)
+    assert m.info == {"steps": 0, "note": "test"}
+
+
+def test_truncated_model_is_model_error(net_and_model, tmp_path):
+    _, path = net_and_model
+    data = path.read_bytes()
+    bad = tmp_path / "cut.onnx"
+    bad.write_bytes(data[: len(data) // 2])
+    with pytest.raises(ModelError, match="truncated or corrupt"):
+        FeatureModel(bad)
+    junk = tmp_path / "junk.onnx"
+    junk.write_bytes(b"\x00not a model" * 10)
+    with pytest.raises(ModelError):
+        OnnxLuoCost(junk)
+    with pytest.raises(ModelError, match="not found"):
+        FeatureModel(tmp_path / "missing.onnx")
+
+
+def test_foreign_onnx_is_model_error(tmp_path):
+    import onnx
+    from onnx import TensorProto, helper
+
+    g = helper.make_graph([helper.make_node("Identity", ["x"], ["y"])], "g",
+                          [helper.make_tensor_value_info("x", TensorProto.FLOAT, [1])],
+                          [helper.make_tensor_value_info("y", TensorProto.FLOAT, [1])])
+    p = tmp_path / "other.onnx"
+    onnx.save(helper.make_model(g), str(p))
+    with pytest.raises(ModelError, match="not a rapnet feature model"):
+        FeatureModel(p)
+
+
+def test_default_model_missing_says_how(monkeypatch, tmp_path):
+    import rapnet.runtime.cost as rc
+
+    monkeypatch.setattr(rc, "WEIGHTS_DIR", tmp_path)
+    with pytest.raises(ModelError, match="train them"):
+        default_model("luo9n")
+    (tmp_path / "luo9n.safetensors").write_bytes(b"x")
+    with pytest.raises(ModelError, match="export_onnx.py --checkpoint"):
+        default_model("luo9n")
+    (tmp_path / "luo9n.onnx").write_bytes(b"x")
+    assert default_model("luo9n") == tmp_path / "luo9n.onnx"
+
+
+def test_no_torch_import(net_and_model):
+    """The whole inference path runs with torch made unimportable."""
+    _, path = net_and_model
+    code = textwrap.dedent(f"""
+        import sys
+        sys.modules["torch"] = None          # `import torch` now raises ImportError
+        try:
+            import torch
+        except ImportError:
+            pass
+        else:
+            raise SystemExit("torch importable")
+        import numpy as np
+        import rapnet.runtime
+        from rapnet.runtime import OnnxLuoCost
+        from rapnet.stereo import StereoMatcher
+        img = np.random.default_rng(0).integers(0, 256, (24, 40), dtype=np.uint8)
+        cv = OnnxLuoCost({str(path)!r}, threads=1)(img, np.roll(img, -2, axis=1), 0, 8)
+        assert cv.shape == (24, 40, 8) and np.isinf(cv.cost[:, 0, 1:]).all()
+        m = StereoMatcher.from_preset("luo-onnx-wta", cost={{"model": {str(path)!r}}})
+        d = m.compute(img, np.roll(img, -2, axis=1), 0, 8)
+        assert d.shape == (24, 40)
+        print("ok")
+    """)
+    r = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert r.stdout.strip().endswith("ok")

@@ -1,0 +1,142 @@
+"""ROI matching: inside the box it equals the full frame (same method, same range)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rapnet.roi import (BoxError, DepthRangeError, Margin, chain_margin, check_box,
+                        disparity_search_range, match_roi, match_roi_depth)
+from rapnet.stereo import StereoMatcher
+from rapnet.types import StereoCalibration
+
+BOXES = [((40, 10, 30, 20), (2, 14)),   # inside
+         ((0, 0, 25, 15), (0, 20)),     # top-left corner: matches leave the image
+         ((95, 45, 25, 15), (3, 10)),   # bottom-right corner
+         ((5, 30, 10, 10), (0, 30))]    # narrower than the disparity range
+
+
+@pytest.fixture(scope="module")
+def pair():
+    rng = np.random.default_rng(1)
+    base = rng.integers(0, 256, (60, 140), dtype=np.uint8)
+    return np.ascontiguousarray(base[:, 10:130]), np.ascontiguousarray(base[:, 16:136])  # d = 6
+
+
+@pytest.fixture(scope="module")
+def onnx_model(tmp_path_factory):
+    pytest.importorskip("torch")
+    from onnx_nets import export_model
+
+    return export_model(tmp_path_factory.mktemp("roi") / "m.onnx")[1]
+
+
+def _inside(disp, box):
+    x, y, w, h = box
+    return disp[y:y + h, x:x + w]
+
+
+def _check_outside_nan(disp, box):
+    x, y, w, h = box
+    m = np.ones(disp.shape, bool)
+    m[y:y + h, x:x + w] = False
+    assert np.isnan(disp[m]).all()
+
+
+@pytest.mark.parametrize("preset", ["sad", "ssd", "zsad", "lssad", "ncc", "census-wta"])
+def test_classical_equals_full_frame_exactly(pair, preset):
+    left, right = pair
+    m = StereoMatcher.from_preset(preset)
+    for box, (a, b) in BOXES:
+        full = m.compute(left, right, a, b).data
+        roi = match_roi(m, left, right, box, a, b).disparity.data
+        assert np.array_equal(_inside(roi, box), _inside(full, box), equal_nan=True), (preset, box)
+        _check_outside_nan(roi, box)
+
+
+def test_refinement_steps_equal_full_frame(pair):
+    """LR check and median read beyond the box: the margin covers them."""
+    left, right = pair
+    m = StereoMatcher.from_preset("sad", refine=[{"name": "subpixel"}, {"name": "lr_check"},
+                                                 {"name": "median", "size": 3}])
+    for box, (a, b) in BOXES:
+        full = m.compute(left, right, a, b).data
+        roi = match_roi(m, left, right, box, a, b).disparity.data
+        assert np.array_equal(_inside(roi, box), _inside(full, box), equal_nan=True), box
+
+
+def test_learned_onnx_wta_equals_full_frame(pair, onnx_model):
+    left, right = pair
+    wta = StereoMatcher.from_preset("luo-onnx-wta", cost={"model": str(onnx_model)}, refine=[])
+    preset = StereoMatcher.from_preset("luo-onnx-wta", cost={"model": str(onnx_model)})
+    for box, (a, b) in BOXES:
+        full = wta.compute(left, right, a, b).data
+        roi = match_roi(wta, left, right, box, a, b).disparity.data
+        assert np.array_equal(_inside(roi, box), _inside(full, box), equal_nan=True), box
+        # with subpixel + LR check: same pixels valid, values to float rounding
+        full = _inside(preset.compute(left, right, a, b).data, box)
+        roi = _inside(match_roi(preset, left, right, box, a, b).disparity.data, box)
+        assert np.array_equal(np.isnan(roi), np.isnan(full))
+        assert np.nanmax(np.abs(roi - full)) < 1e-4
+
+
+def test_sgm_runs_and_stays_in_box(pair):
+    """SGM paths start at the crop border, so only the layout is exact (see rapnet.roi)."""
+    left, right = pair
+    m = StereoMatcher.from_preset("census-sgm")
+    box = (40, 10, 30, 20)
+    r = match_roi(m, left, right, box, 2, 14, extra_margin=8)
+    _check_outside_nan(r.disparity.data, box)
+    inside = _inside(r.disparity.data, box)
+    assert np.nanmedian(inside) == pytest.approx(6.0, abs=0.5)
+
+
+def test_windows_cover_the_reach(pair):
+    left, right = pair
+    m = StereoMatcher.from_preset("sad")  # 9x9 window: reach 4
+    assert chain_margin(m.config, 2, 14) == Margin(4, 4, 4)
+    lr = StereoMatcher.from_preset("sad", refine=[{"name": "lr_check"}])
+    assert chain_margin(lr.config, 2, 14) == Margin(4 + 13, 4 + 11, 4)
+    r = match_roi(m, left, right, (40, 10, 30, 20), 2, 14)
+    assert r.left_window == (40 - 4 - 13, 6, 30 + 4 + 4 + 13, 28)
+
+
+def test_bad_boxes(pair):
+    left, right = pair
+    m = StereoMatcher.from_preset("sad")
+    with pytest.raises(BoxError, match="empty"):
+        match_roi(m, left, right, (10, 10, 0, 5), 0, 8)
+    with pytest.raises(BoxError, match="leaves the 120x60 image"):
+        match_roi(m, left, right, (100, 10, 30, 5), 0, 8)
+    with pytest.raises(BoxError, match="leaves"):
+        check_box((-1, 0, 5, 5), (60, 120))
+    with pytest.raises(BoxError, match="integer"):
+        check_box((1.5, 0, 5, 5), (60, 120))
+    with pytest.raises(BoxError, match=r"\(x, y, w, h\)"):
+        check_box((1, 2, 3), (60, 120))
+
+
+def test_disparity_search_range():
+    calib = StereoCalibration.ideal(640, 480, 70.0, 0.06)  # f = 457.0 px, T*f = 27.42 px m
+    tf = calib.focal_px * calib.baseline_m
+    d_min, d_max = disparity_search_range(calib, 0.3, 0.8)
+    assert d_min == int(np.floor(tf / 0.8)) and d_max == int(np.ceil(tf / 0.3)) + 1
+    with pytest.raises(DepthRangeError, match="0 < z_min < z_max"):
+        disparity_search_range(calib, 0.8, 0.3)
+    with pytest.raises(DepthRangeError, match="0 < z_min < z_max"):
+        disparity_search_range(calib, 0.0, 0.3)
+    with pytest.raises(DepthRangeError, match="beyond the rig's reach"):
+        disparity_search_range(calib, 40.0, 80.0)
+    with pytest.raises(DepthRangeError, match="does not fit"):
+        disparity_search_range(calib, 0.01, 0.5)
+
+
+def test_match_roi_depth(pair):
+    left, right = pair
+    calib = StereoCalibration.ideal(120, 60, 70.0, 0.06)  # T*f = 5.14 px m
+    m = StereoMatcher.from_preset("sad")
+    r = match_roi_depth(m, left, right, (40, 10, 30, 20), calib, 0.5, 2.0)
+    assert (r.d_min, r.d_max) == (2, 12)
+    assert np.nanmedian(_inside(r.disparity.data, (40, 10, 30, 20))) == 6.0
+    with pytest.raises(DepthRangeError):
+        match_roi_depth(m, left, right, (40, 10, 30, 20), calib, 0.01, 2.0)
