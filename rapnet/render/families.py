@@ -17,7 +17,7 @@ from rapnet.render.scene import SceneBuilder, random_rotation
 
 __all__ = ["build_flying", "build_rooms"]
 
-_PRIMS = ("box", "sphere", "cylinder", "capsule", "ellipsoid", "mesh")
+_PRIMS = ("box", "sphere", "cylinder", "capsule", "ellipsoid", "mesh", "blob", "torus")
 
 
 def _yaw_quat(yaw: float) -> np.ndarray:
@@ -43,6 +43,12 @@ def _random_object(b: SceneBuilder, pos, scale: float, quat, cls_prefix: str = "
     if kind == "mesh":
         pts = rng.standard_normal((int(rng.integers(8, 40)), 3)) * s / 2
         b.add_geom(inst, "mesh", (), mat, mesh=b.add_hull_mesh(pts), collide=False)
+    elif kind in ("blob", "torus"):
+        from rapnet.render.meshes import blob_mesh, torus_mesh
+
+        verts, faces, info = (blob_mesh if kind == "blob" else torus_mesh)(rng, float(s.max()))
+        inst.info.update(info)
+        b.add_geom(inst, "mesh", (), mat, mesh=b.add_surface_mesh(verts, faces), collide=False)
     else:
         size = {"sphere": s[:1], "cylinder": s[:2], "capsule": s[:2], "box": s, "ellipsoid": s}[kind]
         b.add_geom(inst, kind, size, mat, collide=False)

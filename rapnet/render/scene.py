@@ -203,6 +203,14 @@ class SceneBuilder:
         mesh.uservert = np.asarray(points, np.float64).ravel().tolist()
         return name
 
+    def add_surface_mesh(self, vertices: np.ndarray, faces: np.ndarray) -> str:
+        """A (possibly non-convex) rendered mesh: vertices (N, 3) metres, faces (M, 3) CCW outward."""
+        name = f"mesh{len(self.spec.meshes)}"
+        mesh = self.spec.add_mesh(name=name)
+        mesh.uservert = np.asarray(vertices, np.float64).ravel().tolist()
+        mesh.userface = np.asarray(faces, np.int32).ravel().tolist()
+        return name
+
     def add_light(self, pos, direction, diffuse: float, specular: float, directional: bool,
                   castshadow: bool, ambient: float = 0.0, cutoff: float = 60.0, exponent: float = 1.0) -> None:
         mj = self.mujoco

@@ -44,6 +44,7 @@ def test_layout_is_read_by_open_dataset(tmp_path):
     assert not (tmp_path / "d" / ".partial").exists()
 
 
+@pytest.mark.slow
 def test_same_seed_same_files_and_resume(tmp_path):
     cfg = load_scene_config("bin")
     render_dataset(RIG, "bin", cfg, tmp_path / "a", 3, seed=11, progress=False)
