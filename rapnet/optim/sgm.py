@@ -18,11 +18,11 @@ available where the package is installed (8 paths only, constant penalties).
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 
 from rapnet.errors import ConfigError, ShapeError, ValueRangeError
-import threading
-
 from rapnet.optim._sgm_kernels import Q_BOUND, combine, finite_max, quantise, sgm_pass, winners_q
 from rapnet.types import CostVolume
 

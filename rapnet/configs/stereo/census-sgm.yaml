@@ -1,7 +1,8 @@
-description: census 5x5 + 8-path SGM, subpixel, LR check, median, background hole filling (dense)
+description: census 7x7 + 8-path SGM (P2 adapted to the image gradient), subpixel, LR check, median, background hole filling (dense)
 ndisp: 64
-cost: {name: census, window: 5}
-optimise: {name: sgm, p1: 8, p2: 32, paths: 8}
+cost: {name: census, window: 7}
+# penalties in Hamming bits; P2 / (1 + |dI| / 20) lets disparity jump across grey-level edges
+optimise: {name: sgm, p1: 8, p2: 32, paths: 8, p2_gamma: 20}
 refine:
   - {name: subpixel, method: parabola}
   - {name: lr_check, max_diff: 1}
