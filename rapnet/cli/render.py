@@ -62,5 +62,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"{done / wall * 60:.1f} pairs/min ({wall:.1f} s wall, {args.workers} workers); "
               f"per pair and worker: {split} (sum {tot / done * 1000:.0f} ms)")
         print(f"warp check (clean, non-occluded): worst gt/zero ratio {stats['worst_ratio']}, "
-              f"smallest margin to a 1-px shift {stats['worst_plus1px_margin']:.3f} grey levels")
+              f"smallest margin to a 1-px shift {stats['worst_plus1px_margin']:.3f} grey levels; "
+              f"{stats['redraws']} scene draws rejected, {stats['not_accepted']} samples kept unaccepted "
+              f"(meta.json 'accepted': false)")
     return 0

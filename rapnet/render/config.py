@@ -18,9 +18,42 @@ import yaml
 from rapnet.errors import ConfigError
 from rapnet.render.sensor import SensorConfig
 
-__all__ = ["BinConfig", "FlyingConfig", "RoomsConfig", "FAMILIES", "load_scene_config", "default_scene_path"]
+__all__ = ["AcceptConfig", "BinConfig", "FlyingConfig", "RoomsConfig", "FAMILIES", "load_scene_config", "default_scene_path"]
 
 BRICK_SIZES = ("1x2", "1x4", "2x2", "2x4", "2x6")
+
+
+@dataclass(frozen=True)
+class AcceptConfig:
+    """When a drawn scene is kept; otherwise it is drawn again (up to ``tries`` times).
+
+    Attributes:
+        max_disparity_frac: the 99.5th percentile of disparity may be at most this
+            fraction of the image width (a camera pressed against a surface sees 300-900 px).
+        min_valid_fraction: pixels with a surface (finite depth) at least.
+        max_warp_ratio: clean warp-check error of the ground truth / of zero disparity, at
+            most (a view with no texture anywhere teaches nothing).
+        min_mean_level: mean grey level of the clean left view at least (lit scenes).
+        tries: scene draws per sample; the last is kept (and flagged) if none passes.
+    """
+
+    max_disparity_frac: float = 0.4
+    min_valid_fraction: float = 0.9
+    max_warp_ratio: float = 0.5
+    min_mean_level: float = 8.0
+    tries: int = 6
+
+    def __post_init__(self) -> None:
+        if not 0 < self.max_disparity_frac <= 1:
+            raise ConfigError(f"accept.max_disparity_frac: expected (0, 1], got {self.max_disparity_frac}")
+        if not 0 <= self.min_valid_fraction <= 1:
+            raise ConfigError(f"accept.min_valid_fraction: expected [0, 1], got {self.min_valid_fraction}")
+        if not 0 < self.max_warp_ratio <= 10:
+            raise ConfigError(f"accept.max_warp_ratio: expected (0, 10], got {self.max_warp_ratio}")
+        if not 0 <= self.min_mean_level < 255:
+            raise ConfigError(f"accept.min_mean_level: expected [0, 255), got {self.min_mean_level}")
+        if not 1 <= self.tries <= 100:
+            raise ConfigError(f"accept.tries: expected 1..100, got {self.tries}")
 
 
 def _range(name: str, v, lo: float = 0.0, hi: float = float("inf")) -> None:
@@ -47,6 +80,7 @@ class BinConfig:
     view_margin_px: float = 2.0
     view_tries: int = 40
     sensor: SensorConfig = field(default_factory=SensorConfig)
+    accept: "AcceptConfig" = field(default_factory=lambda: AcceptConfig())
 
     def __post_init__(self) -> None:
         for n in ("tray_length_m", "tray_width_m", "tray_wall_m", "camera_height_m"):
@@ -77,6 +111,7 @@ class FlyingConfig:
     size_fraction: tuple[float, float] = (0.04, 0.35)
     weak_texture_p: float = 0.12
     sensor: SensorConfig = field(default_factory=SensorConfig)
+    accept: "AcceptConfig" = field(default_factory=lambda: AcceptConfig())
 
     def __post_init__(self) -> None:
         _range("objects", self.objects, 0, 500)
@@ -106,6 +141,7 @@ class RoomsConfig:
     weak_texture_p: float = 0.5
     specular_p: float = 0.4
     sensor: SensorConfig = field(default_factory=SensorConfig)
+    accept: "AcceptConfig" = field(default_factory=lambda: AcceptConfig())
 
     def __post_init__(self) -> None:
         _range("room_size_m", self.room_size_m, 1.0, 50.0)
@@ -137,6 +173,8 @@ def _build(cls, raw: dict, where: str):
     for k, v in raw.items():
         if k == "sensor":
             kw[k] = _build(SensorConfig, v, f"{where}.sensor")
+        elif k == "accept":
+            kw[k] = _build(AcceptConfig, v, f"{where}.accept")
         elif isinstance(v, list):
             kw[k] = tuple(v)
         else:

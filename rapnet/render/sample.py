@@ -64,6 +64,22 @@ def _ndisp(gt: np.ndarray) -> int:
     return int(np.ceil((dmax + 1.0) / 16.0) * 16)
 
 
+def _reject(acc, rig: RenderRig, gt: np.ndarray, clean_left: np.ndarray, check: dict) -> str | None:
+    """Why a drawn scene is not kept (None: keep it); see AcceptConfig."""
+    fin = np.isfinite(gt)
+    if fin.mean() < acc.min_valid_fraction:
+        return f"valid fraction {fin.mean():.3f} < {acc.min_valid_fraction}"
+    d995 = float(np.percentile(gt[fin], 99.5))
+    if d995 > acc.max_disparity_frac * rig.width:
+        return f"disparity p99.5 {d995:.1f} px > {acc.max_disparity_frac * rig.width:.1f}"
+    if float(clean_left.mean()) < acc.min_mean_level:
+        return f"mean level {float(clean_left.mean()):.1f} < {acc.min_mean_level}"
+    ratio = check["ratio"]
+    if ratio is None or ratio > acc.max_warp_ratio or check["mae_gt"] >= check["control"]["plus1px"]:
+        return f"warp check ratio {ratio}, gt {check['mae_gt']} vs +1 px {check['control']['plus1px']}"
+    return None
+
+
 def render_sample(rig: RenderRig, family: str, cfg, seed: int, index: int, renderer: StereoRenderer,
                   raw=None) -> Sample:
     """Render sample ``index`` of family ``family`` with config ``cfg`` and ``renderer``.
@@ -74,31 +90,37 @@ def render_sample(rig: RenderRig, family: str, cfg, seed: int, index: int, rende
     from rapnet.render.bin import build_bin, settle
     from rapnet.render.families import build_flying, build_rooms
 
-    times = {}
-    t0 = time.perf_counter()
-    rng = sample_rng(seed, index)
-    b = SceneBuilder(rng, rig)
     builders = {"bin": (BinConfig, build_bin), "flying": (FlyingConfig, build_flying), "rooms": (RoomsConfig, build_rooms)}
     cls, build = builders[family]
     if not isinstance(cfg, cls):
         raise TypeError(f"family {family!r} needs a {cls.__name__}, got {type(cfg).__name__}")
-    choices = build(b, cfg)
-    sensor = draw_sensor(rng, cfg.sensor)
-    model, data, g2i = b.compile()
-    t1 = time.perf_counter()
-    times["scene"] = t1 - t0
-    physics = settle(model, data, cfg.physics_steps) if family == "bin" else None
-    t2 = time.perf_counter()
-    times["physics"] = t2 - t1
-    views = renderer.render(model, data)
+    times = {"scene": 0.0, "physics": 0.0, "render": 0.0}
+    rng = sample_rng(seed, index)
+    rejected = []
+    for attempt in range(cfg.accept.tries):
+        t0 = time.perf_counter()
+        b = SceneBuilder(rng, rig)
+        choices = build(b, cfg)
+        sensor = draw_sensor(rng, cfg.sensor)
+        model, data, g2i = b.compile()
+        t1 = time.perf_counter()
+        physics = settle(model, data, cfg.physics_steps) if family == "bin" else None
+        t2 = time.perf_counter()
+        views = renderer.render(model, data)
+        t3 = time.perf_counter()
+        f, bl = rig.focal_px, rig.baseline_m
+        gt = depth_to_disparity_inf(views.left_depth, f, bl)
+        gt_r = depth_to_disparity_inf(views.right_depth, f, bl)
+        nonocc = nonoccluded(gt, gt_r)
+        clean_check = warp_check(views.left_rgb, views.right_rgb, gt, nonocc)
+        reason = _reject(cfg.accept, rig, gt, views.left_rgb, clean_check)
+        for k, v in (("scene", t1 - t0), ("physics", t2 - t1), ("render", t3 - t2)):
+            times[k] += v
+        if reason is None:
+            break
+        rejected.append(reason)
     t3 = time.perf_counter()
-    times["render"] = t3 - t2
-    f, bl = rig.focal_px, rig.baseline_m
-    gt = depth_to_disparity_inf(views.left_depth, f, bl)
-    gt_r = depth_to_disparity_inf(views.right_depth, f, bl)
-    nonocc = nonoccluded(gt, gt_r)
     masks = np.where(views.left_geom >= 0, g2i[np.maximum(views.left_geom, 0)], 0).astype(np.uint16)
-    clean_check = warp_check(views.left_rgb, views.right_rgb, gt, nonocc)
     left = apply_sensor(views.left_rgb, sensor["left"])
     right = apply_sensor(views.right_rgb, sensor["right"])
     objects = b.object_list(model, data)
@@ -111,6 +133,7 @@ def render_sample(rig: RenderRig, family: str, cfg, seed: int, index: int, rende
         "ndisp": _ndisp(gt), "width": rig.width, "height": rig.height, "size": [rig.width, rig.height],
         "rig": rig.summary(), "scene": choices, "physics": physics, "textures": b.textures, "lights": b.lights,
         "sensor": sensor, "config": config_to_dict(cfg),
+        "accepted": len(rejected) < cfg.accept.tries, "rejected_draws": rejected,
         "gt_min": round(float(gt[fin].min()), 4) if fin.any() else None,
         "gt_max": round(float(gt[fin].max()), 4) if fin.any() else None,
         "gt_valid_fraction": round(float(fin.mean()), 5), "nonocc_fraction": round(float(nonocc.mean()), 5),

@@ -163,7 +163,8 @@ def _work(index: int) -> tuple[int, dict, dict]:
     write_sample(_W["out"], index, s, _W["extras"])
     s.times["write"] = time.perf_counter() - t
     wc = s.meta["warp_check_clean_nonocc"]
-    return index, s.times, {"ratio": wc["ratio"], "mae_gt": wc["mae_gt"], "plus1px": wc["control"]["plus1px"]}
+    return index, s.times, {"ratio": wc["ratio"], "mae_gt": wc["mae_gt"], "plus1px": wc["control"]["plus1px"],
+                            "accepted": s.meta["accepted"], "redraws": len(s.meta["rejected_draws"])}
 
 
 def _close_worker() -> None:
@@ -196,7 +197,8 @@ def render_dataset(rig: RenderRig, family: str, cfg, out, count: int, seed: int 
     run = {"family": family, "seed": int(seed), "width": rig.width, "height": rig.height, "scene_config": scene_config}
     prepare_output(out, rig, run)
     todo = pending_indices(out, count, start)
-    stats = {"done": 0, "skipped": count - len(todo), "times": {}, "worst_ratio": None, "worst_plus1px_margin": None}
+    stats = {"done": 0, "skipped": count - len(todo), "times": {}, "worst_ratio": None, "worst_plus1px_margin": None,
+             "not_accepted": 0, "redraws": 0}
     if not todo:
         return stats
     select_backend()
@@ -208,6 +210,8 @@ def render_dataset(rig: RenderRig, family: str, cfg, out, count: int, seed: int 
         for k, v in times.items():
             stats["times"][k] = stats["times"].get(k, 0.0) + v
         stats["done"] += 1
+        stats["not_accepted"] += int(not wc["accepted"])
+        stats["redraws"] += wc["redraws"]
         if wc["ratio"] is not None:
             stats["worst_ratio"] = max(stats["worst_ratio"] or 0.0, wc["ratio"])
             margin = wc["plus1px"] - wc["mae_gt"]

@@ -117,3 +117,14 @@ def test_scenes_are_lit(renderer, family):
     for index in range(6):
         s = render_sample(RIG, family, cfg, 21, index, renderer)
         assert max(s.meta["clean_mean_rgb"]) > 8, (index, s.meta["lights"])
+
+
+def test_unacceptable_draws_are_redrawn_then_flagged(renderer):
+    from rapnet.render.config import AcceptConfig, FlyingConfig
+
+    ok = render_sample(RIG, "flying", FlyingConfig(), 3, 0, renderer)
+    assert ok.meta["accepted"] and np.nanpercentile(np.where(np.isfinite(ok.gt), ok.gt, np.nan), 99.5) <= 0.4 * RIG.width
+    never = FlyingConfig(accept=AcceptConfig(max_disparity_frac=0.001, tries=2))
+    s = render_sample(RIG, "flying", never, 3, 0, renderer)
+    assert not s.meta["accepted"] and len(s.meta["rejected_draws"]) == 2
+    assert "disparity" in s.meta["rejected_draws"][0]
