@@ -5,15 +5,20 @@ d_min; +inf kept where the input was +inf), ready for WTA, subpixel and LR check
 +inf input costs are replaced by the largest finite cost before aggregation so that
 paths run through image borders without overflowing.
 
-Backend choice, measured on this machine (2 shared cores, AVX2), random float32
-640x480x128 volume, P1=8, P2=32, 8 paths, after JIT warm-up (notes/h1/bench_sgm.py):
+Backend choice, by measurement (``python -m rapnet.optim.bench_sgm``: a census 5x5 volume of a
+640x480 textured pair, 128 disparities, P1=8, P2=32, after JIT warm-up, interleaved
+runs, minimum of 3; 2 shared cores, AVX2, load average ~9 from other jobs, so absolute
+times are inflated and noisy):
 
-* libsgm 0.5.2 (CNES, C++ ``c_libsgm.sgm_api``, float32): 1.55 s
-* own numba kernels (this module, float32): 0.50 s for 8 paths, 0.19 s for 4 paths
+* libsgm 0.5.2 (CNES, C++ ``c_libsgm.sgm_api``, float32, 8 paths): 2.00 s
+* own numba kernels through :func:`sgm` (float32 in and out): 0.36 s (8 paths), 0.30 s (4)
+* own numba, fused int16 path with winners (:func:`sgm_winners_int16`): 0.24 s (8), 0.19 s (4)
+* for scale, OpenCV StereoSGBM 3-way's *whole* run on that pair: 0.057 s
 
-The numba kernels are ~3x faster and match a plain-Python reference of the recurrence
-exactly (tests/optim/test_sgm.py), so they are the default; ``backend="libsgm"`` stays
-available where the package is installed (8 paths only, constant penalties).
+The numba kernels (int16 arithmetic, 16 AVX2 lanes; a float32 version was 2x slower)
+are 5-8x faster than libsgm and match a plain-Python reference of the recurrence exactly
+for integer costs (tests/optim/test_sgm.py), so they are the default; ``backend="libsgm"``
+stays available where the package is installed (8 paths, constant penalties).
 """
 
 from __future__ import annotations
