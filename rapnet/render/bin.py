@@ -149,6 +149,7 @@ def build_bin(b: SceneBuilder, cfg: BinConfig) -> dict:
     """Fill ``b`` with a bin scene (bodies at their drop poses); returns the choices made."""
     rng = b.rng
     b.spec.option.timestep = float(cfg.physics_timestep_s)
+    b.spec.visual.quality.numslices = 12  # studs are ~6 px across: 12 facets halve the render time
     L, W = rng.uniform(*cfg.tray_length_m), rng.uniform(*cfg.tray_width_m)
     H, t = rng.uniform(*cfg.tray_wall_m), 0.006
     table = b.add_instance("table", (0, 0, 0), colour="random", size_m=(2.0, 2.0, 0.0))
