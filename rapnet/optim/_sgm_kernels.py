@@ -171,10 +171,11 @@ def winners_q(A, B, d_min, method, scale):  # pragma: no cover - compiled
     """
     H, W, D = A.shape
     disp = np.empty((H, W), np.float32)
-    right = np.full((H, W), -1, np.int32)
+    right = np.empty((H, W), np.int32)
+    big = np.int32(2147483647)
     for y in numba.prange(H):
-        srow = np.empty(D, np.int32)
-        rbest = np.full(W, 2147483647, np.int32)
+        rbest = np.full(W, big, np.int32)
+        ridx = np.full(W, -1, np.int32)
         for x in range(W):
             lo = max(0, x - d_min - W + 1)
             hi = min(D, x - d_min + 1)
@@ -183,31 +184,38 @@ def winners_q(A, B, d_min, method, scale):  # pragma: no cover - compiled
                 continue
             a = A[y, x]
             b = B[y, x]
-            for i in range(D):
-                srow[i] = np.int32(a[i]) + np.int32(b[i])
-            # right view: pixel x - d_min - i sees this sample; first (smallest i) minimum wins
-            base = x - d_min
-            for i in range(lo, hi):
-                v = srow[i]
-                if v < rbest[base - i]:
-                    rbest[base - i] = v
-                    right[y, base - i] = i
-            m = np.int32(2147483647)
-            for i in range(lo, hi):
-                v = srow[i]
-                m = v if v < m else m
+            m = big
+            if lo == 0 and hi == D:  # interior pixel: fixed bounds vectorise (2x faster)
+                for i in range(D):
+                    v = np.int32(a[i]) + np.int32(b[i])
+                    m = v if v < m else m
+            else:
+                for i in range(lo, hi):
+                    v = np.int32(a[i]) + np.int32(b[i])
+                    m = v if v < m else m
             bi = lo
-            for i in range(lo, hi):
-                if srow[i] == m:
+            for i in range(lo, hi):  # first index holding the minimum (ties: smallest d)
+                if np.int32(a[i]) + np.int32(b[i]) == m:
                     bi = i
                     break
             off = np.float32(0.0)
             if method > 0 and bi - 1 >= lo and bi + 1 < hi:
-                cm = np.float32(srow[bi - 1])
+                cm = np.float32(np.int32(a[bi - 1]) + np.int32(b[bi - 1]))
                 c0 = np.float32(m)
-                cp = np.float32(srow[bi + 1])
+                cp = np.float32(np.int32(a[bi + 1]) + np.int32(b[bi + 1]))
                 den = 2.0 * max(cm - c0, cp - c0) if method == 2 else 2.0 * (cm - 2.0 * c0 + cp)
                 if den > 0:
                     off = min(max((cm - cp) / den, -0.5), 0.5)
             disp[y, x] = np.float32(d_min + bi) + off
+            # right view: right pixel j = x - d_min - i sees this sample; branch-free so
+            # it vectorises; strict < keeps the first (smallest i) minimum, as np.argmin
+            base = x - d_min
+            for i in range(lo, hi):
+                j = base - i
+                v = np.int32(a[i]) + np.int32(b[i])
+                r = rbest[j]
+                better = v < r
+                rbest[j] = v if better else r
+                ridx[j] = i if better else ridx[j]
+        right[y] = ridx
     return disp, right
