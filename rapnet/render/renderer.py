@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from rapnet.errors import RenderError
@@ -73,15 +74,23 @@ class StereoRenderer:
             self._gl.free()
             self._gl = None
 
-    def render(self, model, data, segmentation: bool = True) -> RenderedViews:
-        """Render both cameras of ``model`` at the state of ``data`` (mj_forward is called)."""
+    def render(self, model, data, segmentation: bool = True, supersample: int = 1) -> RenderedViews:
+        """Render both cameras of ``model`` at the state of ``data`` (mj_forward is called).
+
+        With ``supersample=2`` colour is rendered at twice the size and averaged over 2x2
+        blocks (centred on the pixel centres, as a sensor integrates over its pixels);
+        depth and ids always come from a pass at the native size, sampled at pixel centres.
+        """
         mj = self.mujoco
         if self._gl is None:
             raise RenderError("render() called after close()")
-        if model.vis.global_.offwidth < self.width or model.vis.global_.offheight < self.height:
+        if supersample not in (1, 2):
+            raise RenderError(f"supersample must be 1 or 2, got {supersample}")
+        ss = int(supersample)
+        if model.vis.global_.offwidth < ss * self.width or model.vis.global_.offheight < ss * self.height:
             raise RenderError(
                 f"model offscreen buffer {model.vis.global_.offwidth}x{model.vis.global_.offheight} "
-                f"is smaller than the renderer's {self.width}x{self.height}"
+                f"is smaller than the renderer's {ss * self.width}x{ss * self.height}"
             )
         self._gl.make_current()
         mj.mj_forward(model, data)
@@ -105,6 +114,12 @@ class StereoRenderer:
                 dbuf = np.empty((self.height, self.width), np.float32)
                 mj.mjr_render(rect, scn, ctx)
                 mj.mjr_readPixels(rgb, dbuf, rect, ctx)
+                if ss > 1:
+                    big = mj.MjrRect(0, 0, ss * self.width, ss * self.height)
+                    hi = np.empty((ss * self.height, ss * self.width, 3), np.uint8)
+                    mj.mjr_render(big, scn, ctx)
+                    mj.mjr_readPixels(hi, None, big, ctx)
+                    rgb = cv2.resize(hi, (self.width, self.height), interpolation=cv2.INTER_AREA)
                 out[name] = (np.flipud(rgb).copy(), depth_buffer_to_metric(np.flipud(dbuf), zn, zf))
             geom = np.full((self.height, self.width), -1, np.int32)
             if segmentation:

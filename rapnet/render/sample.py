@@ -106,7 +106,7 @@ def render_sample(rig: RenderRig, family: str, cfg, seed: int, index: int, rende
         t1 = time.perf_counter()
         physics = settle(model, data, cfg.physics_steps) if family == "bin" else None
         t2 = time.perf_counter()
-        views = renderer.render(model, data)
+        views = renderer.render(model, data, supersample=sensor["supersample"])
         t3 = time.perf_counter()
         f, bl = rig.focal_px, rig.baseline_m
         gt = depth_to_disparity_inf(views.left_depth, f, bl)

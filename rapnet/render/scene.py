@@ -88,8 +88,8 @@ class SceneBuilder:
         s.stat.center = [0.0, 0.0, 0.0]
         s.visual.map.znear = ZNEAR_M
         s.visual.map.zfar = ZFAR_M
-        s.visual.global_.offwidth = max(self.rig.width, 16)
-        s.visual.global_.offheight = max(self.rig.height, 16)
+        s.visual.global_.offwidth = 2 * max(self.rig.width, 16)  # room for 2x2 supersampled colour
+        s.visual.global_.offheight = 2 * max(self.rig.height, 16)
         s.visual.quality.offsamples = 0  # no MSAA: colour, depth and ids sample pixel centres
         s.visual.quality.shadowsize = 1024
         s.visual.headlight.active = 0

@@ -31,6 +31,8 @@ class SensorConfig:
         noise_read: read-noise sigma range (grey levels); shot noise scales with sqrt(level).
         noise_shot: shot-noise factor range.
         jpeg_p, jpeg_quality: probability and quality range of a JPEG round trip.
+        supersample_p: probability that colour is rendered 2x2 supersampled (pixel
+            integration: antialiased edges as a real sensor sees them; 4x the fill cost).
     """
 
     exposure: tuple[float, float] = (0.7, 1.35)
@@ -44,13 +46,14 @@ class SensorConfig:
     noise_shot: tuple[float, float] = (0.0, 0.4)
     jpeg_p: float = 0.3
     jpeg_quality: tuple[int, int] = (60, 95)
+    supersample_p: float = 0.3
 
     def __post_init__(self) -> None:
         for name in ("exposure", "gamma", "blur_sigma_px", "noise_read", "noise_shot", "jpeg_quality"):
             lo, hi = getattr(self, name)
             if not 0 <= lo <= hi:
                 raise ConfigError(f"sensor.{name}: expected 0 <= low <= high, got ({lo}, {hi})")
-        for name in ("blur_p", "jpeg_p"):
+        for name in ("blur_p", "jpeg_p", "supersample_p"):
             if not 0 <= getattr(self, name) <= 1:
                 raise ConfigError(f"sensor.{name}: expected a probability in [0, 1], got {getattr(self, name)}")
         if not 1 <= self.jpeg_quality[0] <= self.jpeg_quality[1] <= 100:
@@ -58,7 +61,7 @@ class SensorConfig:
 
 
 def draw_sensor(rng: np.random.Generator, cfg: SensorConfig) -> dict:
-    """Draw the camera settings of one pair: {'left': {...}, 'right': {...}} JSON-ready."""
+    """Draw the camera settings of one pair: {'supersample': 1|2, 'left': {...}, 'right': {...}}."""
     exposure = rng.uniform(*cfg.exposure)
     wb = 1.0 + rng.uniform(-cfg.white_balance_spread, cfg.white_balance_spread, 3)
     gamma = rng.uniform(*cfg.gamma)
@@ -67,7 +70,7 @@ def draw_sensor(rng: np.random.Generator, cfg: SensorConfig) -> dict:
     read, shot = rng.uniform(*cfg.noise_read), rng.uniform(*cfg.noise_shot)
     jpeg = rng.random() < cfg.jpeg_p
     quality = int(rng.integers(cfg.jpeg_quality[0], cfg.jpeg_quality[1] + 1))
-    out = {}
+    out = {"supersample": 2 if rng.random() < cfg.supersample_p else 1}
     for cam in ("left", "right"):
         g = exposure * (1.0 + rng.uniform(-cfg.camera_gain_spread, cfg.camera_gain_spread))
         w = wb * (1.0 + rng.uniform(-cfg.camera_wb_spread, cfg.camera_wb_spread, 3))

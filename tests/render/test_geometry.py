@@ -128,3 +128,22 @@ def test_unacceptable_draws_are_redrawn_then_flagged(renderer):
     s = render_sample(RIG, "flying", never, 3, 0, renderer)
     assert not s.meta["accepted"] and len(s.meta["rejected_draws"]) == 2
     assert "disparity" in s.meta["rejected_draws"][0]
+
+
+def test_supersampled_colour_keeps_depth_and_smooths_edges(renderer):
+    b = SceneBuilder(sample_rng(0, 0), RIG, tex_size=64)
+    b.set_camera(np.eye(4))
+    inst = b.add_instance("board", (0, 0, 0))
+    b.add_geom(inst, "box", (0.2, 0.2, 0.01), b.material(None, rgba=(0.9, 0.9, 0.9, 1), specular=0.0),
+               pos=(0.01, 0.005, 0.8), quat=(0.995, 0.0, 0.0, 0.0998))  # oblique silhouette on black
+    b.add_light((0, 0, 0), (0, 0, 1), 0.0, 0.0, True, False, ambient=1.0)
+    model, data, _ = b.compile()
+    v1 = renderer.render(model, data, segmentation=False, supersample=1)
+    v2 = renderer.render(model, data, segmentation=False, supersample=2)
+    np.testing.assert_array_equal(v1.left_depth, v2.left_depth)
+    g1, g2 = v1.left_rgb.astype(float).mean(axis=2), v2.left_rgb.astype(float).mean(axis=2)
+    top = g1.max()
+    assert abs(g1.mean() - g2.mean()) < 0.02 * top  # the same picture on average
+    between = lambda g: int(((g > 0.1 * top) & (g < 0.9 * top)).sum())
+    assert between(g1) == 0  # no antialiasing: each pixel is board or background
+    assert between(g2) > 100  # mixed pixels all along the silhouette

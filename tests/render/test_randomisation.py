@@ -54,7 +54,8 @@ def test_sensor_identity_and_effects():
     assert 2.0 < (noisy.astype(float) - img).std() < 4.0
     np.testing.assert_array_equal(noisy, apply_sensor(img, dict(ident, noise_read=3.0)))
     s = draw_sensor(np.random.default_rng(3), SensorConfig())
-    assert set(s) == {"left", "right"} and s["left"]["gain"] != s["right"]["gain"]
+    assert set(s) == {"supersample", "left", "right"} and s["left"]["gain"] != s["right"]["gain"]
+    assert s["supersample"] in (1, 2)
     assert s == draw_sensor(np.random.default_rng(3), SensorConfig())
 
 
