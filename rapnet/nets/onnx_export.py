@@ -322,3 +322,37 @@ def export_checkpoint(checkpoint: str | os.PathLike, out: str | os.PathLike,
         big = cv2.resize(base, (640, 480), interpolation=cv2.INTER_LINEAR)
         report["table"] = variant_table(net, report["variants"], big)
     return report
+
+
+class _GraphCorrelation(torch.nn.Module):
+    """Correlation and -log softmax as ONNX operators (for measurement against numpy)."""
+
+    def __init__(self, ndisp: int, block: int = 64):
+        super().__init__()
+        self.ndisp, self.block = ndisp, block
+
+    def forward(self, fl: torch.Tensor, fr: torch.Tensor) -> torch.Tensor:
+        from rapnet.nets.correlation import correlate_strip
+
+        strip = torch.nn.functional.pad(fr, (self.ndisp - 1, 0))
+        return -torch.log_softmax(correlate_strip(fl, strip, self.ndisp, self.block), dim=-1)
+
+
+def export_graph_correlation(path: str | os.PathLike, channels: int, height: int, width: int,
+                             ndisp: int, block: int = 64) -> Path:
+    """The correlation over ``[0, ndisp)`` inside an ONNX graph, for fixed sizes.
+
+    Only for measuring the in-graph alternative (:mod:`rapnet.bench.speed`): the column
+    blocks unroll at export time, so height and width are fixed; the runtime uses
+    :func:`rapnet.runtime.correlation.correlation_cost`.
+    """
+    fl = torch.zeros(1, channels, height, width)
+    with tempfile.TemporaryDirectory() as tmpdir:
+        raw = Path(tmpdir) / "corr.onnx"
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            torch.onnx.export(_GraphCorrelation(ndisp, block), (fl, fl), str(raw), dynamo=False,
+                              input_names=["fl", "fr"], output_names=["cost"], opset_version=17)
+        import onnx
+
+        return _save(onnx.load(str(raw)), path)

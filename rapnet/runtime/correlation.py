@@ -1,12 +1,22 @@
 """Correlation of feature maps over disparities in numpy (no torch), straight to costs.
 
 The score of disparity ``d`` at left pixel ``(x, y)`` is ``<fl[:, y, x], fr[:, y, x - d]>``
-(as :mod:`rapnet.nets.correlation`). For each block of ``block`` left columns, one batched
-matrix product over all rows, ``(H, bw, C) @ (H, C, bw + D - 1)``, scores the block against
-the right *strip* it can reach; a numba pass (parallel over rows) then reads the ``D``
-diagonals each left pixel needs and writes the final cost in the same pass: the
-log-softmax, the +inf of samples outside the right image, the scale. The
-``(H, W, D)`` score volume is never stored.
+(as :mod:`rapnet.nets.correlation`). Two implementations, equal to float rounding:
+
+* ``blas``: for each block of ``block`` left columns, one batched matrix product over all
+  rows, ``(H, bw, C) @ (H, C, bw + D - 1)`` (numpy / OpenBLAS), scores the block against
+  the right *strip* it can reach; a numba pass (parallel over rows) then reads the ``D``
+  diagonals each left pixel needs and writes the final cost.
+* ``fused`` (default): one numba pass, parallel over rows, accumulates each pixel's ``D``
+  scores channel by channel as a vector over disparities (the right row is contiguous in
+  x) and turns them into costs at once. No BLAS.
+
+Both write the cost directly (log-softmax, +inf outside the right image, scale); the
+``(H, W, D)`` score volume is never stored. Measured here (2 shared cores, 640x480,
+D = 128): ``blas`` took 0.5-0.9 s at C = 32 but 8-23 s at C = 64, because OpenBLAS's
+spinning threads fight numba's for the two cores (the products alone took 1.3 s);
+``fused`` took 0.6 s (C = 32) and 1.0 s (C = 64) steadily, so it is the default. The
+same products inside the ONNX graph were measured too (``rapnet.bench.speed``).
 
 Right features may cover another column range than the left ones (the ROI path matches a
 box against a wider right crop): ``right_x0`` says where the right map starts, in the
@@ -92,9 +102,56 @@ def _diagonals_to_cost(S, out, x0, D, d_min, lo_x, hi_x, mode, scale, pow2):  # 
                     row[i_lo + j] = (np.float32(1.0) - _exp_neg(seg[n - 1 - j] - lse, pow2)) * scale
 
 
+@numba.njit(cache=True, parallel=True, fastmath=True)
+def _fused_cost(fl, fr, d_min, D, lo_x, hi_x, rx0, mode, scale, pow2, out):  # pragma: no cover - compiled
+    """Scores and costs in one pass, rows in parallel; no BLAS (see the module docstring).
+
+    For each left pixel the D scores accumulate channel by channel as a vector over
+    disparities (the right row is contiguous in x, so this vectorises), then become costs.
+    """
+    C, H, W = fl.shape
+    inf = np.float32(np.inf)
+    for y in numba.prange(H):
+        buf = np.empty(D, np.float32)
+        for x in range(W):
+            i_lo = max(0, x - d_min - hi_x + 1)
+            i_hi = min(D, x - d_min - lo_x + 1)
+            row = out[y, x]
+            for i in range(D):
+                row[i] = inf
+            if i_hi <= i_lo:
+                continue
+            n = i_hi - i_lo
+            j0 = x - d_min - (i_hi - 1) - rx0  # right column of i = i_hi - 1
+            for k in range(n):
+                buf[k] = 0.0
+            for c in range(C):
+                lv = fl[c, y, x]
+                rr = fr[c, y, j0:j0 + n]  # rr[k] pairs with i = i_hi - 1 - k
+                for k in range(n):
+                    buf[k] += lv * rr[k]
+            if mode == 1:
+                for k in range(n):
+                    row[i_hi - 1 - k] = -buf[k] * scale
+                continue
+            m = buf[0]
+            for k in range(n):
+                m = max(m, buf[k])
+            tot = np.float32(0.0)
+            for k in range(n):
+                tot += _exp_neg(buf[k] - m, pow2)
+            lse = m + np.float32(np.log(tot))
+            for k in range(n):
+                if mode == 0:
+                    row[i_hi - 1 - k] = (lse - buf[k]) * scale
+                else:
+                    row[i_hi - 1 - k] = (np.float32(1.0) - _exp_neg(buf[k] - lse, pow2)) * scale
+
+
 def correlation_cost(fl: np.ndarray, fr: np.ndarray, d_min: int, d_max: int,
                      output: str = "neg_log_softmax", scale: float = 1.0, block: int = 64,
-                     right_x0: int = 0, right_limits: Optional[tuple[int, int]] = None) -> np.ndarray:
+                     right_x0: int = 0, right_limits: Optional[tuple[int, int]] = None,
+                     method: str = "fused") -> np.ndarray:
     """Cost volume of two feature maps over disparities ``[d_min, d_max)``.
 
     Args:
@@ -104,10 +161,13 @@ def correlation_cost(fl: np.ndarray, fr: np.ndarray, d_min: int, d_max: int,
         output: ``neg_log_softmax`` (-log p(d) over the valid disparities), ``neg_score``
             (minus the dot product) or ``one_minus_prob`` (1 - p(d)).
         scale: multiplies the cost, > 0.
-        block: left columns per matrix product.
+        block: left columns per matrix product (``method="blas"``).
         right_x0: offset of the right map (see above); 0 for a full frame.
         right_limits: ``[lo, hi)`` right columns (left-map coordinates) inside the image;
             default the right map's extent ``[right_x0, right_x0 + Wr)``.
+        method: ``"fused"`` (default: numba, scores and costs in one pass, no BLAS) or
+            ``"blas"`` (numpy's batched matrix products per column block, then the numba
+            cost pass); see the module docstring for the measurement that chose.
 
     Returns:
         float32 (H, W, D), lower is better, +inf where the right pixel is outside.
@@ -125,6 +185,14 @@ def correlation_cost(fl: np.ndarray, fr: np.ndarray, d_min: int, d_max: int,
     Wr, D = fr.shape[2], d_max - d_min
     lo_x, hi_x = right_limits if right_limits is not None else (right_x0, right_x0 + Wr)
     lo_x, hi_x = max(int(lo_x), right_x0), min(int(hi_x), right_x0 + Wr)
+    mode = OUTPUTS.index(output)
+    if method == "fused":
+        out = np.empty((H, W, D), np.float32)
+        _fused_cost(np.ascontiguousarray(fl, np.float32), np.ascontiguousarray(fr, np.float32), d_min, D,
+                    lo_x, hi_x, int(right_x0), mode, np.float32(scale), _POW2, out)
+        return out
+    if method != "blas":
+        raise ValueRangeError(f"unknown correlation method {method!r}; expected fused or blas")
     left = np.ascontiguousarray(fl.transpose(1, 2, 0))  # (H, W, C)
     # strip column c holds the right feature at left-map column c - (d_max - 1)
     strip = np.zeros((H, C, W + D - 1), np.float32)
@@ -133,7 +201,6 @@ def correlation_cost(fl: np.ndarray, fr: np.ndarray, d_min: int, d_max: int,
         j0 = s0 - (right_x0 + d_max - 1)
         strip[:, :, s0:s1] = fr[:, :, j0:j0 + s1 - s0].transpose(1, 0, 2)
     out = np.empty((H, W, D), np.float32)
-    mode = OUTPUTS.index(output)
     for x0 in range(0, W, block):
         x1 = min(W, x0 + block)
         S = np.matmul(left[:, x0:x1], strip[:, :, x0:x1 + D - 1])  # (H, bw, bw + D - 1)

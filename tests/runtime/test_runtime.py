@@ -170,3 +170,16 @@ def test_no_torch_import(net_and_model):
     r = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr[-2000:]
     assert r.stdout.strip().endswith("ok")
+
+
+@pytest.mark.parametrize("output", ["neg_log_softmax", "neg_score", "one_minus_prob"])
+def test_blas_and_fused_correlation_agree(output):
+    rng = np.random.default_rng(11)
+    fl = rng.standard_normal((8, 6, 70)).astype(np.float32)
+    fr = rng.standard_normal((8, 6, 70)).astype(np.float32)
+    a = correlation_cost(fl, fr, 3, 40, output, 1.5, method="fused")
+    b = correlation_cost(fl, fr, 3, 40, output, 1.5, block=16, method="blas")
+    assert np.array_equal(np.isinf(a), np.isinf(b))
+    assert np.abs(a[np.isfinite(a)] - b[np.isfinite(b)]).max() < 1e-4
+    with pytest.raises(ValueRangeError, match="unknown correlation method"):
+        correlation_cost(fl, fr, 0, 4, method="loop")

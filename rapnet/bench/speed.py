@@ -1,0 +1,253 @@
+"""Speed suite: the ONNX path against torch eager, SAD and OpenCV SGBM, full frame and ROI.
+
+    python -m rapnet.bench.speed --out OUT.json [--preset luo9n,luo9] [--weights W.pt ...]
+
+In one run, on one frame pair (a development scene resized to 640x480, or random texture):
+
+* **full frame**: 640x480, disparities [0, 128);
+* **ROI**: a box (default 224 wide, 376 high) over a 64-disparity range [16, 80), through
+  :func:`rapnet.roi.match_roi` (features only where needed for the ONNX path, crops for
+  the others; SGBM on the same crop with ``minDisparity``);
+* **efficiency**: GFLOP/s of the feature tower on onnxruntime and torch
+  (:func:`rapnet.nets.luo.tower_flops`) beside a float32 matrix product in numpy.
+
+Each time is the best and the median of ``--repeat`` runs after one warm-up; methods
+interleave per repeat. Without ``--weights`` the towers have random weights (timing does
+not depend on the values). The machine is shared: read the load averages in the output.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import tempfile
+import time
+from pathlib import Path
+from typing import Callable, Optional
+
+import numpy as np
+
+__all__ = ["matmul_gflops", "frame_pair", "time_calls", "open_graph", "run_speed", "markdown", "main"]
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def matmul_gflops(n: int = 2048, repeat: int = 5) -> float:
+    """Best GFLOP/s of an n x n float32 matrix product in numpy (its BLAS, all its threads)."""
+    rng = np.random.default_rng(0)
+    a, b = rng.standard_normal((n, n), np.float32), rng.standard_normal((n, n), np.float32)
+    a @ b
+    best = min(_timed(lambda: a @ b) for _ in range(repeat))
+    return 2.0 * n ** 3 / best / 1e9
+
+
+def _timed(fn: Callable[[], object]) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
+
+
+def frame_pair(size: tuple[int, int] = (640, 480), data: Optional[Path] = None):
+    """(left, right, label): a development scene resized to ``size`` (W, H), or random texture."""
+    import cv2
+
+    data = data or ROOT.parent / "shared" / "data" / "stereo"
+    for scene in sorted(Path(data).glob("*/*/left.png")) if Path(data).is_dir() else []:
+        left, right = cv2.imread(str(scene)), cv2.imread(str(scene.parent / "right.png"))
+        if left is not None and right is not None:
+            rs = lambda im: cv2.resize(im, size, interpolation=cv2.INTER_AREA)  # noqa: E731
+            return rs(left), rs(right), str(scene.parent.relative_to(data))
+    rng = np.random.default_rng(0)
+    base = rng.integers(0, 256, (size[1], size[0] + 8, 3), dtype=np.uint8)
+    return base[:, 8:].copy(), base[:, :-8].copy(), "random texture"
+
+
+def time_calls(calls: dict[str, Callable[[], object]], repeat: int = 3) -> dict[str, dict]:
+    """name -> {"best_s", "median_s"} over ``repeat`` interleaved runs after one warm-up each."""
+    for fn in calls.values():
+        fn()
+    times: dict[str, list[float]] = {k: [] for k in calls}
+    names = list(calls)
+    for r in range(repeat):
+        for name in names[r % len(names):] + names[:r % len(names)]:
+            times[name].append(_timed(calls[name]))
+    return {k: {"best_s": min(v), "median_s": statistics.median(v)} for k, v in times.items()}
+
+
+def _sgbm(left, right, d_min: int, ndisp: int) -> np.ndarray:
+    import cv2
+
+    n = -(-ndisp // 16) * 16
+    s = cv2.StereoSGBM_create(minDisparity=d_min, numDisparities=n, blockSize=5, P1=8 * 3 * 25,
+                              P2=32 * 3 * 25, disp12MaxDiff=1, preFilterCap=63, uniquenessRatio=10,
+                              speckleWindowSize=100, speckleRange=2, mode=cv2.STEREO_SGBM_MODE_SGBM_3WAY)
+    return s.compute(left, right)
+
+
+def _sgbm_roi(left, right, box, d_min: int, d_max: int) -> np.ndarray:
+    x, y, w, h = box
+    x0 = max(0, x - (d_max - 1) - 2)
+    y0, y1 = max(0, y - 2), min(left.shape[0], y + h + 2)
+    return _sgbm(left[y0:y1, x0:x + w + 2], right[y0:y1, x0:x + w + 2], d_min, d_max - d_min)
+
+
+def open_graph(path, threads: int):
+    """An onnxruntime session of any ONNX file with ``threads`` intra-op threads."""
+    import onnxruntime as ort
+
+    opts = ort.SessionOptions()
+    opts.intra_op_num_threads = threads
+    return ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
+
+
+def _nets(preset: str, weights: Optional[str], folder: Path):
+    """(torch net, onnx path, label) of a preset: given weights, shipped ones, or random."""
+    from rapnet.nets.luo import LuoNet
+    from rapnet.nets.onnx_export import export_onnx
+    from rapnet.nets.weights import WEIGHTS_DIR, load_weights
+
+    if weights:
+        net, label = load_weights(weights), Path(weights).name
+    elif (WEIGHTS_DIR / f"{preset}.safetensors").is_file():
+        net, label = load_weights(WEIGHTS_DIR / f"{preset}.safetensors"), "shipped"
+    else:
+        net, label = LuoNet(preset).eval(), "random init"
+    path = export_onnx(net, folder / f"{preset}.onnx")
+    return net, path, label
+
+
+def run_speed(presets: list[str], weights: dict[str, str], threads: int = 2, repeat: int = 3,
+              box: tuple[int, int, int, int] = (208, 52, 224, 376), roi_range: tuple[int, int] = (16, 80),
+              full_ndisp: int = 128) -> dict:
+    """Every timing of the suite in one run (see the module docstring); a JSON-able dict."""
+    import torch
+
+    from rapnet.nets.luo import prepare_image, tower_flops
+    from rapnet.nets.onnx_export import export_graph_correlation
+    from rapnet.nets.weights import save_weights
+    from rapnet.runtime.correlation import correlation_cost
+    from rapnet.roi import match_roi
+    from rapnet.runtime.session import open_model
+    from rapnet.stereo import StereoMatcher
+
+    torch.set_num_threads(threads)
+    left, right, scene = frame_pair()
+    H, W = left.shape[:2]
+    load0 = os.getloadavg()
+    doc = {"scene": scene, "size": [W, H], "full_ndisp": full_ndisp, "box": list(box),
+           "roi_range": list(roi_range), "threads": threads, "repeat": repeat,
+           "matmul_gflops": matmul_gflops(), "presets": {}}
+    a, b = roi_range
+    sad = StereoMatcher.from_preset("sad")
+    with tempfile.TemporaryDirectory() as tmp:
+        for preset in presets:
+            net, path, label = _nets(preset, weights.get(preset), Path(tmp))
+            ow = StereoMatcher.from_preset("luo-onnx-wta", cost={"model": str(path), "threads": threads})
+            og = StereoMatcher.from_preset("luo-onnx-sgm", cost={"model": str(path), "threads": threads})
+            wfile = save_weights(Path(tmp) / f"{preset}.safetensors", net)
+            tw = StereoMatcher.from_preset("luo-wta", cost={"weights": str(wfile), "preset": preset,
+                                                            "threads": threads})
+            feats = open_model(path, threads)
+            x = prepare_image(left, net.preset.in_channels)
+            xn = x.numpy()
+            fl = feats.run(xn)[0]
+            fr = feats.run(prepare_image(right, net.preset.in_channels).numpy())[0]
+            graph = open_graph(export_graph_correlation(Path(tmp) / "corr.onnx", fl.shape[0], H, W,
+                                                        full_ndisp), threads)
+            gin = {"fl": fl[None], "fr": fr[None]}
+
+            def torch_tower():
+                with torch.no_grad():
+                    net(x)
+
+            calls = {
+                "onnx features": lambda: feats.run(xn),
+                "torch features": torch_tower,
+                "corr numpy fused": lambda: correlation_cost(fl, fr, 0, full_ndisp),
+                "corr numpy blas": lambda: correlation_cost(fl, fr, 0, full_ndisp, method="blas"),
+                "corr in-graph": lambda: graph.run(None, gin),
+                "full onnx-wta": lambda: ow.compute(left, right, 0, full_ndisp),
+                "full onnx-sgm": lambda: og.compute(left, right, 0, full_ndisp),
+                "full torch-wta": lambda: tw.compute(left, right, 0, full_ndisp),
+                "roi onnx-wta": lambda: match_roi(ow, left, right, box, a, b),
+                "roi onnx-sgm": lambda: match_roi(og, left, right, box, a, b),
+                "roi torch-wta": lambda: match_roi(tw, left, right, box, a, b),
+            }
+            res = time_calls(calls, repeat)
+            flops = tower_flops(net.preset, H, W)
+            res["gflops_onnx"] = flops / res["onnx features"]["best_s"] / 1e9
+            res["gflops_torch"] = flops / res["torch features"]["best_s"] / 1e9
+            res["weights"] = label
+            doc["presets"][preset] = res
+    doc["classical"] = time_calls({
+        "full sad": lambda: sad.compute(left, right, 0, full_ndisp),
+        "full sgbm": lambda: _sgbm(left, right, 0, full_ndisp),
+        "roi sad": lambda: match_roi(sad, left, right, box, a, b),
+        "roi sgbm": lambda: _sgbm_roi(left, right, box, a, b),
+    }, repeat)
+    doc["load_avg"] = {"start": list(load0), "end": list(os.getloadavg())}
+    doc["cpu"] = _cpu()
+    return doc
+
+
+def _cpu() -> str:
+    try:
+        for line in open("/proc/cpuinfo", encoding="utf-8"):
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip() + f" ({os.cpu_count()} cores)"
+    except OSError:
+        pass
+    return f"{os.cpu_count()} cores"
+
+
+def markdown(doc: dict) -> str:
+    """The suite's tables as Markdown (milliseconds, best / median)."""
+    ms = lambda t: f"{1000 * t['best_s']:.0f} / {1000 * t['median_s']:.0f}"  # noqa: E731
+    x, y, w, h = doc["box"]
+    lines = [f"Frame {doc['size'][0]}x{doc['size'][1]} ({doc['scene']}), full range [0, {doc['full_ndisp']}); "
+             f"ROI box {w}x{h} (w x h) at ({x}, {y}), range [{doc['roi_range'][0]}, {doc['roi_range'][1]}); "
+             f"{doc['threads']} threads, best / median of {doc['repeat']} runs, ms. CPU {doc['cpu']}, "
+             f"load average {doc['load_avg']['start'][0]:.1f} -> {doc['load_avg']['end'][0]:.1f} (shared machine).", "",
+             "| preset (weights) | method | full frame | ROI |", "|---|---|---|---|"]
+    for p, r in doc["presets"].items():
+        for m in ("onnx-wta", "onnx-sgm", "torch-wta"):
+            lines.append(f"| {p} ({r['weights']}) | {m} | {ms(r['full ' + m])} | {ms(r['roi ' + m])} |")
+    c = doc["classical"]
+    lines.append(f"| - | SAD 9x9 WTA | {ms(c['full sad'])} | {ms(c['roi sad'])} |")
+    lines.append(f"| - | OpenCV SGBM 3-way | {ms(c['full sgbm'])} | {ms(c['roi sgbm'])} |")
+    lines += ["", f"numpy float32 2048^2 matmul: {doc['matmul_gflops']:.1f} GFLOP/s", "",
+              "| preset | tower onnx ms | GFLOP/s onnx | tower torch ms | GFLOP/s torch |", "|---|---|---|---|---|"]
+    for p, r in doc["presets"].items():
+        lines.append(f"| {p} | {ms(r['onnx features'])} | {r['gflops_onnx']:.1f} | {ms(r['torch features'])} | "
+                     f"{r['gflops_torch']:.1f} |")
+    lines += ["", f"Correlation of 640x480 features over {doc['full_ndisp']} disparities to -log softmax costs, ms:", "",
+              "| preset | numpy fused (default) | numpy blas | inside the ONNX graph |", "|---|---|---|---|"]
+    for p, r in doc["presets"].items():
+        lines.append(f"| {p} | {ms(r['corr numpy fused'])} | {ms(r['corr numpy blas'])} | {ms(r['corr in-graph'])} |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description="ONNX vs torch vs SAD vs SGBM timings, full frame and ROI")
+    p.add_argument("--out", required=True, help="JSON results (a .md table is written beside it)")
+    p.add_argument("--preset", default="luo9n,luo9", help="comma-separated network presets")
+    p.add_argument("--weights", action="append", default=[], metavar="PRESET=FILE",
+                   help="weights of a preset (default: shipped, else random init)")
+    p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--repeat", type=int, default=3)
+    args = p.parse_args(argv)
+    from rapnet.io import atomic_write_text
+
+    weights = dict(w.split("=", 1) for w in args.weights)
+    doc = run_speed([s for s in args.preset.split(",") if s], weights, args.threads, args.repeat)
+    atomic_write_text(args.out, json.dumps(doc, indent=1) + "\n")
+    text = markdown(doc)
+    atomic_write_text(str(Path(args.out).with_suffix(".md")), text)
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
