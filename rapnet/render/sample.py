@@ -80,24 +80,35 @@ def _reject(acc, rig: RenderRig, gt: np.ndarray, clean_left: np.ndarray, check: 
     return None
 
 
-def render_sample(rig: RenderRig, family: str, cfg, seed: int, index: int, renderer: StereoRenderer,
-                  raw=None) -> Sample:
-    """Render sample ``index`` of family ``family`` with config ``cfg`` and ``renderer``.
+@dataclass
+class _Drawn:
+    builder: SceneBuilder
+    model: object
+    data: object
+    g2i: np.ndarray
+    choices: dict
+    sensor: dict
+    physics: dict | None
+    views: object
+    gt: np.ndarray
+    gt_r: np.ndarray
+    nonocc: np.ndarray
+    check: dict
+    rejected: list
 
-    ``raw`` (a :class:`~rapnet.render.distort.RawConfig`) also makes the unrectified pair;
-    its draws use their own generator, so the rectified sample is the same with or without.
-    """
+
+def _draw(rig: RenderRig, family: str, cfg, rng, renderer: StereoRenderer, times: dict) -> _Drawn:
+    """Draw, settle and render scenes until one passes cfg.accept (or the tries run out)."""
     from rapnet.render.bin import build_bin, settle
-    from rapnet.render.families import build_flying, build_rooms
+    from rapnet.render.families import build_flying
+    from rapnet.render.rooms import build_rooms
 
     builders = {"bin": (BinConfig, build_bin), "flying": (FlyingConfig, build_flying), "rooms": (RoomsConfig, build_rooms)}
     cls, build = builders[family]
     if not isinstance(cfg, cls):
         raise TypeError(f"family {family!r} needs a {cls.__name__}, got {type(cfg).__name__}")
-    times = {"scene": 0.0, "physics": 0.0, "render": 0.0}
-    rng = sample_rng(seed, index)
-    rejected = []
-    for attempt in range(cfg.accept.tries):
+    rejected: list = []
+    for _ in range(cfg.accept.tries):
         t0 = time.perf_counter()
         b = SceneBuilder(rng, rig)
         choices = build(b, cfg)
@@ -108,22 +119,34 @@ def render_sample(rig: RenderRig, family: str, cfg, seed: int, index: int, rende
         t2 = time.perf_counter()
         views = renderer.render(model, data, supersample=sensor["supersample"])
         t3 = time.perf_counter()
-        f, bl = rig.focal_px, rig.baseline_m
-        gt = depth_to_disparity_inf(views.left_depth, f, bl)
-        gt_r = depth_to_disparity_inf(views.right_depth, f, bl)
+        gt = depth_to_disparity_inf(views.left_depth, rig.focal_px, rig.baseline_m)
+        gt_r = depth_to_disparity_inf(views.right_depth, rig.focal_px, rig.baseline_m)
         nonocc = nonoccluded(gt, gt_r)
-        clean_check = warp_check(views.left_rgb, views.right_rgb, gt, nonocc)
-        reason = _reject(cfg.accept, rig, gt, views.left_rgb, clean_check)
+        check = warp_check(views.left_rgb, views.right_rgb, gt, nonocc)
         for k, v in (("scene", t1 - t0), ("physics", t2 - t1), ("render", t3 - t2)):
             times[k] += v
+        reason = _reject(cfg.accept, rig, gt, views.left_rgb, check)
         if reason is None:
             break
         rejected.append(reason)
+    return _Drawn(b, model, data, g2i, choices, sensor, physics, views, gt, gt_r, nonocc, check, rejected)
+
+
+def render_sample(rig: RenderRig, family: str, cfg, seed: int, index: int, renderer: StereoRenderer,
+                  raw=None) -> Sample:
+    """Render sample ``index`` of family ``family`` with config ``cfg`` and ``renderer``.
+
+    ``raw`` (a :class:`~rapnet.render.distort.RawConfig`) also makes the unrectified pair;
+    its draws use their own generator, so the rectified sample is the same with or without.
+    """
+    times = {"scene": 0.0, "physics": 0.0, "render": 0.0}
+    dr = _draw(rig, family, cfg, sample_rng(seed, index), renderer, times)
     t3 = time.perf_counter()
-    masks = np.where(views.left_geom >= 0, g2i[np.maximum(views.left_geom, 0)], 0).astype(np.uint16)
+    views, gt, nonocc, sensor, b = dr.views, dr.gt, dr.nonocc, dr.sensor, dr.builder
+    masks = np.where(views.left_geom >= 0, dr.g2i[np.maximum(views.left_geom, 0)], 0).astype(np.uint16)
     left = apply_sensor(views.left_rgb, sensor["left"])
     right = apply_sensor(views.right_rgb, sensor["right"])
-    objects = b.object_list(model, data)
+    objects = b.object_list(dr.model, dr.data)
     counts = np.bincount(masks.ravel(), minlength=len(b.instances) + 1)
     for o in objects:
         o["pixels"] = int(counts[o["id"]])
@@ -131,14 +154,14 @@ def render_sample(rig: RenderRig, family: str, cfg, seed: int, index: int, rende
     meta = {
         "dataset": f"rapnet_render_{family}", "family": family, "seed": int(seed), "index": int(index),
         "ndisp": _ndisp(gt), "width": rig.width, "height": rig.height, "size": [rig.width, rig.height],
-        "rig": rig.summary(), "scene": choices, "physics": physics, "textures": b.textures, "lights": b.lights,
+        "rig": rig.summary(), "scene": dr.choices, "physics": dr.physics, "textures": b.textures, "lights": b.lights,
         "sensor": sensor, "config": config_to_dict(cfg),
-        "accepted": len(rejected) < cfg.accept.tries, "rejected_draws": rejected,
+        "accepted": len(dr.rejected) < cfg.accept.tries, "rejected_draws": dr.rejected,
         "gt_min": round(float(gt[fin].min()), 4) if fin.any() else None,
         "gt_max": round(float(gt[fin].max()), 4) if fin.any() else None,
         "gt_valid_fraction": round(float(fin.mean()), 5), "nonocc_fraction": round(float(nonocc.mean()), 5),
         "clean_mean_rgb": [round(float(v), 3) for v in views.left_rgb.reshape(-1, 3).mean(axis=0)],
-        "warp_check_clean_nonocc": clean_check,
+        "warp_check_clean_nonocc": dr.check,
         "warp_check_nonocc": warp_check(left, right, gt, nonocc, controls=False),
         "gt_encoding": "gt.pfm: float32 LEFT disparity d = f*b/z (x_right = x_left - d), +inf unknown; "
                        "gt_right.pfm: RIGHT disparity (x_left = x_right + d); depth.pfm: left z metres, +inf unknown; "
@@ -159,5 +182,5 @@ def render_sample(rig: RenderRig, family: str, cfg, seed: int, index: int, rende
                                  "K1 D1 K2 D2 R T), raw_depth.pfm (z of raw left pixels, +inf unknown)")
     t4 = time.perf_counter()
     times["post"] = t4 - t3
-    return Sample(left, right, gt, gt_r, views.left_depth, views.right_depth, nonocc, masks, objects, meta, times,
+    return Sample(left, right, gt, dr.gt_r, views.left_depth, views.right_depth, nonocc, masks, objects, meta, times,
                   raw_out)

@@ -173,12 +173,52 @@ def _close_worker() -> None:
         r.close()
 
 
+def _account(stats: dict, res: tuple) -> None:
+    """Add one finished sample (from :func:`_work`) to the run's totals."""
+    _, times, wc = res
+    for k, v in times.items():
+        stats["times"][k] = stats["times"].get(k, 0.0) + v
+    stats["done"] += 1
+    stats["not_accepted"] += int(not wc["accepted"])
+    stats["redraws"] += wc["redraws"]
+    if wc["ratio"] is not None:
+        stats["worst_ratio"] = max(stats["worst_ratio"] or 0.0, wc["ratio"])
+        margin = wc["plus1px"] - wc["mae_gt"]
+        w = stats["worst_plus1px_margin"]
+        stats["worst_plus1px_margin"] = margin if w is None else min(w, margin)
+
+
+def _results(todo: list[int], workers: int, initargs: tuple):
+    """Yield :func:`_work` results, in this process or in a pool of spawned workers."""
+    if workers == 1:
+        _init_worker(*initargs)
+        try:
+            for i in todo:
+                yield _work(i)
+        finally:
+            _close_worker()
+        return
+    pool = mp.get_context("spawn").Pool(workers, initializer=_init_worker, initargs=initargs + (True,))
+    try:
+        yield from pool.imap_unordered(_work, todo, chunksize=1)
+        pool.close()  # workers exit normally and close their renderers
+    except BaseException:
+        pool.terminate()
+        raise
+    finally:
+        pool.join()
+
+
 def render_dataset(rig: RenderRig, family: str, cfg, out, count: int, seed: int = 0, workers: int = 1,
                    start: int = 0, progress: bool = True, scene_config: str = "default", extras=EXTRAS) -> dict:
     """Render samples ``start .. start+count-1`` into ``out``; returns timing totals.
 
+    Returns:
+        dict: ``done``, ``skipped``, ``times`` (seconds per stage summed over samples),
+        ``wall_s``, ``worst_ratio`` and ``worst_plus1px_margin`` (warp check),
+        ``redraws`` and ``not_accepted`` (see AcceptConfig).
     Raises:
-        ConfigError: ``count`` < 1 or ``workers`` < 1.
+        ConfigError: ``count`` < 1, ``workers`` < 1 or unknown extras.
         DatasetError: ``out`` holds another rig's or run's data.
         RenderError: no OpenGL context (names the backends tried and what to install).
     """
@@ -203,44 +243,10 @@ def render_dataset(rig: RenderRig, family: str, cfg, out, count: int, seed: int 
         return stats
     select_backend()
     t0 = time.perf_counter()
-    bar = tqdm(total=len(todo), desc=f"render {family}", unit="pair", disable=not progress)
-
-    def account(res):
-        _, times, wc = res
-        for k, v in times.items():
-            stats["times"][k] = stats["times"].get(k, 0.0) + v
-        stats["done"] += 1
-        stats["not_accepted"] += int(not wc["accepted"])
-        stats["redraws"] += wc["redraws"]
-        if wc["ratio"] is not None:
-            stats["worst_ratio"] = max(stats["worst_ratio"] or 0.0, wc["ratio"])
-            margin = wc["plus1px"] - wc["mae_gt"]
-            w = stats["worst_plus1px_margin"]
-            stats["worst_plus1px_margin"] = margin if w is None else min(w, margin)
-        bar.update(1)
-
-    try:
-        if workers == 1:
-            _init_worker(rig, family, cfg, seed, str(out), extras)
-            try:
-                for i in todo:
-                    account(_work(i))
-            finally:
-                _close_worker()
-        else:
-            ctx = mp.get_context("spawn")
-            pool = ctx.Pool(workers, initializer=_init_worker, initargs=(rig, family, cfg, seed, str(out), extras, True))
-            try:
-                for res in pool.imap_unordered(_work, todo, chunksize=1):
-                    account(res)
-                pool.close()  # workers exit normally and close their renderers
-            except BaseException:
-                pool.terminate()
-                raise
-            finally:
-                pool.join()
-    finally:
-        bar.close()
+    with tqdm(total=len(todo), desc=f"render {family}", unit="pair", disable=not progress) as bar:
+        for res in _results(todo, int(workers), (rig, family, cfg, seed, str(out), tuple(extras))):
+            _account(stats, res)
+            bar.update(1)
     stats["wall_s"] = time.perf_counter() - t0
     partial = out / ".partial"
     if partial.is_dir() and not any(partial.iterdir()):
