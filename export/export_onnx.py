@@ -47,10 +47,11 @@ def main(argv=None) -> int:
     for r in rep["verify"]:
         print(f"  verify {r['name']:36s} {r['shape'][1]:4d}x{r['shape'][0]:<4d} max|diff| {r['max_abs_diff']:.2e}")
     if "table" in rep:
-        print("\n| variant | s / 640x480 features | max abs diff | rel diff | WTA agreement |")
+        print("\n| variant | s / 640x480 features, best / median | max abs diff | rel diff | WTA agreement |")
         print("|---|---|---|---|---|")
         for r in rep["table"]:
-            print(f"| {r['variant']} | {r['seconds']:.3f} | {r['max_abs_diff']:.2e} | {r['rel_diff']:.2e} | {100 * r['wta_agree']:.2f} % |")
+            print(f"| {r['variant']} | {r['seconds']:.3f} / {r['median_s']:.3f} | {r['max_abs_diff']:.2e} | "
+                  f"{r['rel_diff']:.2e} | {100 * r['wta_agree']:.2f} % |")
     if args.json:
         atomic_write_text(args.json, json.dumps(rep, indent=1) + "\n")
     return 0

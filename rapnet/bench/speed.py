@@ -146,6 +146,10 @@ def run_speed(presets: list[str], weights: dict[str, str], threads: int = 2, rep
             net, path, label = _nets(preset, weights.get(preset), Path(tmp))
             ow = StereoMatcher.from_preset("luo-onnx-wta", cost={"model": str(path), "threads": threads})
             og = StereoMatcher.from_preset("luo-onnx-sgm", cost={"model": str(path), "threads": threads})
+            # the tracking chain: SGM + subpixel only (no LR check: its exact margin needs
+            # features of d_max - 1 more columns on the left and D - 1 on the right)
+            lean = StereoMatcher.from_preset("luo-onnx-sgm", cost={"model": str(path), "threads": threads},
+                                             refine=[{"name": "subpixel"}])
             wfile = save_weights(Path(tmp) / f"{preset}.safetensors", net)
             tw = StereoMatcher.from_preset("luo-wta", cost={"weights": str(wfile), "preset": preset,
                                                             "threads": threads})
@@ -173,6 +177,7 @@ def run_speed(presets: list[str], weights: dict[str, str], threads: int = 2, rep
                 "full torch-wta": lambda: tw.compute(left, right, 0, full_ndisp),
                 "roi onnx-wta": lambda: match_roi(ow, left, right, box, a, b),
                 "roi onnx-sgm": lambda: match_roi(og, left, right, box, a, b),
+                "roi onnx-sgm lean": lambda: match_roi(lean, left, right, box, a, b),
                 "roi torch-wta": lambda: match_roi(tw, left, right, box, a, b),
             }
             res = time_calls(calls, repeat)
@@ -214,6 +219,7 @@ def markdown(doc: dict) -> str:
     for p, r in doc["presets"].items():
         for m in ("onnx-wta", "onnx-sgm", "torch-wta"):
             lines.append(f"| {p} ({r['weights']}) | {m} | {ms(r['full ' + m])} | {ms(r['roi ' + m])} |")
+        lines.append(f"| {p} ({r['weights']}) | onnx-sgm lean (SGM + subpixel) | - | {ms(r['roi onnx-sgm lean'])} |")
     c = doc["classical"]
     lines.append(f"| - | SAD 9x9 WTA | {ms(c['full sad'])} | {ms(c['roi sad'])} |")
     lines.append(f"| - | OpenCV SGBM 3-way | {ms(c['full sgbm'])} | {ms(c['roi sgbm'])} |")

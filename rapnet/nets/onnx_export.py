@@ -220,24 +220,30 @@ def make_int8(src: str | os.PathLike, dst: str | os.PathLike, calibration: Seque
     return _save(_with_variant(model, "int8"), dst)
 
 
-def _time_features(path: str | os.PathLike, x: np.ndarray, threads: Optional[int], repeat: int = 3) -> float:
-    """Best-of-``repeat`` seconds of one forward pass of ``path`` on ``x``."""
+def _time_sessions(paths: dict[str, str | os.PathLike], x: np.ndarray, threads: Optional[int],
+                   repeat: int = 5) -> dict[str, tuple[float, float]]:
+    """label -> (best, median) seconds of one forward pass, variants interleaved per repeat."""
+    import statistics
     import time
 
     import onnxruntime as ort
 
-    opts = ort.SessionOptions()
-    if threads:
-        opts.intra_op_num_threads = int(threads)
-    sess = ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
-    name = sess.get_inputs()[0].name
-    sess.run(None, {name: x})
-    best = float("inf")
+    sessions = {}
+    for label, path in paths.items():
+        opts = ort.SessionOptions()
+        if threads:
+            opts.intra_op_num_threads = int(threads)
+        sess = ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
+        feed = {sess.get_inputs()[0].name: x}
+        sess.run(None, feed)
+        sessions[label] = (sess, feed)
+    times: dict[str, list[float]] = {k: [] for k in sessions}
     for _ in range(repeat):
-        t0 = time.perf_counter()
-        sess.run(None, {name: x})
-        best = min(best, time.perf_counter() - t0)
-    return best
+        for label, (sess, feed) in sessions.items():
+            t0 = time.perf_counter()
+            sess.run(None, feed)
+            times[label].append(time.perf_counter() - t0)
+    return {k: (min(v), statistics.median(v)) for k, v in times.items()}
 
 
 @torch.no_grad()
@@ -252,18 +258,20 @@ def variant_table(net: LuoNet, variants: dict[str, str | os.PathLike], image: np
         threads: onnxruntime threads.
 
     Returns:
-        One dict per variant: variant, seconds, max_abs_diff and rel_diff of features
+        One dict per variant: variant, seconds and median_s (best and median of 5
+        interleaved runs), max_abs_diff and rel_diff of features
         (max |diff| / max |feature|), wta_agree (fraction of pixels whose best of 64
         disparities against the image itself shifted by 5 px agrees with torch's).
     """
     x = prepare_image(image, net.preset.in_channels)
     ref = net(x).numpy()
     rows = []
+    times = _time_sessions(variants, x.numpy(), threads)
     for label, path in variants.items():
         sess = _session(path)
         got = sess.run(None, {sess.get_inputs()[0].name: x.numpy()})[0]
         d = float(np.abs(got - ref).max())
-        rows.append({"variant": label, "seconds": _time_features(path, x.numpy(), threads),
+        rows.append({"variant": label, "seconds": times[label][0], "median_s": times[label][1],
                      "max_abs_diff": d, "rel_diff": d / max(float(np.abs(ref).max()), 1e-12),
                      "wta_agree": _wta_agreement(ref[0], got[0])})
     return rows
