@@ -1,5 +1,5 @@
 # The bin scene without camera effects (no noise, blur or JPEG): the bundled scene
-# rapnet/data/bin_scene is `rapnet render --family bin --scene <this> --seed 3 --count 1 --lean`.
+# rapnet/data/bin_scene is `rapnet render --family bin --scene <this> --seed 4 --count 1 --lean --out DIR` (the folder DIR).
 family: bin
 sensor:
   exposure: [1.0, 1.0]
