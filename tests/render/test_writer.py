@@ -136,3 +136,24 @@ def test_raw_and_lean_extras(tmp_path):
     assert calib.image_size == (160, 120) and np.linalg.norm(calib.T) == pytest.approx(0.06)
     with pytest.raises(ConfigError, match="extras"):
         render_dataset(RIG, "rooms", cfg, tmp_path / "x", 1, progress=False, extras=("colour",))
+
+
+def test_bundled_scene_is_reproduced_by_its_command(tmp_path):
+    """The bundled scene is what `rapnet render` makes from its recorded seed and config."""
+    from rapnet.io import read_pfm, read_image
+    from rapnet.render import bundled_scene_path
+    from rapnet.render.rig import default_rig_path
+
+    scene = bundled_scene_path()
+    run = json.loads((scene / "render.json").read_text())
+    cfg = load_scene_config("bin", scene.parent.parent / "configs" / "scenes" / "bin_clean.yaml")
+    render_dataset(load_rig(default_rig_path()), "bin", cfg, tmp_path, 1, seed=run["seed"], progress=False, extras=())
+    a, b = read_pfm(scene / "000000" / "gt.pfm"), read_pfm(tmp_path / "000000" / "gt.pfm")
+    same = (np.isinf(a) & np.isinf(b)) | (np.abs(a - b) < 1e-3)
+    assert same.mean() > 0.999
+    la, lb = read_image(scene / "000000" / "left.png"), read_image(tmp_path / "000000" / "left.png")
+    assert (np.abs(la.astype(int) - lb) <= 2).mean() > 0.999
+    oa = json.loads((scene / "000000" / "objects.json").read_text())
+    ob = json.loads((tmp_path / "000000" / "objects.json").read_text())
+    assert [o["class"] for o in oa] == [o["class"] for o in ob]
+    assert np.allclose([o["t_cam_m"] for o in oa], [o["t_cam_m"] for o in ob], atol=1e-5)
