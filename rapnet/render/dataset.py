@@ -31,8 +31,11 @@ from rapnet.io.pfm import read_pfm
 __all__ = ["RenderedStereoDataset", "find_samples"]
 
 
-def find_samples(roots: Sequence[str | os.PathLike] | str | os.PathLike) -> list[Path]:
+def find_samples(roots: Sequence[str | os.PathLike] | str | os.PathLike, skip_unaccepted: bool = False) -> list[Path]:
     """Sample folders (holding left.png, right.png and gt.pfm) under ``roots``, sorted per root.
+
+    With ``skip_unaccepted``, samples whose meta.json says ``"accepted": false`` (no scene
+    draw passed the renderer's checks) are left out.
 
     Raises:
         DatasetError: a root does not exist or none holds a sample.
@@ -48,10 +51,25 @@ def find_samples(roots: Sequence[str | os.PathLike] | str | os.PathLike) -> list
             cands = [p]
         else:
             cands = sorted(c for c in p.iterdir() if c.is_dir() and not c.name.startswith("."))
-        out += [c for c in cands if all((c / f).is_file() for f in ("left.png", "right.png", "gt.pfm"))]
+        found = [c for c in cands if all((c / f).is_file() for f in ("left.png", "right.png", "gt.pfm"))]
+        if skip_unaccepted:
+            found = [c for c in found if _accepted(c)]
+        out += found
     if not out:
         raise DatasetError(f"no samples (left.png, right.png, gt.pfm) under {[str(r) for r in roots]}")
     return out
+
+
+def _accepted(sample: Path) -> bool:
+    import json
+
+    meta = sample / "meta.json"
+    if not meta.is_file():
+        return True
+    try:
+        return bool(json.loads(meta.read_text()).get("accepted", True))
+    except json.JSONDecodeError as exc:
+        raise DatasetError(f"{meta}: invalid JSON ({exc})") from exc
 
 
 class RenderedStereoDataset(Dataset):
@@ -62,10 +80,12 @@ class RenderedStereoDataset(Dataset):
         crop: optional (height, width) of random crops; must fit every image.
         gray: return one grey channel instead of RGB.
         seed: seed of the crop positions.
+        skip_unaccepted: leave out samples the renderer flagged (meta.json "accepted": false).
     """
 
-    def __init__(self, roots, crop: tuple[int, int] | None = None, gray: bool = False, seed: int = 0) -> None:
-        self.samples = find_samples(roots)
+    def __init__(self, roots, crop: tuple[int, int] | None = None, gray: bool = False, seed: int = 0,
+                 skip_unaccepted: bool = False) -> None:
+        self.samples = find_samples(roots, skip_unaccepted)
         if crop is not None and (len(crop) != 2 or min(crop) < 1):
             raise ShapeError(f"crop must be (height, width) with positive sides, got {crop}")
         self.crop = None if crop is None else (int(crop[0]), int(crop[1]))

@@ -58,6 +58,13 @@ def photo_paths() -> tuple[str, ...]:
 
 @functools.lru_cache(maxsize=32)
 def _read_photo(path: str) -> np.ndarray:
+    """RGB uint8 of a photograph; PNGs are decoded by Pillow (libpng's iCCP warnings
+    on some shipped files would otherwise flood the output), JPEGs by OpenCV."""
+    if path.lower().endswith(".png"):
+        from PIL import Image
+
+        with Image.open(path) as im:
+            return np.asarray(im.convert("RGB"))
     img = cv2.imread(path, cv2.IMREAD_COLOR)
     if img is None:
         raise FileNotFoundError(path)

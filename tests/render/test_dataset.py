@@ -44,3 +44,17 @@ def test_gray_and_errors(tmp_path):
         RenderedStereoDataset(tmp_path)
     with pytest.raises(ShapeError, match="does not fit"):
         RenderedStereoDataset(bundled_scene_path(), crop=(500, 100))[0]
+
+
+def test_skip_unaccepted(tmp_path):
+    import json
+    import shutil
+
+    for name, accepted in (("a", True), ("b", False)):
+        shutil.copytree(bundled_scene_path() / "000000", tmp_path / name)
+        meta = json.loads((tmp_path / name / "meta.json").read_text())
+        meta["accepted"] = accepted
+        (tmp_path / name / "meta.json").write_text(json.dumps(meta))
+    assert len(RenderedStereoDataset(tmp_path)) == 2
+    ds = RenderedStereoDataset(tmp_path, skip_unaccepted=True)
+    assert [p.name for p in ds.samples] == ["a"]
