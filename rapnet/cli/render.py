@@ -58,7 +58,10 @@ def run(args: argparse.Namespace) -> int:
     if done:
         wall = stats["wall_s"]
         tot = sum(stats["times"].values())
-        split = ", ".join(f"{k} {v / done * 1000:.0f} ms" for k, v in stats["times"].items())
+        from rapnet.render.sample import STAGES
+
+        t = stats["times"]
+        split = ", ".join(f"{k} {t[k] / done * 1000:.0f} ms" for k in STAGES if k in t)
         print(f"{done / wall * 60:.1f} pairs/min ({wall:.1f} s wall, {args.workers} workers); "
               f"per pair and worker: {split} (sum {tot / done * 1000:.0f} ms)")
         print(f"warp check (clean, non-occluded): worst gt/zero ratio {stats['worst_ratio']}, "

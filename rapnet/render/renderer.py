@@ -16,6 +16,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import time
+
 import cv2
 import numpy as np
 
@@ -61,6 +63,9 @@ class StereoRenderer:
         self.mujoco = import_mujoco()
         self.width, self.height = int(width), int(height)
         self._gl = make_gl_context(self.width, self.height)
+        #: seconds of the last render: "upload" (scene to the GL context: textures, meshes),
+        #: "colour+depth" (one pass per camera reads both), "ids" (segmentation pass)
+        self.last_times: dict = {}
 
     def __enter__(self) -> "StereoRenderer":
         return self
@@ -93,8 +98,10 @@ class StereoRenderer:
                 f"is smaller than the renderer's {ss * self.width}x{ss * self.height}"
             )
         self._gl.make_current()
+        t0 = time.perf_counter()
         mj.mj_forward(model, data)
         ctx = mj.MjrContext(model, mj.mjtFontScale.mjFONTSCALE_50)
+        t1 = time.perf_counter()
         try:
             mj.mjr_setBuffer(mj.mjtFramebuffer.mjFB_OFFSCREEN, ctx)
             ctx.readDepthMap = mj.mjtDepthMap.mjDEPTH_ZEROFAR
@@ -121,11 +128,13 @@ class StereoRenderer:
                     mj.mjr_readPixels(hi, None, big, ctx)
                     rgb = cv2.resize(hi, (self.width, self.height), interpolation=cv2.INTER_AREA)
                 out[name] = (np.flipud(rgb).copy(), depth_buffer_to_metric(np.flipud(dbuf), zn, zf))
+            t2 = time.perf_counter()
             geom = np.full((self.height, self.width), -1, np.int32)
             if segmentation:
                 geom = self._segment(model, data, scn, opt, pert, cam, rect, ctx)
         finally:
             ctx.free()
+        self.last_times = {"upload": t1 - t0, "colour+depth": t2 - t1, "ids": time.perf_counter() - t2}
         return RenderedViews(out["left"][0], out["right"][0], out["left"][1], out["right"][1], geom)
 
     def _segment(self, model, data, scn, opt, pert, cam, rect, ctx) -> np.ndarray:

@@ -21,7 +21,7 @@ from rapnet.render.sensor import apply_sensor, draw_sensor
 
 __all__ = ["Sample", "sample_rng", "render_sample", "STAGES"]
 
-STAGES = ("scene", "physics", "render", "post", "write")
+STAGES = ("scene", "physics", "upload", "colour+depth", "ids", "post", "write")
 
 
 def sample_rng(seed: int, index: int) -> np.random.Generator:
@@ -41,7 +41,8 @@ class Sample:
         masks: uint16 (H, W) instance ids (0 = nothing).
         objects: list of object dicts (pose in the left camera frame).
         meta: JSON-ready metadata (every choice).
-        times: seconds per stage.
+        times: seconds per stage (scene, physics, upload, colour+depth, ids, post; the
+            writer adds write).
     """
 
     left: np.ndarray
@@ -123,8 +124,8 @@ def _draw(rig: RenderRig, family: str, cfg, rng, renderer: StereoRenderer, times
         gt_r = depth_to_disparity_inf(views.right_depth, rig.focal_px, rig.baseline_m)
         nonocc = nonoccluded(gt, gt_r)
         check = warp_check(views.left_rgb, views.right_rgb, gt, nonocc)
-        for k, v in (("scene", t1 - t0), ("physics", t2 - t1), ("render", t3 - t2)):
-            times[k] += v
+        for k, v in (("scene", t1 - t0), ("physics", t2 - t1), *renderer.last_times.items()):
+            times[k] = times.get(k, 0.0) + v
         reason = _reject(cfg.accept, rig, gt, views.left_rgb, check)
         if reason is None:
             break
@@ -139,7 +140,7 @@ def render_sample(rig: RenderRig, family: str, cfg, seed: int, index: int, rende
     ``raw`` (a :class:`~rapnet.render.distort.RawConfig`) also makes the unrectified pair;
     its draws use their own generator, so the rectified sample is the same with or without.
     """
-    times = {"scene": 0.0, "physics": 0.0, "render": 0.0}
+    times = {"scene": 0.0, "physics": 0.0}
     dr = _draw(rig, family, cfg, sample_rng(seed, index), renderer, times)
     t3 = time.perf_counter()
     views, gt, nonocc, sensor, b = dr.views, dr.gt, dr.nonocc, dr.sensor, dr.builder

@@ -15,7 +15,7 @@ def test_render_command_writes_a_readable_set(tmp_path, capsys):
     assert rc == 0
     text = capsys.readouterr().out
     assert "2 rendered" in text and "pairs/min" in text
-    for stage in ("scene", "physics", "render", "post", "write"):
+    for stage in ("scene", "physics", "upload", "colour+depth", "ids", "post", "write"):
         assert stage in text
     samples = open_dataset(out)
     assert len(samples) == 2 and samples[0].left.shape == (120, 160, 3)
