@@ -147,3 +147,22 @@ def test_supersampled_colour_keeps_depth_and_smooths_edges(renderer):
     between = lambda g: int(((g > 0.1 * top) & (g < 0.9 * top)).sum())
     assert between(g1) == 0  # no antialiasing: each pixel is board or background
     assert between(g2) > 100  # mixed pixels all along the silhouette
+
+
+def test_masks_and_poses_agree_with_depth(renderer):
+    from rapnet.render.rig import project
+
+    cfg = load_scene_config("bin")
+    s = render_sample(RIG, "bin", cfg, 5, 0, renderer)
+    bricks = [o for o in s.objects if o["class"].startswith("brick") and o["pixels"] >= 15]
+    assert len(bricks) >= 3
+    for o in bricks:
+        m = s.masks == o["id"]
+        assert m.sum() == o["pixels"]
+        z = np.median(s.depth[m])
+        assert abs(z - o["t_cam_m"][2]) < 0.03, (o["class"], z, o["t_cam_m"])
+        # the brick centre projects inside (or right next to) its mask
+        u, v, _ = project(RIG, np.eye(4), np.array(o["t_cam_m"]))[0]
+        ys, xs = np.nonzero(m)
+        assert np.hypot(xs - u, ys - v).min() < 4.0
+    assert set(np.unique(s.masks)) <= {0} | {o["id"] for o in s.objects}
