@@ -166,3 +166,20 @@ def test_masks_and_poses_agree_with_depth(renderer):
         ys, xs = np.nonzero(m)
         assert np.hypot(xs - u, ys - v).min() < 4.0
     assert set(np.unique(s.masks)) <= {0} | {o["id"] for o in s.objects}
+
+
+def test_right_disparity_warps_left_onto_right(renderer):
+    from rapnet.render.config import FlyingConfig
+    from rapnet.render.sensor import SensorConfig
+
+    clean = SensorConfig(exposure=(1, 1), camera_gain_spread=0, white_balance_spread=0, camera_wb_spread=0,
+                         gamma=(1, 1), blur_p=0, noise_read=(0, 0), noise_shot=(0, 0), jpeg_p=0, supersample_p=0)
+    s = render_sample(RIG, "flying", FlyingConfig(sensor=clean), 9, 0, renderer)
+    # right pixel x sees left pixel x + d_R: sample the left view at x - (-d_R); the
+    # right view's own non-occluded pixels come from the mirrored problem
+    vis = np.fliplr(nonoccluded(np.fliplr(s.gt_right), np.fliplr(s.gt)))
+    assert vis.mean() > 0.5
+    wc = warp_check(s.right, s.left, -s.gt_right, vis)
+    assert wc["mae_gt"] < 0.3 * wc["mae_zero"] and wc["mae_gt"] < wc["control"]["plus1px"]
+    wrong = warp_check(s.right, s.left, s.gt_right, vis)  # the other sign is far worse
+    assert wrong["mae_gt"] > 3 * wc["mae_gt"]
