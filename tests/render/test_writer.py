@@ -157,3 +157,29 @@ def test_bundled_scene_is_reproduced_by_its_command(tmp_path):
     ob = json.loads((tmp_path / "000000" / "objects.json").read_text())
     assert [o["class"] for o in oa] == [o["class"] for o in ob]
     assert np.allclose([o["t_cam_m"] for o in oa], [o["t_cam_m"] for o in ob], atol=1e-5)
+
+
+@pytest.mark.slow
+def test_killed_run_resumes_to_the_same_dataset(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    cmd = [sys.executable, "-m", "rapnet", "render", "--family", "flying", "--count", "12", "--seed", "2",
+           "--size", "160x120", "--no-progress", "--lean"]
+    env = dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
+    subprocess.run(cmd + ["--out", str(tmp_path / "whole")], check=True, env=env, capture_output=True, timeout=300)
+    proc = subprocess.Popen(cmd + ["--out", str(tmp_path / "cut")], env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while time.time() < deadline and len(list((tmp_path / "cut").glob("0*"))) < 2:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    done_before = len(list((tmp_path / "cut").glob("0*")))
+    assert 2 <= done_before < 12
+    res = subprocess.run(cmd + ["--out", str(tmp_path / "cut")], check=True, env=env, capture_output=True,
+                         text=True, timeout=300)
+    assert f"{done_before} already there" in res.stdout
+    assert _digest(tmp_path / "whole") == _digest(tmp_path / "cut")
