@@ -12,7 +12,11 @@ the same disparity range whenever the chain is local (a window or learned cost, 
 subpixel, uniqueness, LR check, median: :func:`chain_margin` sums their reach). SGM paths,
 graph cuts and row-wise hole filling see the whole image: in a crop their paths start at
 the crop's border, so their results differ near the box edges (``extra_margin`` widens
-the crop to push that effect outward). The learned costs normalise each image by its
+the crop to push that effect outward). Measured on a 640x480 development pair, box
+224x376, d in [16, 80): census-sgm matched the full frame at 93.2 % of the box pixels
+bit for bit with no extra margin (0.97 % of them off by more than 1 px), 98.7 % with
+``extra_margin=16`` and 100 % with 48; luo-onnx-sgm (short-trained luo9n) 90.6 %, 93.3 %
+and 100 % (0.60 %, 0.25 %, 0 % off by more than 1 px); the WTA chains 100 % at any margin. The learned costs normalise each image by its
 mean and std: the ``luo-onnx`` ROI path normalises with the full frame's statistics
 (exact); the torch ``luo`` cost normalises the crop (close, not equal).
 
