@@ -132,33 +132,41 @@ class Trainer:
         if not d.train:
             raise ConfigError("data.train is empty: name at least one folder of rendered scenes")
         groups, val = [], []
-        self._loaded: list[set[str]] = []
+        self._loaded: list[dict[str, str]] = []  # per folder: scene path -> _key when loaded
         for root in d.train:
             tr, va = self._scan(root)
             groups.append([compact_scene(s) for s in load_scenes(tr, progress=self.cfg.progress and self.dist.is_main)])
-            self._loaded.append({_key(p) for p in tr})
+            self._loaded.append({str(p): _key(p) for p in tr})
             val += va
         if not any(groups):
             raise DatasetError(f"no training scenes in {list(d.train)}")
         return groups, val
 
     def rescan(self) -> int:
-        """Load scenes that appeared in the train folders since the last scan; returns how many.
+        """Load scenes that appeared (or were rewritten) in the train folders since the last
+        scan; a rewritten scene replaces its old copy. Returns how many were read.
 
         A scene still being written (unreadable) is skipped and tried again next time."""
         added = 0
         for i, root in enumerate(self.cfg.data.train):
             tr, _ = self._scan(root)
-            new = [p for p in tr if _key(p) not in self._loaded[i]]
-            ok = []
-            for p in new:
+            pos = {s.name: j for j, s in enumerate(self.sampler.groups[i])}
+            fresh = []
+            for p in tr:
+                key = _key(p)
+                if self._loaded[i].get(str(p)) == key:
+                    continue
                 try:
-                    ok.append(compact_scene(load_scenes([p])[0]))
-                    self._loaded[i].add(_key(p))
+                    scene = compact_scene(load_scenes([p])[0])
                 except Exception:  # half-written scene: retry at the next scan
                     continue
-            self.sampler.add_scenes(i, ok)
-            added += len(ok)
+                self._loaded[i][str(p)] = key
+                if scene.name in pos:
+                    self.sampler.groups[i][pos[scene.name]] = scene
+                else:
+                    fresh.append(scene)
+                added += 1
+            self.sampler.add_scenes(i, fresh)
         return added
 
     def _resume(self) -> None:

@@ -104,3 +104,11 @@ def test_rescan_adds_scenes_rendered_while_training(tmp_path):
     t.run()
     assert t.sampler.sizes == [2, 3]
     assert any(r.get("new_scenes") == 3 for r in t.log.rows)
+    # a scene rewritten in place replaces its old copy instead of adding one
+    import os
+    import time
+
+    scene = tmp_path / "later" / "scene0000"
+    time.sleep(0.01)
+    os.utime(scene / "left.png")
+    assert t.rescan() == 1 and t.sampler.sizes == [2, 3]
