@@ -27,13 +27,13 @@ import numpy as np
 import yaml
 
 from rapnet.cost import check_disparity_range, compute_cost, get_cost
-from rapnet.cost.census import census, census_int16
+from rapnet.cost.census import census
 from rapnet.cost.window import parse_window
 from rapnet.errors import ConfigError, FormatError
 from rapnet.io.images import to_gray_float
 from rapnet.optim import fill_holes, graphcut, index_to_disparity, lr_check, lr_consistency, median_filter, sgm, subpixel
 from rapnet.optim import uniqueness, winners, wta_index
-from rapnet.optim.sgm import sgm_scale, sgm_winners_int16
+from rapnet.optim.sgm import census_sgm_winners
 from rapnet.stereo_config import StereoConfig
 from rapnet.types import CostVolume, Disparity, check_pair_images
 
@@ -187,18 +187,20 @@ class StereoMatcher:
         )
 
     def _compute_fast(self, L: np.ndarray, R: np.ndarray, d_min: int, d_max: int, t0: float) -> Disparity:
-        """census (int16) -> fused SGM + winners -> the map steps; no float volume."""
+        """census + SGM + winners fused row by row (no volume of costs) -> the map steps.
+
+        "cost" in :attr:`timings` is only the preparation here; the census costs are
+        computed inside the sweeps ("optimise").
+        """
         cfg, opt = self.config, self.config.optimise
         check_pair_images(L, R)
         check_disparity_range(L.shape[1], d_min, d_max)
         win = parse_window(cfg.cost.params.get("window", 7))
-        channels = 1 if L.ndim == 2 else L.shape[2]
-        scale = sgm_scale(channels * (win[0] * win[1] - 1), opt.p2)
-        q, _ = census_int16(L, R, d_min, d_max, win, int(scale))
-        t1 = time.perf_counter()
         sub = next((s.method for s in cfg.refine if s.name == "subpixel"), None)
         guide = (L if L.ndim == 2 else to_gray_float(L)) if opt.p2_gamma > 0 else None
-        disp, right_idx = sgm_winners_int16(q, d_min, scale, opt.p1, opt.p2, opt.paths, opt.p2_gamma, guide, sub)
+        t1 = time.perf_counter()
+        disp, right_idx = census_sgm_winners(L, R, d_min, d_max, win, opt.p1, opt.p2, opt.paths, opt.p2_gamma,
+                                             guide, sub)
         t2 = time.perf_counter()
         for step in cfg.refine:
             if step.name == "lr_check":

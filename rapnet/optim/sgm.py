@@ -31,7 +31,7 @@ from rapnet.errors import ConfigError, ShapeError, ValueRangeError
 from rapnet.optim._sgm_kernels import Q_BOUND, combine, finite_max, quantise, sgm_pass, winners_q
 from rapnet.types import CostVolume
 
-__all__ = ["sgm", "sgm_scale", "sgm_winners_int16", "PATHS_4", "PATHS_8"]
+__all__ = ["sgm", "sgm_scale", "sgm_winners_int16", "census_sgm_winners", "PATHS_4", "PATHS_8"]
 
 PATHS_4 = ((0, 1), (0, -1), (1, 0), (-1, 0))
 PATHS_8 = PATHS_4 + ((1, 1), (1, -1), (-1, 1), (-1, -1))
@@ -168,3 +168,82 @@ def _sgm_libsgm(cost, p1, p2, paths, gamma) -> np.ndarray:
     dirs = np.array(PATHS_8, np.int32)
     out = c_libsgm.sgm_api(cost, p1a, p2a, dirs, np.inf, np.ones((H, W), np.float32), False, False)
     return np.ascontiguousarray(out["cv"], np.float32)
+
+
+def _census_codes(img: np.ndarray, window: tuple[int, int]) -> np.ndarray:
+    """Planar uint64 census words (H, K, W) of all channels (their Hamming distances add)."""
+    from rapnet.cost.census import census_transform
+    from rapnet.cost.window import as_channels
+
+    chans = as_channels(img)
+    codes = [census_transform(chans[:, :, c], window) for c in range(chans.shape[2])]
+    return np.ascontiguousarray(np.concatenate(codes, axis=2).transpose(0, 2, 1))
+
+
+def census_sgm_winners(
+    left: np.ndarray, right: np.ndarray, d_min: int, d_max: int, window, p1: float, p2: float,
+    paths: int = 8, p2_gamma: float = 0.0, guide: np.ndarray | None = None,
+    subpixel: str | None = "parabola", threads: int = 2,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Census/Hamming cost + SGM + winners fused row by row (:mod:`rapnet.optim._census_sgm`).
+
+    Equal, pixel for pixel, to :func:`rapnet.cost.census.census_int16` followed by
+    :func:`sgm_winners_int16` (same scale, same rounding, same ties), without a stored
+    cost volume or a separate winners pass.
+
+    Args:
+        left, right: (H, W) or (H, W, C) images; colour channels' Hamming distances add.
+        window: census window (odd int or (h, w)).
+        p1, p2: penalties in Hamming bits; paths 4 or 8; p2_gamma and guide as :func:`sgm`.
+        threads: 2 runs the two sweeps side by side (meeting in the middle); 1 one after
+            the other (same result).
+
+    Returns:
+        (float32 (H, W) left disparities, NaN where none; int32 (H, W) right indices, -1).
+    """
+    from rapnet.cost.window import parse_window
+    from rapnet.optim._census_sgm import pad_ndisp, sweep_rows
+
+    if paths not in (4, 8):
+        raise ConfigError(f"SGM paths must be 4 or 8, got {paths!r}")
+    win = parse_window(window)
+    cl, cr = _census_codes(left, win), _census_codes(right, win)
+    H, _, W = cl.shape
+    channels = 1 if left.ndim == 2 else left.shape[2]
+    cap = channels * (win[0] * win[1] - 1)
+    scale = int(sgm_scale(cap, p2))
+    if scale < 1:
+        raise ValueRangeError(f"census cost {cap} + P2 {p2} exceeds the int16 range of the SGM kernels")
+    rrev = np.ascontiguousarray(cr[:, :, ::-1])
+    g = np.zeros((1, 1), np.float32) if guide is None or p2_gamma <= 0 else np.ascontiguousarray(guide, np.float32)
+    D = int(d_max - d_min)
+    Dp = pad_ndisp(D)
+    nd = 3 if paths == 8 else 1
+    S = np.empty((H, W, Dp), np.int16)
+    disp = np.empty((H, W), np.float32)
+    right_idx = np.empty((H, W), np.int32)
+    method = {None: 0, "parabola": 1, "equiangular": 2}[subpixel]
+    common = (cl, rrev, g, int(d_min), D, np.int16(scale), np.int16(scale * cap),
+              np.int16(round(p1 * scale)), np.int16(round(p2 * scale)), np.float32(p2_gamma), paths == 8)
+    states = [(np.full((2, nd, W + 2, Dp + 2), 16000, np.int16), np.zeros((2, nd, W + 2), np.int16))
+              for _ in range(2)]
+    m = H // 2
+    tail = (disp, right_idx, method)
+
+    def call(forward: bool, k0: int, k1: int, finish: bool) -> None:
+        st = states[0 if forward else 1]
+        sweep_rows(*common, forward, k0, k1, finish, S, st[0], st[1], *tail)
+
+    phases = [((True, 0, m, False), (False, 0, H - m, False)), ((True, m, H, True), (False, H - m, H, True))]
+    for a, b in phases:
+        if threads > 1:
+            worker = threading.Thread(target=call, args=b)
+            worker.start()
+            try:
+                call(*a)
+            finally:
+                worker.join()
+        else:
+            call(*a)
+            call(*b)
+    return disp, right_idx

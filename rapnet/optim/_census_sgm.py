@@ -1,0 +1,261 @@
+"""Census cost, SGM aggregation and winners fused row by row (the fast path of census-sgm).
+
+Same recurrence, quantisation and tie rules as :mod:`rapnet.optim._sgm_kernels` (which
+stays as the plain reference), but no cost volume is ever stored:
+
+* each sweep computes the Hamming costs of its current row from the census codes
+  (popcount of XOR), into a row buffer that stays in cache;
+* the disparity axis is padded to a multiple of 16 (``Dp``, whole AVX2 registers of
+  int16, no scalar remainder); padded lanes are held at ``BIG`` so they never win a
+  minimum;
+* the forward sweep (rows top to bottom) and the backward sweep (bottom to top) run in
+  two threads and meet in the middle: in phase 1 each stores its path sums for the half
+  of the rows it reaches first, in phase 2 each finishes the other half by adding the
+  stored sums of the other sweep and picking the winners (left with subpixel fit, right
+  view) while the row is still in cache. One int16 (H, W, Dp) array is written once and
+  read once; there is no separate winners pass.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+__all__ = ["pad_ndisp", "sweep_rows", "census_rows"]
+
+_BIG = np.int16(16000)  # as _sgm_kernels: above any path cost; BIG + P1 still fits int16
+LANES = 16
+
+
+def pad_ndisp(D: int) -> int:
+    """Disparity count rounded up to whole 16-lane blocks."""
+    return (int(D) + LANES - 1) // LANES * LANES
+
+
+@numba.njit(cache=True, inline="always")
+def _popcount(v):  # pragma: no cover - compiled
+    v = v - ((v >> np.uint64(1)) & np.uint64(0x5555555555555555))
+    v = (v & np.uint64(0x3333333333333333)) + ((v >> np.uint64(2)) & np.uint64(0x3333333333333333))
+    v = (v + (v >> np.uint64(4))) & np.uint64(0x0F0F0F0F0F0F0F0F)
+    return (v * np.uint64(0x0101010101010101)) >> np.uint64(56)
+
+
+@numba.njit(cache=True, inline="always")
+def _cost_row(cl, rrev, y, d_min, D, scale, fill, out):  # pragma: no cover - compiled
+    """out[x, i] = scale * sum_k popcount(cl[y, k, x] ^ cr[y, k, x - d_min - i]) for i < D;
+    ``fill`` where x - d_min - i leaves the image; 0 on the padded lanes i >= D.
+
+    ``cl`` and ``rrev`` are planar uint64 words (H, K, W), the right ones with each row
+    reversed (rrev[y, k, W-1-j] = cr[y, k, j]) so that the inner loops read contiguously.
+    The loops run over slices indexed from 0: with an offset index (r0 + i) numba's
+    negative-index wraparound kept LLVM from vectorising (7x9 ms measured on Art).
+    """
+    K, W = cl.shape[1], cl.shape[2]
+    Dp = out.shape[1]
+    for x in range(W):
+        o = out[x]
+        lo = min(max(0, x - d_min - W + 1), D)
+        hi = max(min(D, x - d_min + 1), lo)
+        r0 = W - 1 - (x - d_min) + lo  # rrev index of disparity index lo
+        n = hi - lo
+        os = o[lo:hi]
+        rs = rrev[y, 0, r0:r0 + n]
+        a = cl[y, 0, x]
+        if K == 1:
+            for t in range(n):
+                os[t] = np.int16(_popcount(a ^ rs[t])) * scale
+        else:
+            for t in range(n):
+                os[t] = np.int16(_popcount(a ^ rs[t]))
+            for k in range(1, K):
+                rs = rrev[y, k, r0:r0 + n]
+                a = cl[y, k, x]
+                for t in range(n):
+                    os[t] = np.int16(os[t] + np.int16(_popcount(a ^ rs[t])))
+            for t in range(n):
+                os[t] = np.int16(os[t] * scale)
+        for i in range(lo):
+            o[i] = fill
+        for i in range(hi, D):
+            o[i] = fill
+        for i in range(D, Dp):
+            o[i] = 0
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _p2_row(guide, y, x0, x1, yp, dx, p1, p2, gamma, out):  # pragma: no cover - compiled
+    """out[x] = P2 adapted to |I(y, x) - I(yp, x - dx)| for x in [x0, x1) (as _sgm_kernels._p2).
+
+    A loop of its own (vectorised divisions; "numpy" error model, no zero checks): inside
+    the per-pixel loop the two float divisions cost more than the horizontal path step.
+    """
+    if gamma <= 0:
+        for x in range(x0, x1):
+            out[x] = p2
+        return
+    fp1, fp2 = np.float32(p1), np.float32(p2)
+    for x in range(x0, x1):
+        g = abs(guide[y, x] - guide[yp, x - dx])
+        out[x] = np.int16(max(fp1, fp2 / (np.float32(1.0) + g / gamma)) + np.float32(0.5))
+
+
+@numba.njit(cache=True, inline="always")
+def _start(c, cur, padlo, acc, add):  # pragma: no cover - compiled
+    """cur[1:Dp+1] = c (padded lanes BIG), added into (or written to) acc; returns min(cur)."""
+    Dp = c.shape[0]
+    m = _BIG
+    for d in range(Dp):
+        v = c[d]
+        f = padlo[d]
+        v = v if v > f else f
+        cur[d + 1] = v
+        acc[d] = np.int16(acc[d] + v) if add else v
+        m = v if v < m else m
+    return m
+
+
+@numba.njit(cache=True, inline="always")
+def _step(c, prev, cur, p1, p2, mprev, padlo, acc, add):  # pragma: no cover - compiled
+    """cur[1:Dp+1] = c + min(prev[d], prev[d+-1] + p1, mprev + p2) - mprev, added into
+    (or written to) acc; returns min(cur).
+
+    Plain loops over d with the minimum in the same loop: LLVM vectorises them (16 int16
+    lanes). Measured per image and direction on Art (80 disparities, CPU time): 2.6 ms
+    this way, 4.0 ms with the minimum in a second loop, 82 ms with explicit 16-lane
+    blocks (which LLVM left scalar).
+    """
+    Dp = c.shape[0]
+    jump = np.int16(mprev + p2)
+    m = _BIG
+    for d in range(Dp):
+        a = prev[d + 1]
+        e = prev[d]
+        f = prev[d + 2]
+        e = e if e < f else f
+        e = np.int16(e + p1)
+        a = a if a < jump else jump
+        a = a if a < e else e
+        v = np.int16(c[d] + a - mprev)
+        f = padlo[d]
+        v = v if v > f else f
+        cur[d + 1] = v
+        acc[d] = np.int16(acc[d] + v) if add else v
+        m = v if v < m else m
+    return m
+
+
+@numba.njit(cache=True, nogil=True)
+def census_rows(cl, rrev, d_min, D, scale, fill, y0, y1, out):  # pragma: no cover - compiled
+    """Cost rows y0..y1-1 into out (int16 (H, W, Dp)); for tests and timing."""
+    for y in range(y0, y1):
+        _cost_row(cl, rrev, y, d_min, D, scale, fill, out[y])
+
+
+@numba.njit(cache=True, nogil=True)
+def sweep_rows(cl, rrev, guide, d_min, D, scale, fill, p1, p2, gamma, eight, forward,
+               k0, k1, finish, S, prev, pmin, disp, right, method):  # pragma: no cover
+    """Sweep steps k0..k1-1 of one direction set (forward: rows top to bottom).
+
+    Args:
+        cl, rrev: census codes as planar uint64 words (H, K, W), the right ones with
+            each row reversed (see :func:`_cost_row`).
+        S: int16 (H, W, Dp): with ``finish`` False the sweep's path sum of each row is
+            written there; with ``finish`` True the other sweep's sum is read from there
+            and the total goes to the winners.
+        prev, pmin: path state of the row-to-row directions, int16 (2, nd, W + 2, Dp + 2)
+            and (2, nd, W + 2), kept between calls (step k writes slot k & 1).
+        disp, right: float32 and int32 (H, W) outputs written by ``finish`` rows.
+        method: subpixel fit, 0 none, 1 parabola, 2 equiangular.
+    """
+    H, W = cl.shape[0], cl.shape[2]
+    Dp = S.shape[2]
+    s = 1 if forward else -1
+    nd = 3 if eight else 1
+    padlo = np.full(Dp, np.int16(-32768), np.int16)
+    padlo[D:] = _BIG
+    crow = np.empty((W, Dp), np.int16)
+    hb = np.full((2, Dp + 2), _BIG, np.int16)
+    tot = np.empty((W, Dp), np.int16)
+    p2r = np.empty((4, W), np.int16)
+    for k in range(k0, k1):
+        y = k if forward else H - 1 - k
+        yp = y - s
+        _cost_row(cl, rrev, y, d_min, D, scale, fill, crow)
+        cur, old = prev[k & 1], prev[1 - (k & 1)]
+        cmin, omin = pmin[k & 1], pmin[1 - (k & 1)]
+        # adapted P2 of each direction at each x of this row: horizontal from x - s,
+        # then vertical, diagonal from x - s, diagonal from x + s (previous row yp)
+        _p2_row(guide, y, max(0, s), min(W, W + s), y, s, p1, p2, gamma, p2r[0])
+        if k > 0:
+            _p2_row(guide, y, 0, W, yp, 0, p1, p2, gamma, p2r[1])
+            if eight:
+                _p2_row(guide, y, max(0, s), min(W, W + s), yp, s, p1, p2, gamma, p2r[2])
+                _p2_row(guide, y, max(0, -s), min(W, W - s), yp, -s, p1, p2, gamma, p2r[3])
+        hm = _BIG
+        for j in range(W):
+            x = j if forward else W - 1 - j
+            c = crow[x]
+            a = hb[j & 1]
+            acc = tot[x] if finish else S[y, x]
+            if j == 0:
+                hm = _start(c, a, padlo, acc, False)
+            else:
+                hm = _step(c, hb[1 - (j & 1)], a, p1, p2r[0, x], hm, padlo, acc, False)
+            for r in range(nd):
+                xs = x if r == 0 else (x - s if r == 1 else x + s)
+                out = cur[r, x + 1]
+                if k == 0 or xs < 0 or xs >= W:
+                    cmin[r, x + 1] = _start(c, out, padlo, acc, True)
+                else:
+                    cmin[r, x + 1] = _step(c, old[r, xs + 1], out, p1, p2r[r + 1, x], omin[r, xs + 1], padlo, acc, True)
+            if finish:
+                o = S[y, x]
+                for d in range(Dp):
+                    acc[d] = np.int16(acc[d] + o[d])
+        if finish:
+            _row_winners(tot, D, d_min, method, disp[y], right[y])
+
+
+@numba.njit(cache=True, inline="always")
+def _row_winners(tot, D, d_min, method, disp, right):  # pragma: no cover - compiled
+    """Left WTA with subpixel fit and right-view WTA of one row of total costs (int16 (W, Dp)).
+
+    Same rules as :func:`rapnet.optim._sgm_kernels.winners_q`: only disparities whose
+    right pixel is inside compete, ties go to the smallest disparity. Each sample is
+    packed as ``cost << 16 | index`` (costs are >= 0), so one vectorised int32 minimum
+    gives the winner and its first index; the right view keeps its running minima in
+    reversed order (slot W - 1 - x_r), which the inner loop then reads contiguously.
+    """
+    W = tot.shape[0]
+    none = np.int32(2147483647)
+    rb = np.full(W, none, np.int32)
+    for x in range(W):
+        lo = max(0, x - d_min - W + 1)
+        hi = min(D, x - d_min + 1)
+        if hi <= lo:
+            disp[x] = np.nan
+            continue
+        a = tot[x]
+        r0 = W - 1 - (x - d_min) + lo
+        m = none
+        n = hi - lo
+        av = a[lo:hi]
+        rv = rb[r0:r0 + n]  # slices indexed from 0: no wraparound checks, so it vectorises
+        for t in range(n):
+            v = (np.int32(av[t]) << 16) | (t + lo)
+            m = v if v < m else m
+            r = rv[t]
+            rv[t] = v if v < r else r
+        bi = m & 0xFFFF
+        off = np.float32(0.0)
+        if method > 0 and bi - 1 >= lo and bi + 1 < hi:
+            cm = np.float32(a[bi - 1])
+            c0 = np.float32(m >> 16)
+            cp = np.float32(a[bi + 1])
+            den = 2.0 * max(cm - c0, cp - c0) if method == 2 else 2.0 * (cm - 2.0 * c0 + cp)
+            if den > 0:
+                off = min(max((cm - cp) / den, -0.5), 0.5)
+        disp[x] = np.float32(d_min + bi) + off
+    for j in range(W):
+        v = rb[W - 1 - j]
+        right[j] = (v & 0xFFFF) if v != none else -1

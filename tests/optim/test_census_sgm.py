@@ -1,0 +1,59 @@
+"""The fused census + SGM + winners kernels equal the unfused reference exactly."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rapnet.cost.census import census_int16
+from rapnet.errors import ConfigError
+from rapnet.optim.sgm import census_sgm_winners, sgm_scale, sgm_winners_int16
+
+
+def _pair(rng, h, w, colour, shift=3):
+    shape = (h, w, 3) if colour else (h, w)
+    left = rng.integers(0, 256, shape).astype(np.float32)
+    right = np.roll(left, -shift, axis=1) + rng.normal(0, 6, shape).astype(np.float32)
+    return left, right
+
+
+def _reference(left, right, d_min, d_max, win, p1, p2, paths, gamma, guide, sub):
+    channels = 1 if left.ndim == 2 else left.shape[2]
+    scale = sgm_scale(channels * (win * win - 1), p2)
+    q, _ = census_int16(left, right, d_min, d_max, win, int(scale))
+    return sgm_winners_int16(q, d_min, scale, p1, p2, paths, gamma, guide, sub)
+
+
+CASES = [  # (h, w, d_min, d_max, window, paths, p2_gamma, colour, subpixel)
+    (9, 23, 0, 5, 7, 8, 0.0, False, "parabola"),
+    (12, 40, 2, 22, 7, 8, 20.0, False, "parabola"),
+    (11, 37, 0, 33, 7, 4, 20.0, True, "equiangular"),
+    (10, 30, 0, 16, 5, 8, 10.0, True, None),
+    (8, 50, 3, 40, 9, 4, 0.0, False, "parabola"),  # 9x9: two 64-bit words
+    (1, 20, 0, 7, 3, 8, 5.0, False, "parabola"),  # one row: both sweeps meet at once
+]
+
+
+@pytest.mark.parametrize("case", CASES)
+@pytest.mark.parametrize("threads", [1, 2])
+def test_fused_equals_reference(case, threads, rng):
+    h, w, d_min, d_max, win, paths, gamma, colour, sub = case
+    left, right = _pair(rng, h, w, colour)
+    guide = left if left.ndim == 2 else left.mean(axis=2).astype(np.float32)
+    p1, p2 = 8.0, 32.0
+    d_ref, r_ref = _reference(left, right, d_min, d_max, win, p1, p2, paths, gamma, guide, sub)
+    d, r = census_sgm_winners(left, right, d_min, d_max, win, p1, p2, paths, gamma, guide, sub, threads=threads)
+    np.testing.assert_array_equal(d, d_ref)  # NaN where the reference has NaN, bit-equal elsewhere
+    np.testing.assert_array_equal(r, r_ref)
+
+
+def test_fused_recovers_a_shift(rng):
+    left, right = _pair(rng, 20, 60, False, shift=5)
+    d, _ = census_sgm_winners(left, right, 0, 16, 7, 8, 32, subpixel=None)
+    assert np.mean(d[:, 20:-8] == 5) > 0.95
+
+
+def test_fused_bad_paths(rng):
+    left, right = _pair(rng, 5, 20, False)
+    with pytest.raises(ConfigError, match="paths must be 4 or 8"):
+        census_sgm_winners(left, right, 0, 4, 7, 8, 32, paths=6)
