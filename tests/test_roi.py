@@ -140,3 +140,22 @@ def test_match_roi_depth(pair):
     assert np.nanmedian(_inside(r.disparity.data, (40, 10, 30, 20))) == 6.0
     with pytest.raises(DepthRangeError):
         match_roi_depth(m, left, right, (40, 10, 30, 20), calib, 0.01, 2.0)
+
+
+def test_roi_command(tmp_path, pair):
+    import cv2
+
+    from rapnet.cli import main
+    from rapnet.io import read_disparity
+
+    left, right = pair
+    cv2.imwrite(str(tmp_path / "l.png"), left)
+    cv2.imwrite(str(tmp_path / "r.png"), right)
+    out = tmp_path / "d.pfm"
+    assert main(["roi", str(tmp_path / "l.png"), str(tmp_path / "r.png"), "--box", "40,10,30,20",
+                 "--method", "sad", "--dmin", "2", "--ndisp", "12", "--out", str(out)]) == 0
+    d = read_disparity(out)
+    full = StereoMatcher.from_preset("sad").compute(left, right, 2, 14).data
+    assert np.array_equal(d[10:30, 40:70], full[10:30, 40:70]) and np.isnan(d[:10]).all()
+    assert main(["roi", str(tmp_path / "l.png"), str(tmp_path / "r.png"), "--box", "40,10,0,20",
+                 "--method", "sad"]) == 1  # BoxError -> exit 1 with a message
