@@ -31,7 +31,7 @@ from rapnet.cost.census import census
 from rapnet.cost.window import parse_window
 from rapnet.errors import ConfigError, FormatError
 from rapnet.io.images import to_gray_float
-from rapnet.optim import fill_holes, graphcut, index_to_disparity, lr_check, lr_consistency, median_filter, sgm, subpixel
+from rapnet.optim import border_fill, fill_holes, graphcut, index_to_disparity, lr_check, lr_consistency, median_filter, sgm, subpixel
 from rapnet.optim import uniqueness, winners, wta_index
 from rapnet.optim.sgm import census_sgm_winners
 from rapnet.stereo_config import StereoConfig
@@ -172,7 +172,7 @@ class StereoMatcher:
             disp = index_to_disparity(idx, cv.d_min)
         t2 = time.perf_counter()
         for step in cfg.refine:
-            disp = self._refine(step, disp, cv, idx, right_idx)
+            disp = self._refine(step, disp, cv, idx, right_idx, d_max)
         t3 = time.perf_counter()
         self.timings = {"cost": t1 - t0, "optimise": t2 - t1, "refine": t3 - t2, "total": t3 - t0}
         return Disparity(disp.astype(np.float32, copy=False))
@@ -206,13 +206,13 @@ class StereoMatcher:
             if step.name == "lr_check":
                 disp = lr_consistency(disp, index_to_disparity(right_idx, d_min), step.max_diff)
             elif step.name != "subpixel":
-                disp = self._refine(step, disp, None, None, None)
+                disp = self._refine(step, disp, None, None, None, d_max)
         t3 = time.perf_counter()
         self.timings = {"cost": t1 - t0, "optimise": t2 - t1, "refine": t3 - t2, "total": t3 - t0}
         return Disparity(disp.astype(np.float32, copy=False))
 
     @staticmethod
-    def _refine(step, disp: np.ndarray, cv: CostVolume, idx, right_idx) -> np.ndarray:
+    def _refine(step, disp: np.ndarray, cv: CostVolume, idx, right_idx, band: int = 0) -> np.ndarray:
         name = step.name
         if name == "subpixel":
             valid = np.isfinite(disp)
@@ -227,4 +227,6 @@ class StereoMatcher:
             return median_filter(disp, step.size)
         if name == "fill_holes":
             return fill_holes(disp, step.method)
+        if name == "border_fill":
+            return border_fill(disp, band, step.tolerance)
         raise ConfigError(f"unknown refinement step {name!r}")  # unreachable: validated in config

@@ -13,6 +13,7 @@ YAML layout of a preset (every key optional except ``cost``)::
       - {name: lr_check, max_diff: 1}
       - {name: median, size: 3}
       - {name: fill_holes, method: background}
+      - {name: border_fill, tolerance: 1}   # left band the right view cannot see
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ from rapnet.optim.refine import SUBPIXEL_METHODS
 __all__ = ["CostConfig", "WTAConfig", "SGMConfig", "GraphCutConfig", "StepConfig", "StereoConfig", "VOLUME_STEPS"]
 
 VOLUME_STEPS = ("subpixel", "lr_check", "uniqueness")  # read the cost volume at the WTA winners
-MAP_STEPS = ("median", "fill_holes")  # rewrite the map; the volume no longer describes it
+MAP_STEPS = ("median", "fill_holes", "border_fill")  # rewrite the map; the volume no longer describes it
 
 
 def _num(v: Any, name: str, lo: float | None = None, hi: float | None = None, integer: bool = False) -> Any:
@@ -153,6 +154,7 @@ _STEP_PARAMS: dict[str, dict[str, Any]] = {
     "uniqueness": {"ratio": 0.1},
     "median": {"size": 3},
     "fill_holes": {"method": "background"},
+    "border_fill": {"tolerance": 1.0},
 }
 
 
@@ -182,6 +184,8 @@ class StepConfig:
             p["size"] = _choice(p["size"], "median size", (1, 3, 5))
         elif n == "fill_holes":
             _choice(p["method"], "fill_holes method", ("background", "nearest"))
+        elif n == "border_fill":
+            p["tolerance"] = _num(p["tolerance"], "border_fill tolerance", 0)
         object.__setattr__(self, "params", MappingProxyType(p))
 
     def __getattr__(self, key: str) -> Any:

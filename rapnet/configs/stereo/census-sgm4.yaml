@@ -6,4 +6,5 @@ refine:
   - {name: subpixel, method: parabola}
   - {name: lr_check, max_diff: 1}
   - {name: median, size: 3}
+  - {name: border_fill, tolerance: 1}   # left band x < d_max: carry the interior disparity
   - {name: fill_holes, method: background}
