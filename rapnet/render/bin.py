@@ -130,19 +130,17 @@ def _in_view(rig: RenderRig, T, corners, margin: float) -> bool:
 
 def _drop_positions(rng: np.random.Generator, radii: np.ndarray, L: float, W: float, z0: float) -> list:
     """Non-overlapping start positions (bounding spheres) in layers above the tray floor."""
-    placed: list[tuple[np.ndarray, float]] = []
+    centres = np.zeros((len(radii), 3))
     z = z0
-    out = []
-    for r in radii:
+    for k, r in enumerate(radii):
         for _ in range(200):
             p = np.array([rng.uniform(-L / 2 + r, L / 2 - r) if L > 2 * r else 0.0,
                           rng.uniform(-W / 2 + r, W / 2 - r) if W > 2 * r else 0.0, z + r])
-            if all(np.linalg.norm(p - q) > r + rq for q, rq in placed):
+            if np.all(np.linalg.norm(centres[:k] - p, axis=1) > r + radii[:k]):
                 break
             z += 0.1 * r
-        placed.append((p, r))
-        out.append(p)
-    return out
+        centres[k] = p
+    return list(centres)
 
 
 def build_bin(b: SceneBuilder, cfg: BinConfig) -> dict:
