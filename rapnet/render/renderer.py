@@ -105,53 +105,80 @@ class StereoRenderer:
         try:
             mj.mjr_setBuffer(mj.mjtFramebuffer.mjFB_OFFSCREEN, ctx)
             ctx.readDepthMap = mj.mjtDepthMap.mjDEPTH_ZEROFAR
-            scn = mj.MjvScene(model, maxgeom=max(1000, 2 * model.ngeom + 100))
-            opt, pert, cam = mj.MjvOption(), mj.MjvPerturb(), mj.MjvCamera()
-            cam.type = mj.mjtCamera.mjCAMERA_FIXED
-            rect = mj.MjrRect(0, 0, self.width, self.height)
-            extent = float(model.stat.extent)
-            zn, zf = model.vis.map.znear * extent, model.vis.map.zfar * extent
-            out = {}
-            for name in ("left", "right"):
-                cam.fixedcamid = mj.mj_name2id(model, mj.mjtObj.mjOBJ_CAMERA, name)
-                if cam.fixedcamid < 0:
-                    raise RenderError(f"model has no camera named {name!r}")
-                mj.mjv_updateScene(model, data, opt, pert, cam, mj.mjtCatBit.mjCAT_ALL, scn)
-                rgb = np.empty((self.height, self.width, 3), np.uint8)
-                dbuf = np.empty((self.height, self.width), np.float32)
-                mj.mjr_render(rect, scn, ctx)
-                mj.mjr_readPixels(rgb, dbuf, rect, ctx)
-                if ss > 1:
-                    big = mj.MjrRect(0, 0, ss * self.width, ss * self.height)
-                    hi = np.empty((ss * self.height, ss * self.width, 3), np.uint8)
-                    mj.mjr_render(big, scn, ctx)
-                    mj.mjr_readPixels(hi, None, big, ctx)
-                    rgb = cv2.resize(hi, (self.width, self.height), interpolation=cv2.INTER_AREA)
-                out[name] = (np.flipud(rgb).copy(), depth_buffer_to_metric(np.flipud(dbuf), zn, zf))
-            t2 = time.perf_counter()
+            p = _Passes(mj, model, data, ctx, self.width, self.height)
             geom = np.full((self.height, self.width), -1, np.int32)
-            if segmentation:
-                geom = self._segment(model, data, scn, opt, pert, cam, rect, ctx)
+            if ss == 1:  # one lit pass per camera gives colour and depth; ids from a flat pass
+                (lrgb, ld), (rrgb, rd) = p.lit("left", 1, True), p.lit("right", 1, True)
+                t2 = time.perf_counter()
+                if segmentation:
+                    geom = p.ids("left")[0]
+                t_ids = time.perf_counter() - t2
+            else:  # depth (and ids) from flat native passes, colour from lit 2x passes
+                geom, ld = p.ids("left")
+                t_ids = time.perf_counter() - t1
+                rd = p.ids("right")[1]
+                lrgb, rrgb = p.lit("left", ss, False)[0], p.lit("right", ss, False)[0]
         finally:
             ctx.free()
-        self.last_times = {"upload": t1 - t0, "colour+depth": t2 - t1, "ids": time.perf_counter() - t2}
-        return RenderedViews(out["left"][0], out["right"][0], out["left"][1], out["right"][1], geom)
+        total = time.perf_counter() - t1
+        self.last_times = {"upload": t1 - t0, "colour+depth": total - t_ids, "ids": t_ids}
+        return RenderedViews(lrgb, rrgb, ld, rd, geom)
 
-    def _segment(self, model, data, scn, opt, pert, cam, rect, ctx) -> np.ndarray:
-        mj = self.mujoco
-        cam.fixedcamid = mj.mj_name2id(model, mj.mjtObj.mjOBJ_CAMERA, "left")
-        mj.mjv_updateScene(model, data, opt, pert, cam, mj.mjtCatBit.mjCAT_ALL, scn)
+
+class _Passes:
+    """Render passes of one scene in one MjrContext (images top row first)."""
+
+    def __init__(self, mj, model, data, ctx, width: int, height: int) -> None:
+        self.mj, self.model, self.data, self.ctx = mj, model, data, ctx
+        self.w, self.h = width, height
+        self.scn = mj.MjvScene(model, maxgeom=max(1000, 2 * model.ngeom + 100))
+        self.opt, self.pert, self.cam = mj.MjvOption(), mj.MjvPerturb(), mj.MjvCamera()
+        self.cam.type = mj.mjtCamera.mjCAMERA_FIXED
+        extent = float(model.stat.extent)
+        self.zn, self.zf = model.vis.map.znear * extent, model.vis.map.zfar * extent
+
+    def _update(self, name: str) -> None:
+        mj = self.mj
+        self.cam.fixedcamid = mj.mj_name2id(self.model, mj.mjtObj.mjOBJ_CAMERA, name)
+        if self.cam.fixedcamid < 0:
+            raise RenderError(f"model has no camera named {name!r}")
+        mj.mjv_updateScene(self.model, self.data, self.opt, self.pert, self.cam, mj.mjtCatBit.mjCAT_ALL, self.scn)
+
+    def lit(self, name: str, ss: int, with_depth: bool):
+        """Colour (uint8 RGB, averaged over ss x ss blocks) and, if asked, metric depth."""
+        mj = self.mj
+        self._update(name)
+        rect = mj.MjrRect(0, 0, ss * self.w, ss * self.h)
+        rgb = np.empty((ss * self.h, ss * self.w, 3), np.uint8)
+        dbuf = np.empty((self.h, self.w), np.float32) if with_depth else None
+        mj.mjr_render(rect, self.scn, self.ctx)
+        mj.mjr_readPixels(rgb, dbuf, rect, self.ctx)
+        if ss > 1:
+            rgb = cv2.resize(rgb, (self.w, self.h), interpolation=cv2.INTER_AREA)
+        depth = depth_buffer_to_metric(np.flipud(dbuf), self.zn, self.zf) if with_depth else None
+        return np.flipud(rgb).copy(), depth
+
+    def ids(self, name: str):
+        """Geom ids (int32, -1 = nothing) and metric depth from a flat (unlit) native pass."""
+        mj = self.mj
+        self._update(name)
+        scn = self.scn
         scn.flags[mj.mjtRndFlag.mjRND_SEGMENT] = True
         scn.flags[mj.mjtRndFlag.mjRND_IDCOLOR] = True
-        for f in (mj.mjtRndFlag.mjRND_SHADOW, mj.mjtRndFlag.mjRND_REFLECTION):
+        saved = {f: scn.flags[f] for f in (mj.mjtRndFlag.mjRND_SHADOW, mj.mjtRndFlag.mjRND_REFLECTION)}
+        for f in saved:
             scn.flags[f] = False
+        rect = mj.MjrRect(0, 0, self.w, self.h)
+        rgb = np.empty((self.h, self.w, 3), np.uint8)
+        dbuf = np.empty((self.h, self.w), np.float32)
         try:
-            rgb = np.empty((self.height, self.width, 3), np.uint8)
-            mj.mjr_render(rect, scn, ctx)
-            mj.mjr_readPixels(rgb, None, rect, ctx)
+            mj.mjr_render(rect, scn, self.ctx)
+            mj.mjr_readPixels(rgb, dbuf, rect, self.ctx)
         finally:
             scn.flags[mj.mjtRndFlag.mjRND_SEGMENT] = False
             scn.flags[mj.mjtRndFlag.mjRND_IDCOLOR] = False
+            for f, v in saved.items():
+                scn.flags[f] = v
         seg = rgb.astype(np.uint32)
         segid = seg[..., 0] + (seg[..., 1] << 8) + (seg[..., 2] << 16)
         lut = np.full(scn.ngeom + 2, -1, np.int32)
@@ -159,4 +186,4 @@ class StereoRenderer:
             if g.segid != -1 and g.objtype == mj.mjtObj.mjOBJ_GEOM:
                 lut[g.segid + 1] = g.objid
         segid = np.minimum(segid, lut.size - 1)
-        return np.flipud(lut[segid]).copy()
+        return np.flipud(lut[segid]).copy(), depth_buffer_to_metric(np.flipud(dbuf), self.zn, self.zf)
