@@ -1,6 +1,8 @@
-description: learned Luo cost (shipped luo9n weights, -log softmax scaled to census units) + the census-sgm SGM and refinement (dense)
+description: learned Luo cost (shipped luo9n weights, -log softmax, 3x3 mean) + the census-sgm SGM and refinement (dense)
 ndisp: 64
-cost: {name: luo, preset: luo9n, output: neg_log_softmax, scale: 4.0}
+# the same SGM penalties as census-sgm (P1 8, P2 32); the cost's scale calibrates it to them.
+# scale 0.5 and aggregate 3 were chosen on rendered validation pairs (not the dev set).
+cost: {name: luo, preset: luo9n, output: neg_log_softmax, scale: 0.5, aggregate: 3}
 optimise: {name: sgm, p1: 8, p2: 32, paths: 8}
 refine:
   - {name: subpixel, method: parabola}

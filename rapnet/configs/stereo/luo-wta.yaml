@@ -1,6 +1,7 @@
-description: learned Luo cost (shipped luo9n weights, -log softmax), winner-take-all, subpixel, LR check
+description: learned Luo cost (shipped luo9n weights, -log softmax, 5x5 mean like census-wta's), winner-take-all, subpixel, LR check
 ndisp: 64
-cost: {name: luo, preset: luo9n, output: neg_log_softmax}
+# aggregate 5 was chosen on rendered validation pairs (not the dev set): 64.7 vs 71.8 bad-2 % without
+cost: {name: luo, preset: luo9n, output: neg_log_softmax, aggregate: 5}
 optimise: {name: wta}
 refine:
   - {name: subpixel, method: parabola}
