@@ -51,8 +51,8 @@ def _add_brick(b: SceneBuilder, size: str, colour: str, pos, quat) -> None:
         b.cache[key] = b.weak_material(rgb / 255.0 * rng.uniform(0.92, 1.08), specular=rng.uniform(0.3, 0.9),
                                        shininess=rng.uniform(0.4, 1.0))
     mat = b.cache[key]
-    inst = b.add_instance(f"brick_{nx}x{ny}", pos, quat, free=True, colour=colour, rgb=tuple(rgb / 255),
-                          size_m=full.tolist(), info={"studs": [nx, ny]})
+    inst = b.add_instance(f"brick_{ny}x{nx}", pos, quat, free=True, colour=colour, rgb=tuple(rgb / 255),
+                          size_m=full.tolist(), info={"studs_xy": [nx, ny]})  # long side along body x
     b.add_geom(inst, "box", full / 2, mat, mass=float(np.prod(full) * 550.0))
     r, hh = STUD_D_M / 2, STUD_H_M / 2
     for i in range(nx):

@@ -155,7 +155,8 @@ def render_sample(rig: RenderRig, family: str, cfg, seed: int, index: int, rende
     meta = {
         "dataset": f"rapnet_render_{family}", "family": family, "seed": int(seed), "index": int(index),
         "ndisp": _ndisp(gt), "width": rig.width, "height": rig.height, "size": [rig.width, rig.height],
-        "rig": rig.summary(), "scene": dr.choices, "physics": dr.physics, "textures": b.textures, "lights": b.lights,
+        "rig": rig.summary(), "scene": dr.choices, "physics": dr.physics, "textures": b.textures, "materials": b.materials,
+        "lights": b.lights,
         "sensor": sensor, "config": config_to_dict(cfg),
         "accepted": len(dr.rejected) < cfg.accept.tries, "rejected_draws": dr.rejected,
         "gt_min": round(float(gt[fin].min()), 4) if fin.any() else None,

@@ -73,6 +73,7 @@ class SceneBuilder:
         self.instances: list[Instance] = []
         self.textures: list[dict] = []
         self.lights: list[dict] = []
+        self.materials: list[dict] = []
         self.choices: dict = {}
         self.T_world_cam = np.eye(4)
         self.cache: dict = {}  # per-scene reuse (e.g. one material per brick colour)
@@ -134,6 +135,9 @@ class SceneBuilder:
         m.specular = float(rng.uniform(0.0, 0.8) if specular is None else specular)
         m.shininess = float(rng.uniform(0.05, 1.0) if shininess is None else shininess)
         m.reflectance = float(reflectance)
+        self.materials.append({"name": name, "texture": texture, "rgba": [round(float(v), 5) for v in rgba],
+                               "specular": round(m.specular, 5), "shininess": round(m.shininess, 5),
+                               "texrepeat": [round(float(v), 4) for v in texrepeat] if texture else None})
         return name
 
     def pooled_texture(self, cube: bool = True) -> str:
@@ -186,6 +190,9 @@ class SceneBuilder:
         gtype = getattr(mj.mjtGeom, f"mjGEOM_{type_.upper()}")
         k = inst.info["n_geoms"]
         inst.info["n_geoms"] = k + 1
+        inst.info.setdefault("materials", [])
+        if material not in inst.info["materials"]:
+            inst.info["materials"].append(material)
         kw = dict(name=f"i{inst.id}_{k}", type=gtype, size=[float(v) for v in size] + [0.0] * (3 - len(size)),
                   material=material, pos=[float(v) for v in pos], quat=[float(v) for v in quat], group=int(group))
         if not collide:
