@@ -200,7 +200,7 @@ class StereoMatcher:
         guide = (L if L.ndim == 2 else to_gray_float(L)) if opt.p2_gamma > 0 else None
         t1 = time.perf_counter()
         disp, right_idx = census_sgm_winners(L, R, d_min, d_max, win, opt.p1, opt.p2, opt.paths, opt.p2_gamma,
-                                             guide, sub)
+                                             guide, sub, threads=opt.threads)
         t2 = time.perf_counter()
         for step in cfg.refine:
             if step.name == "lr_check":

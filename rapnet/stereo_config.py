@@ -106,7 +106,12 @@ class WTAConfig:
 
 @dataclass(frozen=True)
 class SGMConfig:
-    """Semi-global aggregation then WTA (see :func:`rapnet.optim.sgm`)."""
+    """Semi-global aggregation then WTA (see :func:`rapnet.optim.sgm`).
+
+    ``threads`` (1 or 2) is for the fused census path: 2 runs its two sweeps side by
+    side, 1 one after the other (same result; on a machine whose cores are busy with
+    other work one thread avoids waiting for the other at the meeting point).
+    """
 
     name: str = "sgm"
     p1: float = 8.0
@@ -114,6 +119,7 @@ class SGMConfig:
     paths: int = 8
     p2_gamma: float = 0.0
     backend: str = "numba"
+    threads: int = 2
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "p1", _num(self.p1, "sgm p1", 0))
@@ -124,6 +130,7 @@ class SGMConfig:
         _choice(self.paths, "sgm paths", (4, 8))
         object.__setattr__(self, "p2_gamma", _num(self.p2_gamma, "sgm p2_gamma", 0))
         _choice(self.backend, "sgm backend", ("numba", "libsgm"))
+        object.__setattr__(self, "threads", _num(self.threads, "sgm threads", 1, 2, integer=True))
         if self.backend == "libsgm" and (self.paths != 8 or self.p2_gamma > 0):
             raise ConfigError("sgm backend 'libsgm' supports paths: 8 with p2_gamma: 0 only")
 

@@ -48,10 +48,27 @@ def _cost_row(cl, rrev, y, d_min, D, scale, fill, out):  # pragma: no cover - co
     ``cl`` and ``rrev`` are planar uint64 words (H, K, W), the right ones with each row
     reversed (rrev[y, k, W-1-j] = cr[y, k, j]) so that the inner loops read contiguously.
     The loops run over slices indexed from 0: with an offset index (r0 + i) numba's
-    negative-index wraparound kept LLVM from vectorising (7x9 ms measured on Art).
+    negative-index wraparound kept LLVM from vectorising (7x slower, measured). One
+    word (census windows up to 65 px, grey) has a loop of its own (9.6 -> 6.8 ms on Art).
     """
     K, W = cl.shape[1], cl.shape[2]
     Dp = out.shape[1]
+    if K == 1:
+        rr = rrev[y, 0]
+        cy = cl[y, 0]
+        for x in range(W):
+            lo = min(max(0, x - d_min - W + 1), D)
+            hi = max(min(D, x - d_min + 1), lo)
+            r0 = W - 1 - (x - d_min) + lo
+            n = hi - lo
+            os = out[x, lo:hi]
+            rs = rr[r0:r0 + n]
+            a = cy[x]
+            for t in range(n):
+                os[t] = np.int16(_popcount(a ^ rs[t])) * scale
+            if lo > 0 or hi < Dp:
+                _cost_fill(out[x], lo, hi, D, fill)
+        return
     for x in range(W):
         o = out[x]
         lo = min(max(0, x - d_min - W + 1), D)
@@ -61,25 +78,26 @@ def _cost_row(cl, rrev, y, d_min, D, scale, fill, out):  # pragma: no cover - co
         os = o[lo:hi]
         rs = rrev[y, 0, r0:r0 + n]
         a = cl[y, 0, x]
-        if K == 1:
+        for t in range(n):
+            os[t] = np.int16(_popcount(a ^ rs[t]))
+        for k in range(1, K):
+            rs = rrev[y, k, r0:r0 + n]
+            a = cl[y, k, x]
             for t in range(n):
-                os[t] = np.int16(_popcount(a ^ rs[t])) * scale
-        else:
-            for t in range(n):
-                os[t] = np.int16(_popcount(a ^ rs[t]))
-            for k in range(1, K):
-                rs = rrev[y, k, r0:r0 + n]
-                a = cl[y, k, x]
-                for t in range(n):
-                    os[t] = np.int16(os[t] + np.int16(_popcount(a ^ rs[t])))
-            for t in range(n):
-                os[t] = np.int16(os[t] * scale)
-        for i in range(lo):
-            o[i] = fill
-        for i in range(hi, D):
-            o[i] = fill
-        for i in range(D, Dp):
-            o[i] = 0
+                os[t] = np.int16(os[t] + np.int16(_popcount(a ^ rs[t])))
+        for t in range(n):
+            os[t] = np.int16(os[t] * scale)
+        _cost_fill(o, lo, hi, D, fill)
+
+
+@numba.njit(cache=True, inline="always")
+def _cost_fill(o, lo, hi, D, fill):  # pragma: no cover - compiled
+    for i in range(lo):
+        o[i] = fill
+    for i in range(hi, D):
+        o[i] = fill
+    for i in range(D, o.shape[0]):
+        o[i] = 0
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -151,10 +169,99 @@ def census_rows(cl, rrev, d_min, D, scale, fill, y0, y1, out):  # pragma: no cov
         _cost_row(cl, rrev, y, d_min, D, scale, fill, out[y])
 
 
+@numba.njit(cache=True, inline="always")
+def _row_pass(C, old, omin, cur, cmin, acc, p2row, p1, padlo, shift, fresh, add):  # pragma: no cover
+    """One row-to-row direction for a whole row: cur[x] from old[x - shift] (row buffers
+    (W, Dp + 2) with BIG at both ends), its minimum into cmin[x], summed into acc[x].
+
+    Columns whose predecessor x - shift is outside the row, or every column when
+    ``fresh`` (first row of the sweep), start the path (cur = C). Whole rows of 2-D arrays
+    by index, so no array view is made per pixel (see :func:`sweep_rows`).
+    """
+    W, Dp = C.shape
+    x0 = max(0, shift)
+    x1 = min(W, W + shift)
+    for x in range(W):
+        if fresh or x < x0 or x >= x1:
+            m = _BIG
+            for d in range(Dp):
+                v = C[x, d]
+                f = padlo[d]
+                v = v if v > f else f
+                cur[x, d + 1] = v
+                acc[x, d] = np.int16(acc[x, d] + v) if add else v
+                m = v if v < m else m
+            cmin[x] = m
+            continue
+        xs = x - shift
+        mprev = omin[xs]
+        jump = np.int16(mprev + p2row[x])
+        m = _BIG
+        for d in range(Dp):
+            a = old[xs, d + 1]
+            e = old[xs, d]
+            f = old[xs, d + 2]
+            e = e if e < f else f
+            e = np.int16(e + p1)
+            a = a if a < jump else jump
+            a = a if a < e else e
+            v = np.int16(C[x, d] + a - mprev)
+            f = padlo[d]
+            v = v if v > f else f
+            cur[x, d + 1] = v
+            acc[x, d] = np.int16(acc[x, d] + v) if add else v
+            m = v if v < m else m
+        cmin[x] = m
+
+
+@numba.njit(cache=True, inline="always")
+def _row_horizontal(C, hrow, acc, p2row, p1, padlo, s, add):  # pragma: no cover
+    """The horizontal path of one row, from x - s (s = 1: left to right), in hrow (W, Dp + 2)."""
+    W, Dp = C.shape
+    m = _BIG
+    for j in range(W):
+        x = j if s > 0 else W - 1 - j
+        if j == 0:
+            nm = _BIG
+            for d in range(Dp):
+                v = C[x, d]
+                f = padlo[d]
+                v = v if v > f else f
+                hrow[x, d + 1] = v
+                acc[x, d] = np.int16(acc[x, d] + v) if add else v
+                nm = v if v < nm else nm
+            m = nm
+            continue
+        xs = x - s
+        jump = np.int16(m + p2row[x])
+        nm = _BIG
+        for d in range(Dp):
+            a = hrow[xs, d + 1]
+            e = hrow[xs, d]
+            f = hrow[xs, d + 2]
+            e = e if e < f else f
+            e = np.int16(e + p1)
+            a = a if a < jump else jump
+            a = a if a < e else e
+            v = np.int16(C[x, d] + a - m)
+            f = padlo[d]
+            v = v if v > f else f
+            hrow[x, d + 1] = v
+            acc[x, d] = np.int16(acc[x, d] + v) if add else v
+            nm = v if v < nm else nm
+        m = nm
+
+
 @numba.njit(cache=True, nogil=True)
 def sweep_rows(cl, rrev, guide, d_min, D, scale, fill, p1, p2, gamma, eight, forward,
                k0, k1, finish, S, prev, pmin, disp, right, method):  # pragma: no cover
     """Sweep steps k0..k1-1 of one direction set (forward: rows top to bottom).
+
+    Each row is done in whole-row passes (costs, horizontal path, vertical path, the two
+    diagonals), every pass a loop over x around a vectorised loop over d that addresses
+    rows of 2-D arrays by index. An earlier per-pixel form made array views per pixel,
+    whose reference counting numba did not prune in this kernel: an empty pixel loop
+    with three views cost 6 ms per sweep on Art, more than a path.
 
     Args:
         cl, rrev: census codes as planar uint64 words (H, K, W), the right ones with
@@ -162,8 +269,9 @@ def sweep_rows(cl, rrev, guide, d_min, D, scale, fill, p1, p2, gamma, eight, for
         S: int16 (H, W, Dp): with ``finish`` False the sweep's path sum of each row is
             written there; with ``finish`` True the other sweep's sum is read from there
             and the total goes to the winners.
-        prev, pmin: path state of the row-to-row directions, int16 (2, nd, W + 2, Dp + 2)
-            and (2, nd, W + 2), kept between calls (step k writes slot k & 1).
+        prev, pmin: path state of the row-to-row directions, int16 (2, nd, W, Dp + 2)
+            and (2, nd, W), kept between calls (step k writes slot k & 1); filled with
+            BIG at the start (the ends of each row of prev must stay BIG).
         disp, right: float32 and int32 (H, W) outputs written by ``finish`` rows.
         method: subpixel fit, 0 none, 1 parabola, 2 equiangular.
     """
@@ -174,45 +282,31 @@ def sweep_rows(cl, rrev, guide, d_min, D, scale, fill, p1, p2, gamma, eight, for
     padlo = np.full(Dp, np.int16(-32768), np.int16)
     padlo[D:] = _BIG
     crow = np.empty((W, Dp), np.int16)
-    hb = np.full((2, Dp + 2), _BIG, np.int16)
+    hrow = np.full((W, Dp + 2), _BIG, np.int16)
     tot = np.empty((W, Dp), np.int16)
     p2r = np.empty((4, W), np.int16)
+    shifts = (0, s, -s)  # vertical, diagonal from x - s, diagonal from x + s
     for k in range(k0, k1):
         y = k if forward else H - 1 - k
         yp = y - s
         _cost_row(cl, rrev, y, d_min, D, scale, fill, crow)
-        cur, old = prev[k & 1], prev[1 - (k & 1)]
-        cmin, omin = pmin[k & 1], pmin[1 - (k & 1)]
-        # adapted P2 of each direction at each x of this row: horizontal from x - s,
-        # then vertical, diagonal from x - s, diagonal from x + s (previous row yp)
         _p2_row(guide, y, max(0, s), min(W, W + s), y, s, p1, p2, gamma, p2r[0])
         if k > 0:
             _p2_row(guide, y, 0, W, yp, 0, p1, p2, gamma, p2r[1])
             if eight:
                 _p2_row(guide, y, max(0, s), min(W, W + s), yp, s, p1, p2, gamma, p2r[2])
                 _p2_row(guide, y, max(0, -s), min(W, W - s), yp, -s, p1, p2, gamma, p2r[3])
-        hm = _BIG
-        for j in range(W):
-            x = j if forward else W - 1 - j
-            c = crow[x]
-            a = hb[j & 1]
-            acc = tot[x] if finish else S[y, x]
-            if j == 0:
-                hm = _start(c, a, padlo, acc, False)
-            else:
-                hm = _step(c, hb[1 - (j & 1)], a, p1, p2r[0, x], hm, padlo, acc, False)
-            for r in range(nd):
-                xs = x if r == 0 else (x - s if r == 1 else x + s)
-                out = cur[r, x + 1]
-                if k == 0 or xs < 0 or xs >= W:
-                    cmin[r, x + 1] = _start(c, out, padlo, acc, True)
-                else:
-                    cmin[r, x + 1] = _step(c, old[r, xs + 1], out, p1, p2r[r + 1, x], omin[r, xs + 1], padlo, acc, True)
-            if finish:
-                o = S[y, x]
-                for d in range(Dp):
-                    acc[d] = np.int16(acc[d] + o[d])
+        acc = tot if finish else S[y]
+        _row_horizontal(crow, hrow, acc, p2r[0], p1, padlo, s, False)
+        cur, old = prev[k & 1], prev[1 - (k & 1)]
+        cmin, omin = pmin[k & 1], pmin[1 - (k & 1)]
+        for r in range(nd):
+            _row_pass(crow, old[r], omin[r], cur[r], cmin[r], acc, p2r[r + 1], p1, padlo, shifts[r], k == 0, True)
         if finish:
+            o = S[y]
+            for x in range(W):
+                for d in range(Dp):
+                    tot[x, d] = np.int16(tot[x, d] + o[x, d])
             _row_winners(tot, D, d_min, method, disp[y], right[y])
 
 

@@ -103,11 +103,11 @@ def lr_consistency(disp: np.ndarray, disp_right: np.ndarray, max_diff: float = 1
                       np.float32(max_diff))
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True)
 def _lr_kernel(disp, disp_right, max_diff):  # pragma: no cover - compiled
     H, W = disp.shape
     out = disp.copy()
-    for y in numba.prange(H):
+    for y in range(H):
         for x in range(W):
             d = disp[y, x]
             if not np.isfinite(d):
@@ -165,13 +165,13 @@ def median_filter(disp: np.ndarray, size: int = 3) -> np.ndarray:
     return out
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True)
 def _fill_kernel(disp, nearest):  # pragma: no cover - compiled
     """Row-wise hole filling: background (smaller of the nearest valid neighbours to the
     left and right, NaN-ignoring) or nearest (the closer one; ties to the left)."""
     H, W = disp.shape
     out = disp.copy()
-    for y in numba.prange(H):
+    for y in range(H):
         rv = np.empty(W, np.float32)  # nearest valid value at or right of x, and its index
         ri = np.empty(W, np.int64)
         v, i = np.float32(np.nan), W + W
@@ -212,11 +212,11 @@ def fill_holes(disp: np.ndarray, method: str = "background") -> np.ndarray:
     return _fill_kernel(np.ascontiguousarray(disp, np.float32), method == "nearest")
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True)
 def _border_kernel(disp, band, tol):  # pragma: no cover - compiled
     H, W = disp.shape
     out = disp.copy()
-    for y in numba.prange(H):
+    for y in range(H):
         ref = np.float32(np.nan)
         for x in range(W - 1, -1, -1):
             v = out[y, x]

@@ -225,8 +225,7 @@ def census_sgm_winners(
     method = {None: 0, "parabola": 1, "equiangular": 2}[subpixel]
     common = (cl, rrev, g, int(d_min), D, np.int16(scale), np.int16(scale * cap),
               np.int16(round(p1 * scale)), np.int16(round(p2 * scale)), np.float32(p2_gamma), paths == 8)
-    states = [(np.full((2, nd, W + 2, Dp + 2), 16000, np.int16), np.zeros((2, nd, W + 2), np.int16))
-              for _ in range(2)]
+    states = [(np.full((2, nd, W, Dp + 2), 16000, np.int16), np.zeros((2, nd, W), np.int16)) for _ in range(2)]
     m = H // 2
     tail = (disp, right_idx, method)
 
