@@ -285,6 +285,7 @@ def sweep_rows(cl, rrev, guide, d_min, D, scale, fill, p1, p2, gamma, eight, for
     hrow = np.full((W, Dp + 2), _BIG, np.int16)
     tot = np.empty((W, Dp), np.int16)
     p2r = np.empty((4, W), np.int16)
+    rb = np.empty(W, np.int32)
     shifts = (0, s, -s)  # vertical, diagonal from x - s, diagonal from x + s
     for k in range(k0, k1):
         y = k if forward else H - 1 - k
@@ -307,34 +308,35 @@ def sweep_rows(cl, rrev, guide, d_min, D, scale, fill, p1, p2, gamma, eight, for
             for x in range(W):
                 for d in range(Dp):
                     tot[x, d] = np.int16(tot[x, d] + o[x, d])
-            _row_winners(tot, D, d_min, method, disp[y], right[y])
+            _row_winners(tot, D, d_min, method, disp[y], right[y], rb)
 
 
 @numba.njit(cache=True, inline="always")
-def _row_winners(tot, D, d_min, method, disp, right):  # pragma: no cover - compiled
+def _row_winners(tot, D, d_min, method, disp, right, rb):  # pragma: no cover - compiled
     """Left WTA with subpixel fit and right-view WTA of one row of total costs (int16 (W, Dp)).
 
     Same rules as :func:`rapnet.optim._sgm_kernels.winners_q`: only disparities whose
     right pixel is inside compete, ties go to the smallest disparity. Each sample is
     packed as ``cost << 16 | index`` (costs are >= 0), so one vectorised int32 minimum
     gives the winner and its first index; the right view keeps its running minima in
-    reversed order (slot W - 1 - x_r), which the inner loop then reads contiguously.
+    ``rb`` (int32 (W,) scratch) in reversed order (slot W - 1 - x_r), which the inner
+    loop then reads contiguously.
     """
     W = tot.shape[0]
     none = np.int32(2147483647)
-    rb = np.full(W, none, np.int32)
+    for j in range(W):
+        rb[j] = none
     for x in range(W):
         lo = max(0, x - d_min - W + 1)
         hi = min(D, x - d_min + 1)
         if hi <= lo:
             disp[x] = np.nan
             continue
-        a = tot[x]
         r0 = W - 1 - (x - d_min) + lo
-        m = none
         n = hi - lo
-        av = a[lo:hi]
+        av = tot[x, lo:hi]
         rv = rb[r0:r0 + n]  # slices indexed from 0: no wraparound checks, so it vectorises
+        m = none
         for t in range(n):
             v = (np.int32(av[t]) << 16) | (t + lo)
             m = v if v < m else m
@@ -343,9 +345,9 @@ def _row_winners(tot, D, d_min, method, disp, right):  # pragma: no cover - comp
         bi = m & 0xFFFF
         off = np.float32(0.0)
         if method > 0 and bi - 1 >= lo and bi + 1 < hi:
-            cm = np.float32(a[bi - 1])
+            cm = np.float32(tot[x, bi - 1])
             c0 = np.float32(m >> 16)
-            cp = np.float32(a[bi + 1])
+            cp = np.float32(tot[x, bi + 1])
             den = 2.0 * max(cm - c0, cp - c0) if method == 2 else 2.0 * (cm - 2.0 * c0 + cp)
             if den > 0:
                 off = min(max((cm - cp) / den, -0.5), 0.5)
