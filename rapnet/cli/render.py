@@ -14,7 +14,8 @@ def register(subparsers) -> None:
                     "Resumable: finished samples in --out are skipped.",
     )
     p.add_argument("--rig", default=None, help="rig calibration (OpenCV YAML); default: the bundled AR0330 640x480 rig")
-    p.add_argument("--family", choices=("bin", "flying", "rooms"), default="bin")
+    p.add_argument("--family", choices=("bin", "flying", "rooms", "board"), default="bin",
+                   help="scene family (board: a calibration checkerboard; use with --raw for calibration tests)")
     p.add_argument("--count", type=int, required=True, help="number of samples")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--seed", type=int, default=0)

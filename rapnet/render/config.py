@@ -18,7 +18,7 @@ import yaml
 from rapnet.errors import ConfigError
 from rapnet.render.sensor import SensorConfig
 
-__all__ = ["AcceptConfig", "BinConfig", "FlyingConfig", "RoomsConfig", "FAMILIES", "load_scene_config", "default_scene_path"]
+__all__ = ["AcceptConfig", "BoardConfig", "BinConfig", "FlyingConfig", "RoomsConfig", "FAMILIES", "load_scene_config", "default_scene_path"]
 
 BRICK_SIZES = ("1x2", "1x4", "2x2", "2x4", "2x6")
 
@@ -155,7 +155,35 @@ class RoomsConfig:
                 raise ConfigError(f"{n}: expected a probability in [0, 1], got {getattr(self, n)}")
 
 
-FAMILIES = {"bin": BinConfig, "flying": FlyingConfig, "rooms": RoomsConfig}
+@dataclass(frozen=True)
+class BoardConfig:
+    """A calibration checkerboard in front of the rig (the test world of calibration).
+
+    The board is built from geoms (black squares on a white plate), so its corners are
+    exact; objects.json lists every inner corner in the left camera frame.
+    """
+
+    inner_corners: tuple[int, int] = (9, 6)
+    square_m: float = 0.025
+    distance_m: tuple[float, float] = (0.35, 1.0)
+    tilt_deg: tuple[float, float] = (0.0, 45.0)
+    margin_px: float = 8.0
+    view_tries: int = 60
+    sensor: SensorConfig = field(default_factory=SensorConfig)
+    accept: AcceptConfig = field(default_factory=lambda: AcceptConfig(max_warp_ratio=0.9))
+
+    def __post_init__(self) -> None:
+        if len(self.inner_corners) != 2 or min(self.inner_corners) < 2:
+            raise ConfigError(f"inner_corners: expected [columns, rows] >= 2, got {list(self.inner_corners)}")
+        if not 0.001 <= self.square_m <= 1.0:
+            raise ConfigError(f"square_m: expected 0.001..1 m, got {self.square_m}")
+        _range("distance_m", self.distance_m, 0.05, 20.0)
+        _range("tilt_deg", self.tilt_deg, 0.0, 80.0)
+        if self.view_tries < 1:
+            raise ConfigError(f"view_tries: expected >= 1, got {self.view_tries}")
+
+
+FAMILIES = {"bin": BinConfig, "flying": FlyingConfig, "rooms": RoomsConfig, "board": BoardConfig}
 
 
 def default_scene_path(family: str) -> Path:

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from rapnet.render.config import BinConfig, FlyingConfig, RoomsConfig, config_to_dict
+from rapnet.render.config import BinConfig, BoardConfig, FlyingConfig, RoomsConfig, config_to_dict
 from rapnet.render.groundtruth import depth_to_disparity_inf, nonoccluded, warp_check
 from rapnet.render.renderer import StereoRenderer
 from rapnet.render.rig import RenderRig
@@ -104,7 +104,10 @@ def _draw(rig: RenderRig, family: str, cfg, rng, renderer: StereoRenderer, times
     from rapnet.render.families import build_flying
     from rapnet.render.rooms import build_rooms
 
-    builders = {"bin": (BinConfig, build_bin), "flying": (FlyingConfig, build_flying), "rooms": (RoomsConfig, build_rooms)}
+    from rapnet.render.board import build_board
+
+    builders = {"bin": (BinConfig, build_bin), "flying": (FlyingConfig, build_flying), "rooms": (RoomsConfig, build_rooms),
+                "board": (BoardConfig, build_board)}
     cls, build = builders[family]
     if not isinstance(cfg, cls):
         raise TypeError(f"family {family!r} needs a {cls.__name__}, got {type(cfg).__name__}")
