@@ -108,6 +108,9 @@ class WTAConfig:
 class SGMConfig:
     """Semi-global aggregation then WTA (see :func:`rapnet.optim.sgm`).
 
+    ``paths``: 8, 4, or 3 (horizontal both ways and vertical from the top, one sweep;
+    only on the fused census path: census cost without aggregation, numba backend, no
+    uniqueness step, checked by :class:`StereoConfig`).
     ``threads`` (1 or 2) is for the fused census path: 2 runs its two sweeps side by
     side, 1 one after the other (same result; on a machine whose cores are busy with
     other work one thread avoids waiting for the other at the meeting point).
@@ -126,8 +129,8 @@ class SGMConfig:
         object.__setattr__(self, "p2", _num(self.p2, "sgm p2", 0))
         if self.p2 < self.p1:
             raise ConfigError(f"sgm needs p2 >= p1, got p1={self.p1}, p2={self.p2}")
-        object.__setattr__(self, "paths", _num(self.paths, "sgm paths", 4, 8, integer=True))
-        _choice(self.paths, "sgm paths", (4, 8))
+        object.__setattr__(self, "paths", _num(self.paths, "sgm paths", 3, 8, integer=True))
+        _choice(self.paths, "sgm paths", (3, 4, 8))
         object.__setattr__(self, "p2_gamma", _num(self.p2_gamma, "sgm p2_gamma", 0))
         _choice(self.backend, "sgm backend", ("numba", "libsgm"))
         object.__setattr__(self, "threads", _num(self.threads, "sgm threads", 1, 2, integer=True))
@@ -230,7 +233,20 @@ class StereoConfig:
         object.__setattr__(self, "refine", tuple(self.refine))
         self._check_order()
 
+    def _check_three_paths(self) -> None:
+        opt = self.optimise
+        if not (isinstance(opt, SGMConfig) and opt.paths == 3):
+            return
+        ok = (self.cost.name == "census" and parse_window(self.cost.params.get("aggregate", 1)) == (1, 1)
+              and opt.backend == "numba" and all(s.name != "uniqueness" for s in self.refine))
+        if not ok:
+            raise ConfigError(
+                "sgm paths: 3 exists only on the fused census path (cost census without aggregate, "
+                "backend numba, no uniqueness step); use paths 4 or 8 with this chain"
+            )
+
     def _check_order(self) -> None:
+        self._check_three_paths()
         names = [s.name for s in self.refine]
         for n in set(names):
             if names.count(n) > 1:

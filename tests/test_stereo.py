@@ -19,7 +19,8 @@ def test_required_presets_exist():
     assert {"sad", "ssd", "zsad", "lssad", "ncc", "census-wta", "census-sgm", "graphcut"} <= set(list_presets())
 
 
-@pytest.mark.parametrize("name", ["sad", "ssd", "zsad", "lssad", "ncc", "census-wta", "census-sgm", "graphcut"])
+@pytest.mark.parametrize("name", ["sad", "ssd", "zsad", "lssad", "ncc", "census-wta", "census-sgm", "census-sgm4",
+                                  "census-sgm3", "graphcut"])
 def test_every_preset_recovers_a_known_shift(name):
     left, right = _pair()
     m = StereoMatcher.from_preset(name)
@@ -68,7 +69,10 @@ def test_unknown_preset_lists_the_known_ones():
         ({"cost": {"name": "nope"}}, "unknown cost 'nope'"),
         ({"optimise": {"p1": -1}}, "sgm p1 must be a number >= 0"),
         ({"optimise": {"p1": 40, "p2": 10}}, "p2 >= p1"),
-        ({"optimise": {"paths": 6}}, "sgm paths must be one of 4, 8"),
+        ({"optimise": {"paths": 6}}, "sgm paths must be one of 3, 4, 8"),
+        ({"optimise": {"paths": 3}, "refine": [{"name": "uniqueness"}]}, "paths: 3 exists only on the fused census"),
+        ({"optimise": {"paths": 3}, "cost": {"aggregate": 3}}, "paths: 3 exists only on the fused census"),
+        ({"optimise": {"threads": 3}}, "sgm threads must be an integer in \\[1, 2\\]"),
         ({"optimise": {"name": "bp"}}, "optimise: name must be one of wta, sgm, graphcut"),
         ({"optimise": {"pp": 1}}, "unknown key\\(s\\) pp"),
         ({"refine": [{"name": "median", "size": 4}]}, "median size must be one of 1, 3, 5"),

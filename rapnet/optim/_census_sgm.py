@@ -254,7 +254,7 @@ def _row_horizontal(C, hrow, acc, p2row, p1, padlo, s, add):  # pragma: no cover
 
 @numba.njit(cache=True, nogil=True)
 def sweep_rows(cl, rrev, guide, d_min, D, scale, fill, p1, p2, gamma, eight, forward,
-               k0, k1, finish, S, prev, pmin, disp, right, method):  # pragma: no cover
+               k0, k1, mode, S, prev, pmin, disp, right, method):  # pragma: no cover
     """Sweep steps k0..k1-1 of one direction set (forward: rows top to bottom).
 
     Each row is done in whole-row passes (costs, horizontal path, vertical path, the two
@@ -266,13 +266,15 @@ def sweep_rows(cl, rrev, guide, d_min, D, scale, fill, p1, p2, gamma, eight, for
     Args:
         cl, rrev: census codes as planar uint64 words (H, K, W), the right ones with
             each row reversed (see :func:`_cost_row`).
-        S: int16 (H, W, Dp): with ``finish`` False the sweep's path sum of each row is
-            written there; with ``finish`` True the other sweep's sum is read from there
-            and the total goes to the winners.
+        mode: 0 (phase 1) writes each row's path sum to S; 1 (phase 2) reads the other
+            sweep's sum from S and picks the winners of the total; 2 (3 paths in one
+            sweep, eight False) adds the horizontal path from x + s and picks the
+            winners without S.
+        S: int16 (H, W, Dp) path sums of the rows of phase 1 (unused in mode 2).
         prev, pmin: path state of the row-to-row directions, int16 (2, nd, W, Dp + 2)
             and (2, nd, W), kept between calls (step k writes slot k & 1); filled with
             BIG at the start (the ends of each row of prev must stay BIG).
-        disp, right: float32 and int32 (H, W) outputs written by ``finish`` rows.
+        disp, right: float32 and int32 (H, W) outputs written in modes 1 and 2.
         method: subpixel fit, 0 none, 1 parabola, 2 equiangular.
     """
     H, W = cl.shape[0], cl.shape[2]
@@ -283,6 +285,7 @@ def sweep_rows(cl, rrev, guide, d_min, D, scale, fill, p1, p2, gamma, eight, for
     padlo[D:] = _BIG
     crow = np.empty((W, Dp), np.int16)
     hrow = np.full((W, Dp + 2), _BIG, np.int16)
+    finish = mode > 0
     tot = np.empty((W, Dp), np.int16)
     p2r = np.empty((4, W), np.int16)
     rb = np.empty(W, np.int32)
@@ -299,15 +302,19 @@ def sweep_rows(cl, rrev, guide, d_min, D, scale, fill, p1, p2, gamma, eight, for
                 _p2_row(guide, y, max(0, -s), min(W, W - s), yp, -s, p1, p2, gamma, p2r[3])
         acc = tot if finish else S[y]
         _row_horizontal(crow, hrow, acc, p2r[0], p1, padlo, s, False)
+        if mode == 2:  # the opposite horizontal direction, in the same sweep
+            _p2_row(guide, y, max(0, -s), min(W, W - s), y, -s, p1, p2, gamma, p2r[2])
+            _row_horizontal(crow, hrow, acc, p2r[2], p1, padlo, -s, True)
         cur, old = prev[k & 1], prev[1 - (k & 1)]
         cmin, omin = pmin[k & 1], pmin[1 - (k & 1)]
         for r in range(nd):
             _row_pass(crow, old[r], omin[r], cur[r], cmin[r], acc, p2r[r + 1], p1, padlo, shifts[r], k == 0, True)
-        if finish:
+        if mode == 1:
             o = S[y]
             for x in range(W):
                 for d in range(Dp):
                     tot[x, d] = np.int16(tot[x, d] + o[x, d])
+        if finish:
             _row_winners(tot, D, d_min, method, disp[y], right[y], rb)
 
 

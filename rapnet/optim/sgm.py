@@ -194,7 +194,10 @@ def census_sgm_winners(
     Args:
         left, right: (H, W) or (H, W, C) images; colour channels' Hamming distances add.
         window: census window (odd int or (h, w)).
-        p1, p2: penalties in Hamming bits; paths 4 or 8; p2_gamma and guide as :func:`sgm`.
+        p1, p2: penalties in Hamming bits; p2_gamma and guide as :func:`sgm`.
+        paths: 8 or 4 (two sweeps meeting in the middle), or 3: horizontal both ways and
+            vertical from the top in one sweep (the directions of OpenCV's 3-way SGBM;
+            no stored sums, one thread).
         threads: 2 runs the two sweeps side by side (meeting in the middle); 1 one after
             the other (same result).
 
@@ -204,8 +207,8 @@ def census_sgm_winners(
     from rapnet.cost.window import parse_window
     from rapnet.optim._census_sgm import pad_ndisp, sweep_rows
 
-    if paths not in (4, 8):
-        raise ConfigError(f"SGM paths must be 4 or 8, got {paths!r}")
+    if paths not in (3, 4, 8):
+        raise ConfigError(f"fused census SGM paths must be 3, 4 or 8, got {paths!r}")
     win = parse_window(window)
     cl, cr = _census_codes(left, win), _census_codes(right, win)
     H, _, W = cl.shape
@@ -219,7 +222,7 @@ def census_sgm_winners(
     D = int(d_max - d_min)
     Dp = pad_ndisp(D)
     nd = 3 if paths == 8 else 1
-    S = np.empty((H, W, Dp), np.int16)
+    S = np.empty((H, W, Dp) if paths > 3 else (1, 1, Dp), np.int16)
     disp = np.empty((H, W), np.float32)
     right_idx = np.empty((H, W), np.int32)
     method = {None: 0, "parabola": 1, "equiangular": 2}[subpixel]
@@ -229,11 +232,14 @@ def census_sgm_winners(
     m = H // 2
     tail = (disp, right_idx, method)
 
-    def call(forward: bool, k0: int, k1: int, finish: bool) -> None:
+    def call(forward: bool, k0: int, k1: int, mode: int) -> None:
         st = states[0 if forward else 1]
-        sweep_rows(*common, forward, k0, k1, finish, S, st[0], st[1], *tail)
+        sweep_rows(*common, forward, k0, k1, mode, S, st[0], st[1], *tail)
 
-    phases = [((True, 0, m, False), (False, 0, H - m, False)), ((True, m, H, True), (False, H - m, H, True))]
+    if paths == 3:  # one sweep: horizontal both ways and vertical from the top
+        call(True, 0, H, 2)
+        return disp, right_idx
+    phases = [((True, 0, m, 0), (False, 0, H - m, 0)), ((True, m, H, 1), (False, H - m, H, 1))]
     for a, b in phases:
         if threads > 1:
             worker = threading.Thread(target=call, args=b)

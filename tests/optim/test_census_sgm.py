@@ -7,6 +7,7 @@ import pytest
 
 from rapnet.cost.census import census_int16
 from rapnet.errors import ConfigError
+from rapnet.optim._sgm_kernels import sgm_pass, winners_q
 from rapnet.optim.sgm import census_sgm_winners, sgm_scale, sgm_winners_int16
 
 
@@ -47,6 +48,37 @@ def test_fused_equals_reference(case, threads, rng):
     np.testing.assert_array_equal(r, r_ref)
 
 
+def _three_path_reference(left, right, d_min, d_max, win, p1, p2, gamma, guide, sub):
+    """Horizontal both ways + vertical from the top, from the plain kernels: the forward
+    4-path sweep gives (0, 1) and (1, 0); (0, -1) is the forward sweep of each row alone,
+    mirrored (a one-row image has no vertical path beyond its costs)."""
+    scale = sgm_scale(win * win - 1, p2)
+    q, _ = census_int16(left, right, d_min, d_max, win, int(scale))
+    g = guide if gamma > 0 else np.zeros((1, 1), np.float32)
+    a1, a2 = np.int16(round(p1 * scale)), np.int16(round(p2 * scale))
+    A = np.empty_like(q)
+    sgm_pass(q, A, g, True, False, a1, a2, np.float32(gamma))
+    B = np.empty_like(q)
+    for y in range(q.shape[0]):
+        row = np.ascontiguousarray(q[y:y + 1, ::-1])
+        grow = np.ascontiguousarray(g[y:y + 1, ::-1]) if gamma > 0 else g
+        out = np.empty_like(row)
+        sgm_pass(row, out, grow, True, False, a1, a2, np.float32(gamma))
+        B[y] = (out[0, ::-1].astype(np.int32) - q[y]).astype(np.int16)
+    method = {None: 0, "parabola": 1, "equiangular": 2}[sub]
+    return winners_q(A, B, d_min, method, np.float32(scale))
+
+
+@pytest.mark.parametrize("case", [c for c in CASES if not c[7]])  # grey: the preset's use
+def test_three_paths_equal_reference(case, rng):
+    h, w, d_min, d_max, win, _, gamma, _, sub = case
+    left, right = _pair(rng, h, w, False)
+    d_ref, r_ref = _three_path_reference(left, right, d_min, d_max, win, 8.0, 32.0, gamma, left, sub)
+    d, r = census_sgm_winners(left, right, d_min, d_max, win, 8.0, 32.0, 3, gamma, left, sub)
+    np.testing.assert_array_equal(d, d_ref)
+    np.testing.assert_array_equal(r, r_ref)
+
+
 def test_fused_recovers_a_shift(rng):
     left, right = _pair(rng, 20, 60, False, shift=5)
     d, _ = census_sgm_winners(left, right, 0, 16, 7, 8, 32, subpixel=None)
@@ -55,5 +87,5 @@ def test_fused_recovers_a_shift(rng):
 
 def test_fused_bad_paths(rng):
     left, right = _pair(rng, 5, 20, False)
-    with pytest.raises(ConfigError, match="paths must be 4 or 8"):
+    with pytest.raises(ConfigError, match="paths must be 3, 4 or 8"):
         census_sgm_winners(left, right, 0, 4, 7, 8, 32, paths=6)
