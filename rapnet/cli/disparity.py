@@ -9,7 +9,8 @@ from pathlib import Path
 
 __all__ = ["register", "run", "BUNDLED_PAIR"]
 
-BUNDLED_PAIR = Path(__file__).resolve().parents[1] / "data" / "tsukuba"
+# The rendered bin scene of the default rig (its rig.yaml lies one folder up).
+BUNDLED_PAIR = Path(__file__).resolve().parents[1] / "data" / "bin_scene" / "000000"
 
 
 def register(subparsers) -> None:
@@ -19,11 +20,12 @@ def register(subparsers) -> None:
         description=(
             "Match LEFT against RIGHT (rectified; x_right = x_left - d) with a stereo preset and "
             "write the disparity (PFM or 16-bit PNG) and a colour picture. Without images, the "
-            "bundled Tsukuba pair is used. Prints the time and the density, and bad-2 where a "
-            "gt.pfm lies next to the left image."
+            "bundled bin scene (rendered for the course rig) is used. Prints the time and the density, "
+            "bad-2 where a gt.pfm lies next to the left image, and the depth range where a rig.yaml "
+            "lies beside it or one folder up."
         ),
     )
-    p.add_argument("left", nargs="?", help="left image (default: the bundled Tsukuba pair)")
+    p.add_argument("left", nargs="?", help="left image (default: the bundled bin scene)")
     p.add_argument("right", nargs="?", help="right image")
     p.add_argument("--method", default="census-sgm", metavar="PRESET",
                    help="preset name or YAML path (default census-sgm; see --list)")
@@ -50,7 +52,8 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from rapnet.errors import ConfigError
-    from rapnet.io import read_disparity, read_image, write_disparity, write_disparity_color
+    from rapnet.io import load_calibration, read_disparity, read_image, write_disparity, write_disparity_color
+    from rapnet.metrics import bad_pixel_rate
     from rapnet.stereo import StereoMatcher, list_presets
 
     if args.list:
@@ -76,14 +79,22 @@ def run(args: argparse.Namespace) -> int:
     if gt_path.is_file():
         gt = read_disparity(gt_path)
         if gt.shape == disp.shape:
-            v = np.isfinite(gt)
-            est = disp.data[v]
-            bad = ~np.isfinite(est) | (np.abs(np.nan_to_num(est, nan=0.0) - gt[v]) > 2.0)
-            print(f"ground truth {gt_path}: bad-2 {100 * bad.mean():.2f} % of {int(v.sum())} pixels")
+            bad2 = bad_pixel_rate(disp.data, gt, 2.0)
+            print(f"ground truth {gt_path}: bad-2 {bad2:.2f} % of {int(np.isfinite(gt).sum())} pixels")
+    rig_path = next((p for p in (left_path.parent / "rig.yaml", left_path.parent.parent / "rig.yaml")
+                     if p.is_file()), None)
+    if rig_path is not None:
+        calib = load_calibration(rig_path)
+        if calib.image_size == (w, h):
+            z = disp.to_depth(calib.focal_px, calib.baseline_m)
+            if np.isfinite(z).any():
+                lo, med, hi = np.nanpercentile(z, [5, 50, 95])
+                print(f"depth with {rig_path.name} (f {calib.focal_px:.1f} px, baseline "
+                      f"{1000 * calib.baseline_m:.1f} mm): median {med:.3f} m, 5-95 % {lo:.3f}-{hi:.3f} m")
     if args.out:
         write_disparity(args.out, disp.data)
         print(f"wrote {args.out}")
     if args.png:
-        write_disparity_color(args.png, disp.data, vmin=float(args.dmin), vmax=float(args.dmin + ndisp - 1))
+        write_disparity_color(args.png, disp.data)  # colours span the 1-99 % range of the map
         print(f"wrote {args.png}")
     return 0

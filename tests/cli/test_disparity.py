@@ -24,11 +24,22 @@ def test_disparity_on_files(tmp_path, capsys):
     assert not list(tmp_path.glob(".*tmp*"))  # nothing half-written left behind
 
 
-def test_bundled_pair_prints_bad2(tmp_path, capsys):
+def test_bundled_pair_prints_bad2_and_depth(tmp_path, capsys):
     assert main(["disparity", "--method", "sad", "--out", str(tmp_path / "t.png")]) == 0
     out = capsys.readouterr().out
-    assert "384x288, disparities [0, 16)" in out and "bad-2" in out
-    assert read_disparity(tmp_path / "t.png").shape == (288, 384)
+    assert "640x480, disparities [0, 80)" in out and "bad-2" in out
+    assert "depth with rig.yaml" in out
+    # The tray sits about half a metre below the camera of the course rig.
+    median = float(out.split("median ")[1].split(" m")[0])
+    assert 0.2 < median < 1.0
+    assert read_disparity(tmp_path / "t.png").shape == (480, 640)
+
+
+def test_pair_beside_tsukuba_prints_bad2(capsys, shared_stereo):
+    scene = shared_stereo / "middlebury2001" / "tsukuba"
+    assert main(["disparity", str(scene / "left.png"), str(scene / "right.png"), "--method", "sad"]) == 0
+    out = capsys.readouterr().out
+    assert "384x288, disparities [0, 16)" in out and "bad-2" in out and "depth with" not in out
 
 
 def test_errors_exit_1(capsys):
