@@ -124,16 +124,24 @@ def test_bad_input_raises_named_errors():
 
 
 @pytest.mark.slow
-def test_bundled_tsukuba_end_to_end():
-    from rapnet.cli.disparity import BUNDLED_PAIR
-    from rapnet.io import read_disparity, read_image
+def test_real_pair_end_to_end(shared_stereo):
+    from rapnet.io import read_scene
+    from rapnet.metrics import bad_pixel_rate
 
-    left, right = read_image(BUNDLED_PAIR / "left.png"), read_image(BUNDLED_PAIR / "right.png")
-    gt = read_disparity(BUNDLED_PAIR / "gt.pfm")
-    d = StereoMatcher.from_preset("census-sgm").compute(left, right, 0, 16).data
-    v = np.isfinite(gt)
-    bad2 = (~np.isfinite(d[v]) | (np.abs(np.nan_to_num(d[v]) - gt[v]) > 2)).mean()
-    assert bad2 < 0.08  # measured 3.7 % (SGBM 3-way about 10 % on this pair's dataset)
+    s = read_scene(shared_stereo / "middlebury2001" / "tsukuba")
+    d = StereoMatcher.from_preset("census-sgm").compute(s.left, s.right, 0, s.ndisp).data
+    assert bad_pixel_rate(d, s.gt, 2.0) < 8.0  # measured 3.7 % (SGBM 3-way about 10 % on this dataset)
+
+
+@pytest.mark.slow
+def test_bundled_bin_scene_end_to_end():
+    from rapnet.cli.disparity import BUNDLED_PAIR
+    from rapnet.io import read_scene
+    from rapnet.metrics import bad_pixel_rate
+
+    s = read_scene(BUNDLED_PAIR)
+    d = StereoMatcher.from_preset("census-sgm").compute(s.left, s.right, 0, s.ndisp).data
+    assert bad_pixel_rate(d, s.gt, 2.0) < 15.0  # measured 7.1 %
 
 
 @pytest.mark.parametrize("overrides", [{}, {"optimise": {"paths": 4}}, {"color": True},
