@@ -254,7 +254,7 @@ def _row_horizontal(C, hrow, acc, p2row, p1, padlo, s, add):  # pragma: no cover
 
 @numba.njit(cache=True, nogil=True)
 def sweep_rows(cl, rrev, guide, d_min, D, scale, fill, p1, p2, gamma, eight, forward,
-               k0, k1, mode, S, prev, pmin, disp, right, method):  # pragma: no cover
+               k0, k1, mode, kf, kw, S, prev, pmin, disp, right, method):  # pragma: no cover
     """Sweep steps k0..k1-1 of one direction set (forward: rows top to bottom).
 
     Each row is done in whole-row passes (costs, horizontal path, vertical path, the two
@@ -270,6 +270,9 @@ def sweep_rows(cl, rrev, guide, d_min, D, scale, fill, p1, p2, gamma, eight, for
             sweep's sum from S and picks the winners of the total; 2 (3 paths in one
             sweep, eight False) adds the horizontal path from x + s and picks the
             winners without S.
+        kf: the step at which the row-to-row paths start (0, or the first row of a
+            stripe); kw: the first step whose winners are written (rows before it only
+            run the paths).
         S: int16 (H, W, Dp) path sums of the rows of phase 1 (unused in mode 2).
         prev, pmin: path state of the row-to-row directions, int16 (2, nd, W, Dp + 2)
             and (2, nd, W), kept between calls (step k writes slot k & 1); filled with
@@ -295,7 +298,7 @@ def sweep_rows(cl, rrev, guide, d_min, D, scale, fill, p1, p2, gamma, eight, for
         yp = y - s
         _cost_row(cl, rrev, y, d_min, D, scale, fill, crow)
         _p2_row(guide, y, max(0, s), min(W, W + s), y, s, p1, p2, gamma, p2r[0])
-        if k > 0:
+        if k > kf:
             _p2_row(guide, y, 0, W, yp, 0, p1, p2, gamma, p2r[1])
             if eight:
                 _p2_row(guide, y, max(0, s), min(W, W + s), yp, s, p1, p2, gamma, p2r[2])
@@ -308,13 +311,13 @@ def sweep_rows(cl, rrev, guide, d_min, D, scale, fill, p1, p2, gamma, eight, for
         cur, old = prev[k & 1], prev[1 - (k & 1)]
         cmin, omin = pmin[k & 1], pmin[1 - (k & 1)]
         for r in range(nd):
-            _row_pass(crow, old[r], omin[r], cur[r], cmin[r], acc, p2r[r + 1], p1, padlo, shifts[r], k == 0, True)
+            _row_pass(crow, old[r], omin[r], cur[r], cmin[r], acc, p2r[r + 1], p1, padlo, shifts[r], k == kf, True)
         if mode == 1:
             o = S[y]
             for x in range(W):
                 for d in range(Dp):
                     tot[x, d] = np.int16(tot[x, d] + o[x, d])
-        if finish:
+        if finish and k >= kw:
             _row_winners(tot, D, d_min, method, disp[y], right[y], rb)
 
 

@@ -180,6 +180,11 @@ def _census_codes(img: np.ndarray, window: tuple[int, int]) -> np.ndarray:
     return np.ascontiguousarray(np.concatenate(codes, axis=2).transpose(0, 2, 1))
 
 
+THREE_PATH_OVERLAP = 32
+"""Rows above its stripe over which the second thread of 3-path SGM runs its vertical
+paths before it writes results (their start there is forgotten within a few rows)."""
+
+
 def census_sgm_winners(
     left: np.ndarray, right: np.ndarray, d_min: int, d_max: int, window, p1: float, p2: float,
     paths: int = 8, p2_gamma: float = 0.0, guide: np.ndarray | None = None,
@@ -197,9 +202,13 @@ def census_sgm_winners(
         p1, p2: penalties in Hamming bits; p2_gamma and guide as :func:`sgm`.
         paths: 8 or 4 (two sweeps meeting in the middle), or 3: horizontal both ways and
             vertical from the top in one sweep (the directions of OpenCV's 3-way SGBM;
-            no stored sums, one thread).
-        threads: 2 runs the two sweeps side by side (meeting in the middle); 1 one after
-            the other (same result).
+            no stored sums). With two threads 3 paths run as two stripes, the lower one
+            starting its vertical paths :data:`THREE_PATH_OVERLAP` rows above its first
+            row (so the result differs slightly from one thread's, where every vertical
+            path starts at the top row).
+        threads: 2 runs the two sweeps side by side (meeting in the middle) and the two
+            census transforms side by side; 1 one after the other (same result except
+            for 3 paths, see above).
 
     Returns:
         (float32 (H, W) left disparities, NaN where none; int32 (H, W) right indices, -1).
@@ -210,7 +219,17 @@ def census_sgm_winners(
     if paths not in (3, 4, 8):
         raise ConfigError(f"fused census SGM paths must be 3, 4 or 8, got {paths!r}")
     win = parse_window(window)
-    cl, cr = _census_codes(left, win), _census_codes(right, win)
+    if threads > 1:  # the census kernel is nogil: the right image in a second thread
+        box: list = []
+        worker = threading.Thread(target=lambda: box.append(_census_codes(right, win)))
+        worker.start()
+        try:
+            cl = _census_codes(left, win)
+        finally:
+            worker.join()
+        cr = box[0] if box else _census_codes(right, win)  # a failure in the worker surfaces here
+    else:
+        cl, cr = _census_codes(left, win), _census_codes(right, win)
     H, _, W = cl.shape
     channels = 1 if left.ndim == 2 else left.shape[2]
     cap = channels * (win[0] * win[1] - 1)
@@ -232,14 +251,19 @@ def census_sgm_winners(
     m = H // 2
     tail = (disp, right_idx, method)
 
-    def call(forward: bool, k0: int, k1: int, mode: int) -> None:
-        st = states[0 if forward else 1]
-        sweep_rows(*common, forward, k0, k1, mode, S, st[0], st[1], *tail)
+    def call(forward: bool, k0: int, k1: int, mode: int, kf: int = 0, kw: int = 0, slot: int = -1) -> None:
+        st = states[(0 if forward else 1) if slot < 0 else slot]
+        sweep_rows(*common, forward, k0, k1, mode, kf, kw, S, st[0], st[1], *tail)
 
     if paths == 3:  # one sweep: horizontal both ways and vertical from the top
-        call(True, 0, H, 2)
-        return disp, right_idx
-    phases = [((True, 0, m, 0), (False, 0, H - m, 0)), ((True, m, H, 1), (False, H - m, H, 1))]
+        ov = THREE_PATH_OVERLAP
+        if threads < 2 or m < 2 * ov:
+            call(True, 0, H, 2)
+            return disp, right_idx
+        # two stripes side by side; the lower one starts its vertical paths ov rows early
+        phases = [((True, 0, m, 2, 0, 0, 0), (True, m - ov, H, 2, m - ov, m, 1))]
+    else:
+        phases = [((True, 0, m, 0), (False, 0, H - m, 0)), ((True, m, H, 1), (False, H - m, H, 1))]
     for a, b in phases:
         if threads > 1:
             worker = threading.Thread(target=call, args=b)

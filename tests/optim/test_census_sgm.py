@@ -74,9 +74,25 @@ def test_three_paths_equal_reference(case, rng):
     h, w, d_min, d_max, win, _, gamma, _, sub = case
     left, right = _pair(rng, h, w, False)
     d_ref, r_ref = _three_path_reference(left, right, d_min, d_max, win, 8.0, 32.0, gamma, left, sub)
-    d, r = census_sgm_winners(left, right, d_min, d_max, win, 8.0, 32.0, 3, gamma, left, sub)
+    d, r = census_sgm_winners(left, right, d_min, d_max, win, 8.0, 32.0, 3, gamma, left, sub, threads=1)
     np.testing.assert_array_equal(d, d_ref)
     np.testing.assert_array_equal(r, r_ref)
+
+
+def test_three_paths_in_two_stripes(rng):
+    from rapnet.optim.sgm import THREE_PATH_OVERLAP
+
+    h = 4 * THREE_PATH_OVERLAP
+    base = rng.integers(0, 256, (h, 90)).astype(np.float32)
+    base = (base + np.roll(base, 1, 0) + np.roll(base, 1, 1)) / 3  # some texture at several scales
+    left, right = base[:, :80], base[:, 5:85] + rng.normal(0, 3, (h, 80)).astype(np.float32)
+    one, r1 = census_sgm_winners(left, right, 0, 16, 7, 8, 32, 3, 20.0, left, "parabola", threads=1)
+    two, r2 = census_sgm_winners(left, right, 0, 16, 7, 8, 32, 3, 20.0, left, "parabola", threads=2)
+    m = h // 2
+    np.testing.assert_array_equal(two[:m], one[:m])  # the upper stripe is the single sweep
+    np.testing.assert_array_equal(r2[:m], r1[:m])
+    same = (np.isnan(one[m:]) & np.isnan(two[m:])) | (one[m:] == two[m:])
+    assert same.mean() > 0.99  # the lower stripe's vertical paths have forgotten their start
 
 
 def test_fused_recovers_a_shift(rng):
