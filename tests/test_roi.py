@@ -10,6 +10,18 @@ from rapnet.roi import (BoxError, DepthRangeError, Margin, chain_margin, check_b
 from rapnet.stereo import StereoMatcher
 from rapnet.types import StereoCalibration
 
+def _load_helpers():
+    """tests/onnx_nets.py by path (the suite imports test modules with --import-mode=importlib)."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[0] / "onnx_nets.py"
+    spec = importlib.util.spec_from_file_location("rapnet_tests_onnx_nets", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 BOXES = [((40, 10, 30, 20), (2, 14)),   # inside
          ((0, 0, 25, 15), (0, 20)),     # top-left corner: matches leave the image
          ((95, 45, 25, 15), (3, 10)),   # bottom-right corner
@@ -26,9 +38,7 @@ def pair():
 @pytest.fixture(scope="module")
 def onnx_model(tmp_path_factory):
     pytest.importorskip("torch")
-    from onnx_nets import export_model
-
-    return export_model(tmp_path_factory.mktemp("roi") / "m.onnx")[1]
+    return _load_helpers().export_model(tmp_path_factory.mktemp("roi") / "m.onnx")[1]
 
 
 def _inside(disp, box):

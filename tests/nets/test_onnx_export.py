@@ -17,7 +17,21 @@ from rapnet.nets.onnx_export import export_onnx, verification_images, verify_onn
 from rapnet.nets.weights import save_weights  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
-from onnx_nets import make_net  # noqa: E402
+
+
+def _load_helpers():
+    """tests/onnx_nets.py by path (the suite imports test modules with --import-mode=importlib)."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "onnx_nets.py"
+    spec = importlib.util.spec_from_file_location("rapnet_tests_onnx_nets", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+make_net = _load_helpers().make_net
 
 
 @pytest.fixture(scope="module")
