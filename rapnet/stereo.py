@@ -31,7 +31,7 @@ from rapnet.cost.census import census
 from rapnet.cost.window import parse_window
 from rapnet.errors import ConfigError, FormatError
 from rapnet.io.images import to_gray_float
-from rapnet.optim import border_fill, fill_holes, graphcut, index_to_disparity, lr_check, lr_consistency, median_filter, sgm, subpixel
+from rapnet.optim import border_fill, fill_holes, graphcut, index_to_disparity, lr_check, median_filter, sgm, subpixel
 from rapnet.optim import uniqueness, winners, wta_index
 from rapnet.optim.sgm import census_sgm_winners
 from rapnet.stereo_config import StereoConfig
@@ -187,7 +187,7 @@ class StereoMatcher:
         )
 
     def _compute_fast(self, L: np.ndarray, R: np.ndarray, d_min: int, d_max: int, t0: float) -> Disparity:
-        """census + SGM + winners fused row by row (no volume of costs) -> the map steps.
+        """census + SGM + winners (+ subpixel, LR check) fused row by row -> the map steps.
 
         "cost" in :attr:`timings` is only the preparation here; the census costs are
         computed inside the sweeps ("optimise").
@@ -199,13 +199,12 @@ class StereoMatcher:
         sub = next((s.method for s in cfg.refine if s.name == "subpixel"), None)
         guide = (L if L.ndim == 2 else to_gray_float(L)) if opt.p2_gamma > 0 else None
         t1 = time.perf_counter()
-        disp, right_idx = census_sgm_winners(L, R, d_min, d_max, win, opt.p1, opt.p2, opt.paths, opt.p2_gamma,
-                                             guide, sub, threads=opt.threads)
+        lr = next((s.max_diff for s in cfg.refine if s.name == "lr_check"), None)
+        disp, _ = census_sgm_winners(L, R, d_min, d_max, win, opt.p1, opt.p2, opt.paths, opt.p2_gamma,
+                                     guide, sub, threads=opt.threads, lr_check=lr)
         t2 = time.perf_counter()
-        for step in cfg.refine:
-            if step.name == "lr_check":
-                disp = lr_consistency(disp, index_to_disparity(right_idx, d_min), step.max_diff)
-            elif step.name != "subpixel":
+        for step in cfg.refine:  # subpixel and the LR check were applied row by row
+            if step.name not in ("subpixel", "lr_check"):
                 disp = self._refine(step, disp, None, None, None, d_max)
         t3 = time.perf_counter()
         self.timings = {"cost": t1 - t0, "optimise": t2 - t1, "refine": t3 - t2, "total": t3 - t0}

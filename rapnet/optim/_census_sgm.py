@@ -254,7 +254,7 @@ def _row_horizontal(C, hrow, acc, p2row, p1, padlo, s, add):  # pragma: no cover
 
 @numba.njit(cache=True, nogil=True)
 def sweep_rows(cl, rrev, guide, d_min, D, scale, fill, p1, p2, gamma, eight, forward,
-               k0, k1, mode, kf, kw, S, prev, pmin, disp, right, method):  # pragma: no cover
+               k0, k1, mode, kf, kw, S, prev, pmin, disp, right, method, lr):  # pragma: no cover
     """Sweep steps k0..k1-1 of one direction set (forward: rows top to bottom).
 
     Each row is done in whole-row passes (costs, horizontal path, vertical path, the two
@@ -279,6 +279,7 @@ def sweep_rows(cl, rrev, guide, d_min, D, scale, fill, p1, p2, gamma, eight, for
             BIG at the start (the ends of each row of prev must stay BIG).
         disp, right: float32 and int32 (H, W) outputs written in modes 1 and 2.
         method: subpixel fit, 0 none, 1 parabola, 2 equiangular.
+        lr: left-right check tolerance in px (float32), < 0 for none.
     """
     H, W = cl.shape[0], cl.shape[2]
     Dp = S.shape[2]
@@ -318,11 +319,11 @@ def sweep_rows(cl, rrev, guide, d_min, D, scale, fill, p1, p2, gamma, eight, for
                 for d in range(Dp):
                     tot[x, d] = np.int16(tot[x, d] + o[x, d])
         if finish and k >= kw:
-            _row_winners(tot, D, d_min, method, disp[y], right[y], rb)
+            _row_winners(tot, D, d_min, method, disp[y], right[y], rb, lr)
 
 
 @numba.njit(cache=True, inline="always")
-def _row_winners(tot, D, d_min, method, disp, right, rb):  # pragma: no cover - compiled
+def _row_winners(tot, D, d_min, method, disp, right, rb, lr):  # pragma: no cover - compiled
     """Left WTA with subpixel fit and right-view WTA of one row of total costs (int16 (W, Dp)).
 
     Same rules as :func:`rapnet.optim._sgm_kernels.winners_q`: only disparities whose
@@ -330,7 +331,8 @@ def _row_winners(tot, D, d_min, method, disp, right, rb):  # pragma: no cover - 
     packed as ``cost << 16 | index`` (costs are >= 0), so one vectorised int32 minimum
     gives the winner and its first index; the right view keeps its running minima in
     ``rb`` (int32 (W,) scratch) in reversed order (slot W - 1 - x_r), which the inner
-    loop then reads contiguously.
+    loop then reads contiguously. ``lr`` >= 0 applies the left-right check with that
+    tolerance (px, float32) to the row once its right view is complete.
     """
     W = tot.shape[0]
     none = np.int32(2147483647)
@@ -365,3 +367,15 @@ def _row_winners(tot, D, d_min, method, disp, right, rb):  # pragma: no cover - 
     for j in range(W):
         v = rb[W - 1 - j]
         right[j] = (v & 0xFFFF) if v != none else -1
+    if lr >= 0:  # left-right check, as rapnet.optim.refine.lr_consistency
+        for x in range(W):
+            d = disp[x]
+            if not np.isfinite(d):
+                continue
+            xr = np.rint(np.float64(x) - np.float64(d))
+            ok = False
+            if 0 <= xr < W:
+                ri = right[int(xr)]
+                ok = ri >= 0 and abs(d - (np.float32(ri) + np.float32(d_min))) <= lr
+            if not ok:
+                disp[x] = np.nan

@@ -188,7 +188,7 @@ paths before it writes results (their start there is forgotten within a few rows
 def census_sgm_winners(
     left: np.ndarray, right: np.ndarray, d_min: int, d_max: int, window, p1: float, p2: float,
     paths: int = 8, p2_gamma: float = 0.0, guide: np.ndarray | None = None,
-    subpixel: str | None = "parabola", threads: int = 2,
+    subpixel: str | None = "parabola", threads: int = 2, lr_check: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Census/Hamming cost + SGM + winners fused row by row (:mod:`rapnet.optim._census_sgm`).
 
@@ -206,6 +206,8 @@ def census_sgm_winners(
             starting its vertical paths :data:`THREE_PATH_OVERLAP` rows above its first
             row (so the result differs slightly from one thread's, where every vertical
             path starts at the top row).
+        lr_check: tolerance (px) of a left-right check applied row by row (as
+            :func:`rapnet.optim.refine.lr_consistency` on the results); None for none.
         threads: 2 runs the two sweeps side by side (meeting in the middle) and the two
             census transforms side by side; 1 one after the other (same result except
             for 3 paths, see above).
@@ -249,7 +251,9 @@ def census_sgm_winners(
               np.int16(round(p1 * scale)), np.int16(round(p2 * scale)), np.float32(p2_gamma), paths == 8)
     states = [(np.full((2, nd, W, Dp + 2), 16000, np.int16), np.zeros((2, nd, W), np.int16)) for _ in range(2)]
     m = H // 2
-    tail = (disp, right_idx, method)
+    if lr_check is not None and lr_check < 0:
+        raise ValueRangeError(f"lr_check max_diff must be >= 0, got {lr_check}")
+    tail = (disp, right_idx, method, np.float32(-1.0 if lr_check is None else lr_check))
 
     def call(forward: bool, k0: int, k1: int, mode: int, kf: int = 0, kw: int = 0, slot: int = -1) -> None:
         st = states[(0 if forward else 1) if slot < 0 else slot]

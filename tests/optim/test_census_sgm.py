@@ -7,6 +7,7 @@ import pytest
 
 from rapnet.cost.census import census_int16
 from rapnet.errors import ConfigError
+from rapnet.optim import index_to_disparity, lr_consistency
 from rapnet.optim._sgm_kernels import sgm_pass, winners_q
 from rapnet.optim.sgm import census_sgm_winners, sgm_scale, sgm_winners_int16
 
@@ -93,6 +94,20 @@ def test_three_paths_in_two_stripes(rng):
     np.testing.assert_array_equal(r2[:m], r1[:m])
     same = (np.isnan(one[m:]) & np.isnan(two[m:])) | (one[m:] == two[m:])
     assert same.mean() > 0.99  # the lower stripe's vertical paths have forgotten their start
+
+
+@pytest.mark.parametrize("max_diff", [0.0, 0.5, 1.0])
+@pytest.mark.parametrize("paths", [3, 8])
+def test_row_by_row_lr_check_equals_the_map_step(max_diff, paths, rng):
+    left, right = _pair(rng, 12, 50, False, shift=4)
+    right[:, 20:26] = rng.integers(0, 256, (12, 6))  # a patch the left view does not see
+    d0, r0 = census_sgm_winners(left, right, 0, 20, 7, 8, 32, paths, 20.0, left, "parabola", threads=1)
+    d1, r1 = census_sgm_winners(left, right, 0, 20, 7, 8, 32, paths, 20.0, left, "parabola", threads=1,
+                                lr_check=max_diff)
+    np.testing.assert_array_equal(r1, r0)
+    expected = lr_consistency(d0, index_to_disparity(r0, 0), max_diff)
+    np.testing.assert_array_equal(d1, expected)
+    assert np.isnan(d1).sum() > np.isnan(d0).sum()  # the check removed something
 
 
 def test_fused_recovers_a_shift(rng):
