@@ -1,19 +1,31 @@
 """Census cost, SGM aggregation and winners fused row by row (the fast path of census-sgm).
 
 Same recurrence, quantisation and tie rules as :mod:`rapnet.optim._sgm_kernels` (which
-stays as the plain reference), but no cost volume is ever stored:
+stays as the plain reference, and the tests compare against it bit for bit), but no cost
+volume is ever stored:
 
 * each sweep computes the Hamming costs of its current row from the census codes
-  (popcount of XOR), into a row buffer that stays in cache;
-* the disparity axis is padded to a multiple of 16 (``Dp``, whole AVX2 registers of
-  int16, no scalar remainder); padded lanes are held at ``BIG`` so they never win a
-  minimum;
-* the forward sweep (rows top to bottom) and the backward sweep (bottom to top) run in
-  two threads and meet in the middle: in phase 1 each stores its path sums for the half
-  of the rows it reaches first, in phase 2 each finishes the other half by adding the
-  stored sums of the other sweep and picking the winners (left with subpixel fit, right
-  view) while the row is still in cache. One int16 (H, W, Dp) array is written once and
-  read once; there is no separate winners pass.
+  (popcount of XOR) into a row buffer that stays in cache;
+* each row is then done in whole-row passes (horizontal path, vertical, the two
+  diagonals), each a loop over x around a loop over d that LLVM vectorises; the
+  disparity axis is padded to a multiple of 16 (``Dp``, whole AVX2 registers of int16)
+  and padded lanes are held at ``BIG`` so they never win a minimum;
+* 8 and 4 paths: the forward sweep (rows top to bottom) and the backward sweep (bottom
+  to top) run in two threads and meet in the middle: in phase 1 each stores its path
+  sums for the half of the rows it reaches first, in phase 2 each finishes the other
+  half by adding the stored sums of the other sweep and picking the winners (left with
+  subpixel fit, right view, left-right check) while the row is still in cache. One
+  int16 (H, W, Dp) array is written once and read once; there is no winners pass;
+* 3 paths (horizontal both ways, vertical from the top): one sweep, no stored sums.
+
+What the measurements on Art (463x370, 80 disparities, CPU time) taught, kept here so
+that nobody walks back into it: numba's negative-index wraparound on an offset index
+(``a[r0 + i]``) stops vectorisation (slice first, index from 0: 7x); per-pixel array
+views in a many-branched kernel kept their atomic reference counting (an empty pixel
+loop cost 6 ms per sweep; whole-row passes fixed it); explicit 16-lane blocks were left
+scalar (20x slower than a plain loop); uint8 paths (32 lanes) and storing the cost rows
+for the other sweep measured no faster; float divisions for the adapted P2 belong in a
+vectorised row loop, not in the pixel loop.
 """
 
 from __future__ import annotations
@@ -24,7 +36,7 @@ import numpy as np
 __all__ = ["pad_ndisp", "sweep_rows", "census_rows"]
 
 _BIG = np.int16(16000)  # as _sgm_kernels: above any path cost; BIG + P1 still fits int16
-LANES = 16
+LANES = 16  # int16 lanes of an AVX2 register
 
 
 def pad_ndisp(D: int) -> int:

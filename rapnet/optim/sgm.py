@@ -19,6 +19,18 @@ The numba kernels (int16 arithmetic, 16 AVX2 lanes; a float32 version was 2x slo
 are 5-8x faster than libsgm and match a plain-Python reference of the recurrence exactly
 for integer costs (tests/optim/test_sgm.py), so they are the default; ``backend="libsgm"``
 stays available where the package is installed (8 paths, constant penalties).
+
+Census + SGM fused (:func:`census_sgm_winners`, :mod:`rapnet.optim._census_sgm`), the
+path StereoMatcher takes for the census-sgm presets: Hamming costs, paths, winners,
+subpixel fit and LR check row by row, bit-equal to census_int16 + sgm_winners_int16.
+Art (463x370, 80 disparities; ``python -m rapnet.optim.bench_census_sgm --data
+.../middlebury2005_third``), CPU ms, min of 9, load ~1: census transforms 5.5, Hamming
+cost rows 6.1 per image and sweep, one 8-path sweep (4 directions incl. costs) 21.2,
+the other sweep's sums + winners + LR check 9.0, 3-path sweep with winners 26.4, map
+steps 3.3. Whole run, interleaved with OpenCV SGBM 3-way (19.0 ms wall, 36.8 ms CPU on
+2 free cores): census-sgm 35.6 ms wall / 65.4 CPU, census-sgm4 29.5 / 52.1,
+census-sgm3 23.2 / 40.2. With the second core busy (load ~7) the two threads gain
+nothing and the wall ratios grow to about x2.2 / x1.7 / x1.2 (CPU x1.8 / x1.4 / x1.1).
 """
 
 from __future__ import annotations

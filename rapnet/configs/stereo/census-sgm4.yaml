@@ -1,4 +1,4 @@
-description: census-sgm with 4 paths (horizontal and vertical only; less time, a little more streaking)
+description: census-sgm with 4 paths (horizontal and vertical only; about 20 % less time than 8 paths, a little more streaking)
 ndisp: 64
 cost: {name: census, window: 7}
 optimise: {name: sgm, p1: 8, p2: 32, paths: 4, p2_gamma: 20}
