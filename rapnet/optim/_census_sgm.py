@@ -39,9 +39,17 @@ _BIG = np.int16(16000)  # as _sgm_kernels: above any path cost; BIG + P1 still f
 LANES = 16  # int16 lanes of an AVX2 register
 
 
-def pad_ndisp(D: int) -> int:
-    """Disparity count rounded up to whole 16-lane blocks."""
-    return (int(D) + LANES - 1) // LANES * LANES
+def pad_ndisp(D: int, lanes: int = LANES) -> int:
+    """Disparity count rounded up to whole blocks of ``lanes`` (16 or 32).
+
+    LLVM vectorises the d loops 32 int16 lanes (two AVX2 registers) per iteration and
+    finishes a remainder 4 lanes at a time, which for 80 disparities (64 + 16) costs
+    more than the main part; 32-lane padding (96) removed that and took 3 ms (4 paths)
+    and 2 ms (3 paths) of CPU off Art, but made 8 paths 7 ms slower: their path state
+    (2 x 3 rows of W x (Dp + 2) int16) no longer fitted the 512 KiB L2 with the rows
+    around it. The padded lanes are zeroed once and never filled.
+    """
+    return (int(D) + lanes - 1) // lanes * lanes
 
 
 @numba.njit(cache=True, inline="always")
@@ -55,7 +63,8 @@ def _popcount(v):  # pragma: no cover - compiled
 @numba.njit(cache=True, inline="always")
 def _cost_row(cl, rrev, y, d_min, D, scale, fill, out):  # pragma: no cover - compiled
     """out[x, i] = scale * sum_k popcount(cl[y, k, x] ^ cr[y, k, x - d_min - i]) for i < D;
-    ``fill`` where x - d_min - i leaves the image; 0 on the padded lanes i >= D.
+    ``fill`` where x - d_min - i leaves the image; the padded lanes i >= D are not
+    written (the caller zeroes them once).
 
     ``cl`` and ``rrev`` are planar uint64 words (H, K, W), the right ones with each row
     reversed (rrev[y, k, W-1-j] = cr[y, k, j]) so that the inner loops read contiguously.
@@ -78,7 +87,7 @@ def _cost_row(cl, rrev, y, d_min, D, scale, fill, out):  # pragma: no cover - co
             a = cy[x]
             for t in range(n):
                 os[t] = np.int16(_popcount(a ^ rs[t])) * scale
-            if lo > 0 or hi < Dp:
+            if lo > 0 or hi < D:
                 _cost_fill(out[x], lo, hi, D, fill)
         return
     for x in range(W):
@@ -104,12 +113,11 @@ def _cost_row(cl, rrev, y, d_min, D, scale, fill, out):  # pragma: no cover - co
 
 @numba.njit(cache=True, inline="always")
 def _cost_fill(o, lo, hi, D, fill):  # pragma: no cover - compiled
+    """Samples outside the right image; the padded lanes >= D are left as they are (0)."""
     for i in range(lo):
         o[i] = fill
     for i in range(hi, D):
         o[i] = fill
-    for i in range(D, o.shape[0]):
-        o[i] = 0
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -176,7 +184,8 @@ def _step(c, prev, cur, p1, p2, mprev, padlo, acc, add):  # pragma: no cover - c
 
 @numba.njit(cache=True, nogil=True)
 def census_rows(cl, rrev, d_min, D, scale, fill, y0, y1, out):  # pragma: no cover - compiled
-    """Cost rows y0..y1-1 into out (int16 (H, W, Dp)); for tests and timing."""
+    """Cost rows y0..y1-1 into out (int16 (H, W, Dp), padded lanes zeroed by the caller);
+    for tests and timing."""
     for y in range(y0, y1):
         _cost_row(cl, rrev, y, d_min, D, scale, fill, out[y])
 
@@ -299,7 +308,7 @@ def sweep_rows(cl, rrev, guide, d_min, D, scale, fill, p1, p2, gamma, eight, for
     nd = 3 if eight else 1
     padlo = np.full(Dp, np.int16(-32768), np.int16)
     padlo[D:] = _BIG
-    crow = np.empty((W, Dp), np.int16)
+    crow = np.zeros((W, Dp), np.int16)  # padded lanes stay 0
     hrow = np.full((W, Dp + 2), _BIG, np.int16)
     finish = mode > 0
     tot = np.empty((W, Dp), np.int16)

@@ -253,7 +253,7 @@ def census_sgm_winners(
     rrev = np.ascontiguousarray(cr[:, :, ::-1])
     g = np.zeros((1, 1), np.float32) if guide is None or p2_gamma <= 0 else np.ascontiguousarray(guide, np.float32)
     D = int(d_max - d_min)
-    Dp = pad_ndisp(D)
+    Dp = pad_ndisp(D, 16 if paths == 8 else 32)  # see pad_ndisp: the L2 decides
     nd = 3 if paths == 8 else 1
     S = np.empty((H, W, Dp) if paths > 3 else (1, 1, Dp), np.int16)
     disp = np.empty((H, W), np.float32)
