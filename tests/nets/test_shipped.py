@@ -29,7 +29,7 @@ def test_presets_recover_a_shifted_texture(preset):
     tex = cv2.GaussianBlur(rng.random((40, 90)).astype(np.float32), (0, 0), 1.0)
     tex = (255 * (tex - tex.min()) / (tex.max() - tex.min())).astype(np.uint8)
     d = 6
-    left, right = tex[:, d:], tex[:, :-d]  # left(x) = right(x - d)
+    left, right = tex[:, :-d], tex[:, d:]  # left(x) = right(x - d)
     disp = StereoMatcher.from_preset(preset).compute(left, right, 0, 16).data
     inner = disp[6:-6, 20:-6]
     assert np.mean(np.abs(inner - d) <= 1.0) > 0.9
