@@ -1,4 +1,4 @@
-# The shipped narrow model's CPU recipe (~90 minutes on 2 shared cores).
+# The shipped narrow model's CPU recipe (~60-90 minutes on 2 shared cores; see rapnet/weights/MODEL_CARD.md).
 # Data: `rapnet render` sets (flying, rooms, bin) in /work/data/render, and 400 procedural
 # layered-plane pairs: python -c "from rapnet.train.procedural import write_procedural_dataset as w; w('/work/data_h5/procedural', 400, seed=1, height=240, width=320, max_disp=64)"
 model: {preset: luo9n}
@@ -21,7 +21,7 @@ val:
   sgm: true
   sgm_p1: 1.0
   sgm_p2: 8.0
-steps: 6000
+steps: 2500
 batch_size: 8
 seed: 0
 out_dir: runs/luo9n-cpu
@@ -29,4 +29,4 @@ checkpoint_every: 250
 keep_checkpoints: 4
 log_every: 50
 threads: 2
-max_minutes: 90
+max_minutes: 95
