@@ -71,7 +71,7 @@ def bench_rectification(width: int = 640, height: int = 480, channels: int = 3, 
     lf, rf = left.astype(np.float32), right.astype(np.float32)
     cv = CvRectifier(maps)
     cv_fixed = CvRectifier(maps, fixed_point=True)
-    k32 = KorniaRectifier(maps, device=device)
+    k32 = KorniaRectifier(maps, device=device, dtype=torch.float32)
     k64 = KorniaRectifier(maps, device=device, dtype=torch.float64)
     sync = torch.cuda.synchronize if str(device).startswith("cuda") else (lambda: None)
 

@@ -201,14 +201,16 @@ class CvRectifier:
 class KorniaRectifier:
     """Rectify (B, C, H, W) float tensors with kornia's remap.
 
-    With ``dtype=torch.float64`` the result matches ``cv2.remap`` on float32 frames to
-    ~2e-5 grey levels (0..255 images). In float32 the normalised sampling coordinates
-    carry ~1e-5 px of rounding, which on the sharpest edges of a 0..255 image shows as
-    up to ~6e-3 grey levels (mean ~1e-5): harmless for matching, but not bit-equal.
+    By default the sampling runs in float64, where the result matches ``cv2.remap`` on
+    float32 frames to ~2e-5 grey levels (0..255 images). ``dtype=torch.float32`` is
+    10-20 % faster here, but its normalised sampling coordinates carry ~1e-5 px of
+    rounding, which on the sharpest edges of a 0..255 image shows as up to ~6e-3 grey
+    levels (mean ~1e-5): harmless for matching, not equal to the cv2 path within 1e-3.
 
     Args:
         maps: maps from :meth:`RectificationMaps.from_calibration`.
-        device, dtype: where and in which precision the grids live.
+        device, dtype: where and in which precision the grids live and the sampling runs
+            (default float64); :meth:`__call__` returns tensors of this dtype.
         photometric: optional correction applied to the rectified right images.
     """
 
@@ -218,7 +220,7 @@ class KorniaRectifier:
 
         self.maps = maps
         self.photometric = photometric
-        self.dtype = dtype or torch.float32
+        self.dtype = dtype or torch.float64
         self.device = torch.device(device)
         h, w = maps.shape
 

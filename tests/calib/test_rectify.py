@@ -14,11 +14,12 @@ def maps(result):
     return RectificationMaps.from_calibration(result.calib)
 
 
-def test_cv_and_kornia_agree_float64(maps, views):
+def test_cv_and_kornia_agree_by_default(maps, views):
     left = views.left[0].astype(np.float32)
     right = views.right[0].astype(np.float32)
     a_l, a_r = CvRectifier(maps).rectify_images(left, right)
-    pair = KorniaRectifier(maps, dtype=torch.float64).rectify_pair(left, right)
+    pair = KorniaRectifier(maps).rectify_pair(left, right)
+    assert pair.left.dtype == np.float32
     assert np.abs(a_l - pair.left).max() < 1e-3
     assert np.abs(a_r - pair.right).max() < 1e-3
     assert a_l.std() > 10  # a real picture, not an empty one
@@ -30,7 +31,7 @@ def test_cv_and_kornia_agree_float32(maps, views):
     left = views.left[1].astype(np.float32)
     right = views.right[1].astype(np.float32)
     a_l, a_r = CvRectifier(maps).rectify_images(left, right)
-    pair = KorniaRectifier(maps).rectify_pair(left, right)
+    pair = KorniaRectifier(maps, dtype=torch.float32).rectify_pair(left, right)
     assert np.abs(a_l - pair.left).max() < 1e-2 and np.abs(a_r - pair.right).max() < 1e-2
     assert np.abs(a_l - pair.left).mean() < 1e-4
 
