@@ -230,10 +230,9 @@ def _onnx_region(matcher, left, right, box: Box, d_min: int, d_max: int, m: Marg
 
     H, W = left.shape[:2]
     p = {**dict(matcher.config.cost.params)}
-    if int(p.get("aggregate", 1) or 1) > 1:
-        raise ValueRangeError("luo-onnx ROI path: cost aggregation is not supported in regions")
     cost = OnnxLuoCost(p.get("model"), p.get("preset", "luo9n"), p.get("threads"),
-                       p.get("output", "neg_log_softmax"), p.get("scale", 1.0), p.get("block", 64))
+                       p.get("output", "neg_log_softmax"), p.get("scale", 1.0), p.get("block", 64),
+                       p.get("aggregate", 1))
     lx0, lx1 = max(0, box.x - m.left), min(W, box.x + box.w + m.right)
     if lx1 - lx0 < d_max:  # the chain checks that the range fits the region's width
         lx0 = max(0, lx1 - d_max)

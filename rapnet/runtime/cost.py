@@ -22,7 +22,7 @@ from rapnet.runtime.correlation import OUTPUTS, correlation_cost
 from rapnet.runtime.session import FeatureModel, open_model
 from rapnet.types import CostVolume, check_pair_images
 
-__all__ = ["WEIGHTS_DIR", "default_model", "OnnxLuoCost"]
+__all__ = ["WEIGHTS_DIR", "default_model", "box_aggregate", "OnnxLuoCost"]
 
 WEIGHTS_DIR = Path(__file__).resolve().parent.parent / "weights"
 
@@ -42,6 +42,31 @@ def default_model(preset: str = "luo9n") -> Path:
     raise ModelError(f"no ONNX model for preset {preset!r} at {p} (ONNX models there: {have}); {how}")
 
 
+def box_aggregate(cost: np.ndarray, k: int) -> np.ndarray:
+    """Mean of each disparity slice over a k x k window of pixels, (H, W, D) -> (H, W, D).
+
+    The numpy twin of :func:`rapnet.nets.cost.box_aggregate`: +inf samples are left out of
+    the means and stay +inf; the window is cut at the image border.
+    """
+    import cv2
+
+    if k == 1:
+        return cost
+    inf = np.isinf(cost)
+    vals = np.where(inf, np.float32(0.0), cost).astype(np.float32)
+    cnt = (~inf).astype(np.float32)
+    box = lambda a: cv2.boxFilter(a, cv2.CV_32F, (k, k), normalize=False,  # noqa: E731
+                                  borderType=cv2.BORDER_CONSTANT)
+    if cost.shape[2] <= 512:  # OpenCV's channel limit
+        s, n = box(vals), box(cnt)
+    else:
+        s = np.stack([box(vals[:, :, i]) for i in range(cost.shape[2])], axis=2)
+        n = np.stack([box(cnt[:, :, i]) for i in range(cost.shape[2])], axis=2)
+    out = s.reshape(cost.shape) / np.maximum(n.reshape(cost.shape), np.float32(1e-12))
+    out[inf] = np.inf
+    return out
+
+
 class OnnxLuoCost:
     """An ONNX feature model ready to turn image pairs into cost volumes.
 
@@ -53,11 +78,15 @@ class OnnxLuoCost:
         output: ``neg_log_softmax``, ``neg_score`` or ``one_minus_prob``.
         scale: factor applied to the cost, > 0.
         block: correlation block width in columns.
+        aggregate: odd side of a box filter averaging the cost per disparity (1 = none),
+            as :class:`rapnet.nets.cost.LuoCost`.
     """
 
     def __init__(self, model: FeatureModel | str | os.PathLike | None = None, preset: str = "luo9n",
                  threads: Optional[int] = None, output: str = "neg_log_softmax", scale: float = 1.0,
-                 block: int = 64) -> None:
+                 block: int = 64, aggregate: int = 1) -> None:
+        if isinstance(aggregate, bool) or int(aggregate) != aggregate or aggregate < 1 or aggregate % 2 == 0:
+            raise ValueRangeError(f"cost aggregate window must be odd and >= 1, got {aggregate}")
         if output not in OUTPUTS:
             raise ValueRangeError(f"unknown cost output {output!r}; expected one of {', '.join(OUTPUTS)}")
         if not scale > 0:
@@ -66,7 +95,7 @@ class OnnxLuoCost:
             model = open_model(model if model is not None else default_model(preset), threads)
         self.model = model
         self.output, self.scale, self.block = output, float(scale), int(block)
-        self.timings: dict[str, float] = {}
+        self.aggregate = int(aggregate)
 
     @property
     def half(self) -> int:
@@ -88,8 +117,15 @@ class OnnxLuoCost:
         sl, sr = (None, None) if stats is None else (tuple(stats[:2]), tuple(stats[2:]))
         fl = self.model.features(left, sl)
         fr = self.model.features(right, sr)
-        cost = correlation_cost(fl, fr, d_min, d_max, self.output, self.scale, self.block)
-        return CostVolume(cost, d_min)
+        cost = correlation_cost(fl, fr, d_min, d_max, self.output, 1.0, self.block)
+        return CostVolume(self._finish(cost), d_min)
+
+    def _finish(self, cost: np.ndarray) -> np.ndarray:
+        """Aggregation, then scale (the torch path's order)."""
+        cost = box_aggregate(cost, self.aggregate)
+        if self.scale != 1.0:
+            cost *= np.float32(self.scale)
+        return cost
 
     def region_volume(self, left: np.ndarray, right: np.ndarray, left_box: tuple[int, int, int, int],
                       right_cols: tuple[int, int], d_min: int, d_max: int) -> CostVolume:
@@ -97,7 +133,9 @@ class OnnxLuoCost:
 
         Features are computed on the window plus ``half`` pixels of context (clipped to the
         image, zero beyond it as the full frame pads), normalised with the full images'
-        statistics, so every cost equals the full-frame cost of the same pixel.
+        statistics, so every cost equals the full-frame cost of the same pixel; with
+        ``aggregate > 1`` that holds ``aggregate // 2`` pixels inside the window's edges
+        that are not image borders (the box mean is cut at the window).
 
         Args:
             left, right: the full rectified images (same shape).
@@ -121,9 +159,9 @@ class OnnxLuoCost:
         fl = self._window_features(left, image_stats(left, c), x, x + w, y, y + h)
         fr = self._window_features(right, image_stats(right, c), r0, r1, y, y + h)
         # left-map column u is image column x + u: the right map starts at r0 - x
-        cost = correlation_cost(fl, fr, int(d_min), int(d_max), self.output, self.scale,
+        cost = correlation_cost(fl, fr, int(d_min), int(d_max), self.output, 1.0,
                                 self.block, right_x0=r0 - x, right_limits=(-x, W - x))
-        return CostVolume(cost, int(d_min))
+        return CostVolume(self._finish(cost), int(d_min))
 
     def _window_features(self, img: np.ndarray, stats, x0: int, x1: int, y0: int, y1: int) -> np.ndarray:
         """(C, y1 - y0, x1 - x0) features of a window, equal to the full frame's there."""

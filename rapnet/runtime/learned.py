@@ -18,7 +18,7 @@ DEFAULT_PRESET = "luo9n"
 def luo_onnx_cost(left: np.ndarray, right: np.ndarray, d_min: int, d_max: int, *,
                   model: Optional[str] = None, preset: str = DEFAULT_PRESET,
                   output: str = "neg_log_softmax", scale: float = 1.0, threads: Optional[int] = None,
-                  block: int = 64, stats: Optional[Sequence[float]] = None):
+                  block: int = 64, aggregate: int = 1, stats: Optional[Sequence[float]] = None):
     """Learned cost volume of a rectified pair from an exported ONNX feature model.
 
     Args:
@@ -31,6 +31,7 @@ def luo_onnx_cost(left: np.ndarray, right: np.ndarray, d_min: int, d_max: int, *
         scale: multiplies the cost (to calibrate SGM penalties), > 0.
         threads: onnxruntime intra-op threads (default: onnxruntime's choice).
         block: correlation block width in columns.
+        aggregate: odd box-filter side averaging the cost per disparity (1 = none), as ``luo``.
         stats: (mean_l, std_l, mean_r, std_r) image normalisation instead of each image's
             own, e.g. the full frame's when the images are crops of it.
 
@@ -39,5 +40,5 @@ def luo_onnx_cost(left: np.ndarray, right: np.ndarray, d_min: int, d_max: int, *
     """
     from rapnet.runtime.cost import OnnxLuoCost
 
-    cost = OnnxLuoCost(model, preset, threads, output, scale, block)
+    cost = OnnxLuoCost(model, preset, threads, output, scale, block, aggregate)
     return cost(left, right, d_min, d_max, stats=tuple(stats) if stats is not None else None)

@@ -183,3 +183,20 @@ def test_blas_and_fused_correlation_agree(output):
     assert np.abs(a[np.isfinite(a)] - b[np.isfinite(b)]).max() < 1e-4
     with pytest.raises(ValueRangeError, match="unknown correlation method"):
         correlation_cost(fl, fr, 0, 4, method="loop")
+
+
+@pytest.mark.parametrize("aggregate", [3, 5])
+def test_aggregated_cost_equals_torch(net_and_model, aggregate):
+    from rapnet.nets.cost import LuoCost
+
+    net, path = net_and_model
+    rng = np.random.default_rng(aggregate)
+    left = rng.integers(0, 256, (26, 48), dtype=np.uint8)
+    right = np.roll(left, -3, axis=1)
+    ref = LuoCost(net, scale=0.5, aggregate=aggregate)(left, right, 1, 13).cost
+    got = OnnxLuoCost(path, scale=0.5, aggregate=aggregate)(left, right, 1, 13).cost
+    inf = np.isinf(ref)
+    assert np.array_equal(np.isinf(got), inf)
+    assert np.abs(got[~inf] - ref[~inf]).max() < 1e-4
+    with pytest.raises(ValueRangeError, match="odd"):
+        OnnxLuoCost(path, aggregate=4)

@@ -1,6 +1,7 @@
-description: learned Luo cost on onnxruntime, no torch (shipped luo9n model, -log softmax scaled to census units) + the census-sgm SGM and refinement (dense)
+description: learned Luo cost on onnxruntime, no torch (shipped luo9n model, -log softmax, 3x3 mean) + the census-sgm SGM and refinement (dense); the twin of luo-sgm
 ndisp: 64
-cost: {name: luo-onnx, preset: luo9n, output: neg_log_softmax, scale: 4.0}
+# the same cost parameters as luo-sgm (scale 0.5 and aggregate 3 chosen there on rendered validation pairs)
+cost: {name: luo-onnx, preset: luo9n, output: neg_log_softmax, scale: 0.5, aggregate: 3}
 optimise: {name: sgm, p1: 8, p2: 32, paths: 8}
 refine:
   - {name: subpixel, method: parabola}
