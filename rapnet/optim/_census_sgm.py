@@ -24,7 +24,8 @@ that nobody walks back into it: numba's negative-index wraparound on an offset i
 views in a many-branched kernel kept their atomic reference counting (an empty pixel
 loop cost 6 ms per sweep; whole-row passes fixed it); explicit 16-lane blocks were left
 scalar (20x slower than a plain loop); uint8 paths (32 lanes) and storing the cost rows
-for the other sweep measured no faster; float divisions for the adapted P2 belong in a
+for the other sweep measured no faster; one loop over d for the three row-to-row
+directions of 8 paths (C and the sum read once) took 8-path SGM from 64 to 52 ms; float divisions for the adapted P2 belong in a
 vectorised row loop, not in the pixel loop.
 """
 
@@ -236,6 +237,110 @@ def _row_pass(C, old, omin, cur, cmin, acc, p2row, p1, padlo, shift, fresh, add)
 
 
 @numba.njit(cache=True, inline="always")
+def _row_pass3(C, old, omin, cur, cmin, acc, p2r, p1, padlo, s, fresh):  # pragma: no cover
+    """The three row-to-row directions of the 8-path sweep (vertical, diagonal from x - s,
+    diagonal from x + s) in one loop over d for the columns where all three have a
+    predecessor: C[x] is read and acc[x] updated once for the three (a pass per direction
+    moved 2.3 times the bytes through the L2, which bounded it). Edge columns and the
+    first row go through :func:`_row_pass` per direction. old/cur (3, W, Dp + 2),
+    omin/cmin (3, W), p2r rows 1..3 as in :func:`sweep_rows`.
+    """
+    W, Dp = C.shape
+    if fresh or W < 3:
+        for r in range(3):
+            shift = 0 if r == 0 else (s if r == 1 else -s)
+            _row_pass(C, old[r], omin[r], cur[r], cmin[r], acc, p2r[r + 1], p1, padlo, shift, fresh, True)
+        return
+    for x in (0, W - 1):  # one diagonal starts here: each direction on its own
+        for r in range(3):
+            shift = 0 if r == 0 else (s if r == 1 else -s)
+            _pass_column(C, old[r], omin[r], cur[r], cmin[r], acc, p2r[r + 1], p1, padlo, shift, x)
+    for x in range(1, W - 1):
+        xa, xb = x - s, x + s
+        mv, ma, mb = omin[0, x], omin[1, xa], omin[2, xb]
+        jv = np.int16(mv + p2r[1, x])
+        ja = np.int16(ma + p2r[2, x])
+        jb = np.int16(mb + p2r[3, x])
+        nv, na, nb = _BIG, _BIG, _BIG
+        for d in range(Dp):
+            c = C[x, d]
+            f = padlo[d]
+            a = old[0, x, d + 1]
+            e = old[0, x, d]
+            g = old[0, x, d + 2]
+            e = e if e < g else g
+            e = np.int16(e + p1)
+            a = a if a < jv else jv
+            a = a if a < e else e
+            v0 = np.int16(c + a - mv)
+            v0 = v0 if v0 > f else f
+            a = old[1, xa, d + 1]
+            e = old[1, xa, d]
+            g = old[1, xa, d + 2]
+            e = e if e < g else g
+            e = np.int16(e + p1)
+            a = a if a < ja else ja
+            a = a if a < e else e
+            v1 = np.int16(c + a - ma)
+            v1 = v1 if v1 > f else f
+            a = old[2, xb, d + 1]
+            e = old[2, xb, d]
+            g = old[2, xb, d + 2]
+            e = e if e < g else g
+            e = np.int16(e + p1)
+            a = a if a < jb else jb
+            a = a if a < e else e
+            v2 = np.int16(c + a - mb)
+            v2 = v2 if v2 > f else f
+            cur[0, x, d + 1] = v0
+            cur[1, x, d + 1] = v1
+            cur[2, x, d + 1] = v2
+            acc[x, d] = np.int16(acc[x, d] + v0 + v1 + v2)
+            nv = v0 if v0 < nv else nv
+            na = v1 if v1 < na else na
+            nb = v2 if v2 < nb else nb
+        cmin[0, x] = nv
+        cmin[1, x] = na
+        cmin[2, x] = nb
+
+
+@numba.njit(cache=True, inline="always")
+def _pass_column(C, old, omin, cur, cmin, acc, p2row, p1, padlo, shift, x):  # pragma: no cover
+    """One column of :func:`_row_pass` (start where the predecessor is outside)."""
+    W, Dp = C.shape
+    xs = x - shift
+    if xs < 0 or xs >= W:
+        m = _BIG
+        for d in range(Dp):
+            v = C[x, d]
+            f = padlo[d]
+            v = v if v > f else f
+            cur[x, d + 1] = v
+            acc[x, d] = np.int16(acc[x, d] + v)
+            m = v if v < m else m
+        cmin[x] = m
+        return
+    mprev = omin[xs]
+    jump = np.int16(mprev + p2row[x])
+    m = _BIG
+    for d in range(Dp):
+        a = old[xs, d + 1]
+        e = old[xs, d]
+        f = old[xs, d + 2]
+        e = e if e < f else f
+        e = np.int16(e + p1)
+        a = a if a < jump else jump
+        a = a if a < e else e
+        v = np.int16(C[x, d] + a - mprev)
+        f = padlo[d]
+        v = v if v > f else f
+        cur[x, d + 1] = v
+        acc[x, d] = np.int16(acc[x, d] + v)
+        m = v if v < m else m
+    cmin[x] = m
+
+
+@numba.njit(cache=True, inline="always")
 def _row_horizontal(C, hrow, acc, p2row, p1, padlo, s, add):  # pragma: no cover
     """The horizontal path of one row, from x - s (s = 1: left to right), in hrow (W, Dp + 2)."""
     W, Dp = C.shape
@@ -332,8 +437,10 @@ def sweep_rows(cl, rrev, guide, d_min, D, scale, fill, p1, p2, gamma, eight, for
             _row_horizontal(crow, hrow, acc, p2r[2], p1, padlo, -s, True)
         cur, old = prev[k & 1], prev[1 - (k & 1)]
         cmin, omin = pmin[k & 1], pmin[1 - (k & 1)]
-        for r in range(nd):
-            _row_pass(crow, old[r], omin[r], cur[r], cmin[r], acc, p2r[r + 1], p1, padlo, shifts[r], k == kf, True)
+        if eight:
+            _row_pass3(crow, old, omin, cur, cmin, acc, p2r, p1, padlo, s, k == kf)
+        else:
+            _row_pass(crow, old[0], omin[0], cur[0], cmin[0], acc, p2r[1], p1, padlo, 0, k == kf, True)
         if mode == 1:
             o = S[y]
             for x in range(W):
