@@ -25,8 +25,8 @@ views in a many-branched kernel kept their atomic reference counting (an empty p
 loop cost 6 ms per sweep; whole-row passes fixed it); explicit 16-lane blocks were left
 scalar (20x slower than a plain loop); uint8 paths (32 lanes) and storing the cost rows
 for the other sweep measured no faster; one loop over d for the three row-to-row
-directions of 8 paths (C and the sum read once) took 8-path SGM from 64 to 52 ms; float divisions for the adapted P2 belong in a
-vectorised row loop, not in the pixel loop.
+directions of 8 paths (C and the sum read once) took 8-path SGM from 64 to 52 ms;
+float divisions for the adapted P2 belong in a vectorised row loop, not the pixel loop.
 """
 
 from __future__ import annotations
