@@ -24,13 +24,14 @@ Census + SGM fused (:func:`census_sgm_winners`, :mod:`rapnet.optim._census_sgm`)
 path StereoMatcher takes for the census-sgm presets: Hamming costs, paths, winners,
 subpixel fit and LR check row by row, bit-equal to census_int16 + sgm_winners_int16.
 Art (463x370, 80 disparities; ``python -m rapnet.optim.bench_census_sgm --data
-.../middlebury2005_third``), CPU ms, min of 9, load ~1: census transforms 5.5, Hamming
-cost rows 6.1 per image and sweep, one 8-path sweep (4 directions incl. costs) 21.2,
-the other sweep's sums + winners + LR check 9.0, 3-path sweep with winners 26.4, map
-steps 3.3. Whole run, interleaved with OpenCV SGBM 3-way (19.0 ms wall, 36.8 ms CPU on
-2 free cores): census-sgm 35.6 ms wall / 65.4 CPU, census-sgm4 29.5 / 52.1,
-census-sgm3 23.2 / 40.2. With the second core busy (load ~7) the two threads gain
-nothing and the wall ratios grow to about x2.2 / x1.7 / x1.2 (CPU x1.8 / x1.4 / x1.1).
+.../middlebury2005_third``), CPU ms, min of 9, load ~5: census transforms 5.6, Hamming
+cost rows 6.2 per image and sweep, one 8-path sweep (4 directions incl. costs) 18.5, a
+4-path sweep 13.7, the other sweep's sums + winners + LR check 10.0, the 3-path sweep
+with winners 27.5, map steps 3.3. Whole runs interleaved with OpenCV SGBM 3-way (35.7 ms
+CPU): census-sgm 57.6 ms CPU, census-sgm4 46.9, census-sgm3 36.7. Wall-time ratios to
+SGBM in ``rapnet bench`` runs (bad-2 far below SGBM's in all): census-sgm x1.7-2.0,
+census-sgm4 x1.3-1.6, census-sgm3 x0.9-1.3; with both cores free SGBM gains more from its
+second thread and census-sgm came to x1.9-2.1.
 """
 
 from __future__ import annotations
