@@ -30,8 +30,9 @@ cost rows 6.2 per image and sweep, one 8-path sweep (4 directions incl. costs) 1
 with winners 27.5, map steps 3.3. Whole runs interleaved with OpenCV SGBM 3-way (35.7 ms
 CPU): census-sgm 57.6 ms CPU, census-sgm4 46.9, census-sgm3 36.7. Wall-time ratios to
 SGBM in ``rapnet bench`` runs (bad-2 far below SGBM's in all): census-sgm x1.7-2.0,
-census-sgm4 x1.3-1.6, census-sgm3 x0.9-1.3; with both cores free SGBM gains more from its
-second thread and census-sgm came to x1.9-2.1.
+census-sgm4 x1.3-1.6, census-sgm3 x0.9-1.3 (load ~5); with both cores free SGBM gains
+more from its second thread: census-sgm x1.8-2.1 there, measured before the fused
+row-to-row pass that took 10 % off its CPU time.
 """
 
 from __future__ import annotations
