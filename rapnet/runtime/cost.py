@@ -46,24 +46,34 @@ def box_aggregate(cost: np.ndarray, k: int) -> np.ndarray:
     """Mean of each disparity slice over a k x k window of pixels, (H, W, D) -> (H, W, D).
 
     The numpy twin of :func:`rapnet.nets.cost.box_aggregate`: +inf samples are left out of
-    the means and stay +inf; the window is cut at the image border.
+    the means and stay +inf; the window is cut at the image border. When the +inf samples
+    are the same in every row (the column rule of full frames and ROI regions), the count
+    of finite samples is separable and costs nothing.
     """
     import cv2
 
     if k == 1:
         return cost
+    H, W, D = cost.shape
     inf = np.isinf(cost)
-    vals = np.where(inf, np.float32(0.0), cost).astype(np.float32)
-    cnt = (~inf).astype(np.float32)
+    vals = np.where(inf, np.float32(0.0), cost)
     box = lambda a: cv2.boxFilter(a, cv2.CV_32F, (k, k), normalize=False,  # noqa: E731
-                                  borderType=cv2.BORDER_CONSTANT)
-    if cost.shape[2] <= 512:  # OpenCV's channel limit
-        s, n = box(vals), box(cnt)
+                                  borderType=cv2.BORDER_CONSTANT).reshape(a.shape)
+    if D > 512:  # OpenCV's channel limit
+        box = lambda a: np.stack([cv2.boxFilter(a[:, :, i], cv2.CV_32F, (k, k), normalize=False,  # noqa: E731
+                                                borderType=cv2.BORDER_CONSTANT) for i in range(a.shape[2])], 2)
+    total = box(vals)
+    if (inf == inf[:1]).all():
+        r = k // 2
+        y = np.arange(H)
+        rows = (np.minimum(y + r, H - 1) - np.maximum(y - r, 0) + 1).astype(np.float32)
+        cols = cv2.boxFilter((~inf[0]).astype(np.float32), cv2.CV_32F, (1, k), normalize=False,
+                             borderType=cv2.BORDER_CONSTANT).reshape(W, D)
+        count = rows[:, None, None] * cols[None]
     else:
-        s = np.stack([box(vals[:, :, i]) for i in range(cost.shape[2])], axis=2)
-        n = np.stack([box(cnt[:, :, i]) for i in range(cost.shape[2])], axis=2)
-    out = s.reshape(cost.shape) / np.maximum(n.reshape(cost.shape), np.float32(1e-12))
-    out[inf] = np.inf
+        count = box((~inf).astype(np.float32))
+    out = total / np.maximum(count, np.float32(1e-12))
+    np.copyto(out, np.float32(np.inf), where=inf)
     return out
 
 

@@ -200,3 +200,22 @@ def test_aggregated_cost_equals_torch(net_and_model, aggregate):
     assert np.abs(got[~inf] - ref[~inf]).max() < 1e-4
     with pytest.raises(ValueRangeError, match="odd"):
         OnnxLuoCost(path, aggregate=4)
+
+
+@pytest.mark.parametrize("k", [3, 5])
+def test_box_aggregate_equals_torch_for_any_inf_pattern(k):
+    torch = pytest.importorskip("torch")
+    from rapnet.nets.cost import box_aggregate as torch_box
+    from rapnet.runtime.cost import box_aggregate
+
+    rng = np.random.default_rng(k)
+    c = rng.random((12, 20, 6)).astype(np.float32)
+    x, d = np.arange(20)[:, None], np.arange(4, 10)[None]
+    c[:, x - d < 0] = np.inf                      # the column rule (separable counts)
+    scattered = c.copy()
+    scattered[5, 7, 3] = scattered[0, 19, 0] = np.inf  # any other pattern (counted)
+    for vol in (c, scattered):
+        got = box_aggregate(vol, k)
+        ref = torch_box(torch.from_numpy(vol.copy()), k).numpy()
+        assert np.array_equal(np.isinf(got), np.isinf(ref))
+        assert np.abs(got[np.isfinite(got)] - ref[np.isfinite(ref)]).max() < 1e-5
