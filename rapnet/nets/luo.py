@@ -210,20 +210,8 @@ class LuoNet(nn.Module):
 def prepare_image(img: np.ndarray, in_channels: int = 1) -> torch.Tensor:
     """Numpy image (H, W) or (H, W, 3) BGR, uint8 or float -> (1, Cin, H, W) float32 tensor,
     grey (or BGR when ``in_channels == 3``), normalised to zero mean and unit std per image
-    (as in the paper)."""
-    a = np.asarray(img)
-    if a.ndim not in (2, 3):
-        raise ShapeError(f"expected an image (H, W) or (H, W, C), got shape {a.shape}")
-    a = a.astype(np.float32)
-    if in_channels == 1:
-        if a.ndim == 3:
-            a = a[..., 0] * 0.114 + a[..., 1] * 0.587 + a[..., 2] * 0.299 if a.shape[2] >= 3 else a[..., 0]
-        a = a[None]
-    elif in_channels == 3:
-        if a.ndim == 2:
-            a = np.repeat(a[..., None], 3, axis=2)
-        a = a[..., :3].transpose(2, 0, 1)
-    else:
-        raise ShapeError(f"in_channels must be 1 or 3, got {in_channels}")
-    a = (a - a.mean()) / max(float(a.std()), 1e-6)
-    return torch.from_numpy(np.ascontiguousarray(a, dtype=np.float32))[None]
+    (as in the paper). The numbers come from :func:`rapnet.runtime.session.normalize_image`,
+    so the torch and ONNX paths feed the tower the same input."""
+    from rapnet.runtime.session import normalize_image
+
+    return torch.from_numpy(normalize_image(img, in_channels))
