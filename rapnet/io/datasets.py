@@ -24,9 +24,10 @@ from typing import Iterator, Optional
 import numpy as np
 
 from rapnet.errors import DatasetError
-from rapnet.io.images import read_disparity, read_disparity_png, read_image
+from rapnet.io.atomic import atomic_write_text
+from rapnet.io.images import read_disparity, read_disparity_png, read_image, write_disparity, write_image
 
-__all__ = ["StereoSample", "open_dataset", "read_scene", "iter_scenes", "dataset_name"]
+__all__ = ["StereoSample", "open_dataset", "read_scene", "write_scene", "iter_scenes", "dataset_name"]
 
 
 @dataclass
@@ -90,6 +91,33 @@ def read_scene(path: str | os.PathLike, dataset: str | None = None) -> StereoSam
     raise DatasetError(
         f"{p}: not a scene folder (expected left.png + right.png, or im0.png + im1.png)"
     )
+
+
+def write_scene(
+    path: str | os.PathLike,
+    left: np.ndarray,
+    right: np.ndarray,
+    gt: np.ndarray,
+    nonocc: Optional[np.ndarray],
+    meta: dict,
+) -> Path:
+    """Write one scene in the rapnet layout that :func:`read_scene` reads; returns its folder.
+
+    Args:
+        left, right: the views (uint8 images).
+        gt: float32 (H, W) left disparity, NaN = unknown (stored in gt.pfm).
+        nonocc: optional bool (H, W), True = visible in both views (nonocc.png, 255).
+        meta: metadata for meta.json; should hold ``ndisp``.
+    """
+    scene = Path(path)
+    scene.mkdir(parents=True, exist_ok=True)
+    write_image(scene / "left.png", left)
+    write_image(scene / "right.png", right)
+    write_disparity(scene / "gt.pfm", gt)
+    if nonocc is not None:
+        write_image(scene / "nonocc.png", np.asarray(nonocc).astype(np.uint8) * 255)
+    atomic_write_text(scene / "meta.json", json.dumps(meta))
+    return scene
 
 
 def _read_rapnet(p: Path, dataset: str) -> StereoSample:

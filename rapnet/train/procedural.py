@@ -10,13 +10,11 @@ occluded pixels are known.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 
-from rapnet.io.atomic import atomic_write_text
-from rapnet.io.images import write_disparity, write_image
+from rapnet.io.datasets import write_scene
 
 __all__ = ["procedural_pair", "write_procedural_dataset"]
 
@@ -132,11 +130,5 @@ def write_procedural_dataset(root: str | Path, n: int, seed: int = 0, height: in
         it = tqdm(it, desc="procedural pairs", unit="pair")
     for i in it:
         left, right, gt, nonocc = procedural_pair(rng, height, width, max_disp)
-        scene = root / f"proc{i:05d}"
-        scene.mkdir(parents=True, exist_ok=True)
-        write_image(scene / "left.png", left)
-        write_image(scene / "right.png", right)
-        write_disparity(scene / "gt.pfm", gt)
-        write_image(scene / "nonocc.png", nonocc.astype(np.uint8) * 255)
-        atomic_write_text(scene / "meta.json", json.dumps({"ndisp": max_disp, "procedural": True}))
+        write_scene(root / f"proc{i:05d}", left, right, gt, nonocc, {"ndisp": max_disp, "procedural": True})
     return root

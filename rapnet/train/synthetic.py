@@ -7,13 +7,11 @@ right view (occluded) are marked in ``nonocc``.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 
-from rapnet.io.atomic import atomic_write_text
-from rapnet.io.images import write_disparity, write_image
+from rapnet.io.datasets import write_scene
 
 __all__ = ["textured_pair", "write_synthetic_dataset"]
 
@@ -71,11 +69,5 @@ def write_synthetic_dataset(root: str | Path, n: int, seed: int = 0, height: int
         d_bg = int(rng.integers(0, max_disp // 2))
         d_fg = int(rng.integers(d_bg + 1, max_disp))
         left, right, gt, nonocc = textured_pair(rng, height, width, d_bg, d_fg)
-        scene = root / f"scene{i:04d}"
-        scene.mkdir(parents=True, exist_ok=True)
-        write_image(scene / "left.png", left)
-        write_image(scene / "right.png", right)
-        write_disparity(scene / "gt.pfm", gt)
-        write_image(scene / "nonocc.png", nonocc.astype(np.uint8) * 255)
-        atomic_write_text(scene / "meta.json", json.dumps({"ndisp": max_disp, "synthetic": True}))
+        write_scene(root / f"scene{i:04d}", left, right, gt, nonocc, {"ndisp": max_disp, "synthetic": True})
     return root

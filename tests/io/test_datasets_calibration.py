@@ -90,3 +90,18 @@ def test_ply_round_trip(tmp_path, rng):
     assert p.shape == (9, 3)
     np.testing.assert_array_equal(p, np.delete(pts, 3, axis=0))
     np.testing.assert_array_equal(c, np.delete(col, 3, axis=0))
+
+
+def test_write_scene_round_trip(tmp_path, rng):
+    from rapnet.io import read_scene, write_scene
+
+    left = rng.integers(0, 255, (6, 8, 3)).astype(np.uint8)
+    gt = np.full((6, 8), 2.5, np.float32)
+    gt[0, 0] = np.nan
+    nonocc = np.ones((6, 8), bool)
+    nonocc[1, 1] = False
+    write_scene(tmp_path / "set" / "s0", left, left[:, ::-1], gt, nonocc, {"ndisp": 16})
+    s = read_scene(tmp_path / "set" / "s0")
+    np.testing.assert_array_equal(s.left, left)
+    assert s.ndisp == 16 and s.dataset == "set" and np.isnan(s.gt[0, 0]) and s.gt[2, 2] == 2.5
+    assert not s.nonocc[1, 1] and s.nonocc[2, 2]
