@@ -45,11 +45,17 @@ def _unit(section: str, **values: float) -> None:
 
 @dataclass(frozen=True)
 class ModelConfig:
-    """The network: a preset of :data:`rapnet.nets.luo.PRESETS`, optionally cosine features."""
+    """The network: a preset of :data:`rapnet.nets.luo.PRESETS`, optionally cosine features.
+
+    ``init`` names weights (``.safetensors`` or a ``.pt`` checkpoint) of the same preset to
+    start from instead of a random initialisation: fine-tuning, e.g. on renders of your own
+    rig. A resumed run ignores it (the checkpoint holds the weights).
+    """
 
     preset: str = "luo9n"
     normalize: bool = False
     temperature: float = 0.05
+    init: str = ""
 
     def __post_init__(self) -> None:
         from rapnet.nets.luo import PRESETS

@@ -15,9 +15,9 @@ from typing import Optional
 import numpy as np
 import torch
 
-from rapnet.errors import ConfigError, DatasetError
+from rapnet.errors import ConfigError, DatasetError, ModelError
 from rapnet.nets.luo import LuoNet
-from rapnet.nets.weights import load_state_into, save_weights
+from rapnet.nets.weights import load_state_into, load_weights, save_weights
 from rapnet.train.checkpoint import latest_checkpoint, load_checkpoint, rng_state, save_checkpoint, set_rng_state
 from rapnet.train.config import OptimConfig, TrainConfig, config_to_dict
 from rapnet.train.data import CropSampler, Scene, find_scenes, load_scenes, split_scenes
@@ -86,7 +86,10 @@ class Trainer:
             self.device = resolve_device(cfg.device, self.dist.local_rank)
         self.out = Path(cfg.out_dir)
         torch.manual_seed(cfg.seed)
-        self.net = LuoNet(cfg.model.build_preset()).to(self.device)
+        self.net = LuoNet(cfg.model.build_preset())
+        if cfg.model.init and not resume:
+            self._init_from(cfg.model.init)
+        self.net = self.net.to(self.device)
         self.scorer = DenseScorer(self.net, cfg.data.max_disp)
         self.model = self.scorer
         if self.dist.enabled:
@@ -168,6 +171,13 @@ class Trainer:
                 added += 1
             self.sampler.add_scenes(i, fresh)
         return added
+
+    def _init_from(self, path: str) -> None:
+        """Start from the weights in ``path`` (same preset and feature normalisation)."""
+        start = load_weights(path, self.net.preset.name)
+        if start.preset != self.net.preset:
+            raise ModelError(f"model.init {path}: weights are for {start.preset}, the config builds {self.net.preset}")
+        self.net.load_state_dict(start.state_dict())
 
     def _resume(self) -> None:
         path = latest_checkpoint(self.out)

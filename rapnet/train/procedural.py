@@ -19,8 +19,27 @@ from rapnet.io.datasets import write_scene
 __all__ = ["procedural_pair", "write_procedural_dataset"]
 
 
-def _texture(rng: np.random.Generator, h: int, w: int) -> np.ndarray:
+def _library_texture(rng: np.random.Generator, h: int, w: int) -> np.ndarray:
+    """A grey texture from the renderer's library (photographs, dead leaves, noise ramps,
+    patterns, weak paint), tiled from one square at a random scale, in [0, 1]."""
     import cv2
+
+    from rapnet.render.textures import random_texture
+
+    side = int(rng.integers(128, 385))
+    rgb, _ = random_texture(rng, size=side)
+    grey = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY).astype(np.float32) / 255.0
+    zoom = float(2.0 ** rng.uniform(-0.5, 1.5))
+    grey = cv2.resize(grey, (max(8, int(side * zoom)),) * 2, interpolation=cv2.INTER_LINEAR)
+    reps = (h // grey.shape[0] + 1, w // grey.shape[1] + 1)
+    return np.tile(grey, reps)[:h, :w]
+
+
+def _texture(rng: np.random.Generator, h: int, w: int, library: float = 0.0) -> np.ndarray:
+    import cv2
+
+    if library > 0 and rng.random() < library:
+        return _library_texture(rng, h, w)
 
     kind = rng.choice(["noise", "noise", "stripes", "weak", "blobs"])
     t = np.zeros((h, w), np.float32)
@@ -63,8 +82,14 @@ def _shape_mask(rng: np.random.Generator, h: int, w: int) -> np.ndarray:
 
 
 def procedural_pair(rng: np.random.Generator, height: int = 240, width: int = 320,
-                    max_disp: int = 64, n_objects: tuple[int, int] = (2, 7)):
+                    max_disp: int = 64, n_objects: tuple[int, int] = (2, 7), library: float = 0.0):
     """One pair.
+
+    Args:
+        library: probability that a layer's texture comes from the renderer's texture
+            library (:mod:`rapnet.render.textures`: photographs, dead leaves, ...) instead of
+            the built-in noise, stripes and weak textures; real scenes look more like the
+            former. 0 draws exactly the pairs of earlier versions.
 
     Returns:
         left, right (uint8 (H, W)), gt (float32 (H, W) left disparity), nonocc (bool (H, W)).
@@ -90,7 +115,7 @@ def procedural_pair(rng: np.random.Generator, height: int = 240, width: int = 32
     for i, (mask, (a, b, c)) in enumerate(layers):
         # plane centred on the image: d = a + b (x - w/2) + c (y - h/2)
         d = a + b * (xx - w / 2) + c * (yy - h / 2)
-        tex = _texture(rng, h, w + max_disp)
+        tex = _texture(rng, h, w + max_disp, library)
         # texture lives in left coordinates shifted by max_disp (so x - d >= -max_disp samples it)
         left = np.where(mask, tex[:, max_disp:], left)
         gt = np.where(mask, d, gt)
@@ -119,16 +144,23 @@ def procedural_pair(rng: np.random.Generator, height: int = 240, width: int = 32
 
 
 def write_procedural_dataset(root: str | Path, n: int, seed: int = 0, height: int = 240,
-                             width: int = 320, max_disp: int = 64, progress: bool = False) -> Path:
-    """Write ``n`` procedural scenes in the rapnet layout under ``root``."""
+                             width: int = 320, max_disp: int = 64, progress: bool = False,
+                             library: float = 0.0) -> Path:
+    """Write ``n`` procedural scenes in the rapnet layout under ``root`` (``library``: see
+    :func:`procedural_pair`). Scenes already written are kept (a run resumes), since each
+    pair is drawn from its own seed."""
     root = Path(root)
-    rng = np.random.default_rng(seed)
     it = range(n)
     if progress:
         from tqdm import tqdm
 
         it = tqdm(it, desc="procedural pairs", unit="pair")
     for i in it:
-        left, right, gt, nonocc = procedural_pair(rng, height, width, max_disp)
-        write_scene(root / f"proc{i:05d}", left, right, gt, nonocc, {"ndisp": max_disp, "procedural": True})
+        out = root / f"proc{i:05d}"
+        if (out / "meta.json").is_file():  # written last by write_scene
+            continue
+        rng = np.random.default_rng([seed, i])
+        left, right, gt, nonocc = procedural_pair(rng, height, width, max_disp, library=library)
+        write_scene(out, left, right, gt, nonocc, {"ndisp": max_disp, "procedural": True, "seed": [seed, i],
+                                                   "library": library})
     return root

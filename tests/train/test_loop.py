@@ -112,3 +112,16 @@ def test_rescan_adds_scenes_rendered_while_training(tmp_path):
     time.sleep(0.01)
     os.utime(scene / "left.png")
     assert t.rescan() == 1 and t.sampler.sizes == [2, 3]
+
+
+def test_init_starts_from_given_weights_and_rejects_another_preset(syn):
+    first = Trainer(_cfg(syn, "first"))
+    first.run()
+    start = syn / "first" / "final.safetensors"
+    tuned = Trainer(_cfg(syn, "tuned", model={"init": str(start)}))
+    a, b = load_weights(start).state_dict(), tuned.net.state_dict()
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    fresh = Trainer(_cfg(syn, "fresh")).net.state_dict()
+    assert not all(torch.equal(a[k], fresh[k]) for k in a)
+    with pytest.raises(ModelError, match="luo9"):
+        Trainer(_cfg(syn, "wrong", model={"preset": "luo9", "init": str(start)}))

@@ -30,3 +30,23 @@ def test_written_dataset_reads_back(tmp_path):
     write_procedural_dataset(tmp_path / "p", 2, seed=3, height=40, width=50, max_disp=8)
     s = open_dataset(tmp_path / "p")
     assert len(s) == 2 and s[0].ndisp == 8 and s[0].gt.shape == (40, 50)
+
+
+def test_library_textures_keep_the_geometry_exact():
+    left, right, gt, ok = procedural_pair(np.random.default_rng(5), 60, 80, 16, library=1.0)
+    ys, xs = np.nonzero(ok)
+    assert ok.mean() > 0.5 and left.std() > 5
+    err = np.abs(left[ys, xs].astype(float) - map_coordinates(right.astype(float), [ys, xs - gt[ys, xs]], order=1))
+    bad = np.abs(left[ys, xs].astype(float) - map_coordinates(right.astype(float), [ys, xs - gt[ys, xs] - 3], order=1))
+    assert np.median(err) < np.median(bad)
+
+
+def test_written_dataset_resumes_without_redrawing(tmp_path):
+    root = write_procedural_dataset(tmp_path / "p", 2, seed=3, height=40, width=50, max_disp=8)
+    first = (root / "proc00001" / "left.png").read_bytes()
+    (root / "proc00001" / "meta.json").unlink()  # as if interrupted before the scene was complete
+    stamp = (root / "proc00000" / "left.png").stat().st_mtime_ns
+    write_procedural_dataset(tmp_path / "p", 3, seed=3, height=40, width=50, max_disp=8)
+    assert (root / "proc00000" / "left.png").stat().st_mtime_ns == stamp
+    assert (root / "proc00001" / "left.png").read_bytes() == first
+    assert len(open_dataset(root)) == 3
