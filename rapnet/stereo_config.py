@@ -25,6 +25,7 @@ from typing import Any, Mapping
 
 from rapnet.cost import cost_parameters, list_costs
 from rapnet.cost.window import parse_window
+from rapnet.config_build import build_dataclass
 from rapnet.errors import ConfigError, RapnetError
 from rapnet.optim.graphcut import SMOOTHNESS
 from rapnet.optim.refine import SUBPIXEL_METHODS
@@ -50,16 +51,6 @@ def _choice(v: Any, name: str, options) -> str:
     if v not in options:
         raise ConfigError(f"{name} must be one of {', '.join(map(str, options))}, got {v!r}")
     return v
-
-
-def _build(cls, raw: Any, where: str):
-    if not isinstance(raw, dict):
-        raise ConfigError(f"{where}: expected a mapping, got {type(raw).__name__}")
-    names = {f.name for f in dataclasses.fields(cls)}
-    unknown = sorted(set(raw) - names)
-    if unknown:
-        raise ConfigError(f"{where}: unknown key(s) {', '.join(unknown)}; allowed: {', '.join(sorted(names))}")
-    return cls(**raw)
 
 
 @dataclass(frozen=True)
@@ -284,7 +275,7 @@ class StereoConfig:
         if not isinstance(opt, dict) or opt.get("name") not in _OPTIMISERS:
             got = opt.get("name") if isinstance(opt, dict) else opt
             raise ConfigError(f"optimise: name must be one of {', '.join(_OPTIMISERS)}, got {got!r}")
-        raw["optimise"] = _build(_OPTIMISERS[opt["name"]], opt, f"optimise ({opt['name']})")
+        raw["optimise"] = build_dataclass(_OPTIMISERS[opt["name"]], opt, f"optimise ({opt['name']})", tuples=False)
         steps = raw.get("refine") or []
         if not isinstance(steps, (list, tuple)):
             raise ConfigError(f"refine: expected a list of steps, got {type(steps).__name__}")

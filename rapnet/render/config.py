@@ -15,6 +15,7 @@ from pathlib import Path
 
 import yaml
 
+from rapnet.config_build import build_dataclass
 from rapnet.errors import ConfigError
 from rapnet.render.sensor import SensorConfig
 
@@ -190,29 +191,6 @@ def default_scene_path(family: str) -> Path:
     return Path(__file__).resolve().parent.parent / "configs" / "scenes" / f"{family}.yaml"
 
 
-def _build(cls, raw: dict, where: str):
-    if not isinstance(raw, dict):
-        raise ConfigError(f"{where}: expected a mapping, got {type(raw).__name__}")
-    names = {f.name: f for f in dataclasses.fields(cls)}
-    unknown = sorted(set(raw) - set(names))
-    if unknown:
-        raise ConfigError(f"{where}: unknown keys {unknown}; allowed: {sorted(names)}")
-    kw = {}
-    for k, v in raw.items():
-        if k == "sensor":
-            kw[k] = _build(SensorConfig, v, f"{where}.sensor")
-        elif k == "accept":
-            kw[k] = _build(AcceptConfig, v, f"{where}.accept")
-        elif isinstance(v, list):
-            kw[k] = tuple(v)
-        else:
-            kw[k] = v
-    try:
-        return cls(**kw)
-    except TypeError as exc:
-        raise ConfigError(f"{where}: {exc}") from exc
-
-
 def load_scene_config(family: str, path: str | os.PathLike | None = None):
     """The configuration of ``family`` from ``path`` (default: configs/scenes/<family>.yaml).
 
@@ -234,7 +212,7 @@ def load_scene_config(family: str, path: str | os.PathLike | None = None):
         if raw["family"] != family:
             raise ConfigError(f"{p}: is a {raw['family']!r} scene file, expected {family!r}")
         raw = {k: v for k, v in raw.items() if k != "family"}
-    return _build(FAMILIES[family], raw, str(p))
+    return build_dataclass(FAMILIES[family], raw, str(p), {"sensor": SensorConfig, "accept": AcceptConfig})
 
 
 def config_to_dict(cfg) -> dict:

@@ -23,6 +23,7 @@ from typing import Any, Optional
 
 import yaml
 
+from rapnet.config_build import build_dataclass
 from rapnet.errors import ConfigError
 
 __all__ = [
@@ -226,36 +227,13 @@ class TrainConfig:
             raise ConfigError(f"device must be auto, cpu, cuda or cuda:N, got {self.device!r}")
 
 
-_SECTIONS = {"model": ModelConfig, "data": DataConfig, "optim": OptimConfig, "val": ValConfig}
-
-
-def _build(cls, values: Any, where: str):
-    if values is None:
-        values = {}
-    if not isinstance(values, dict):
-        raise ConfigError(f"{where}: expected a mapping, got {type(values).__name__}")
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    unknown = sorted(set(values) - set(fields))
-    if unknown:
-        raise ConfigError(f"{where}: unknown key(s) {unknown}; known keys: {sorted(fields)}")
-    kwargs = {}
-    for k, v in values.items():
-        if k == "augment" and cls is DataConfig:
-            v = _build(AugmentConfig, v, f"{where}.augment")
-        elif cls is TrainConfig and k in _SECTIONS:
-            v = _build(_SECTIONS[k], v, k)
-        elif isinstance(v, list):
-            v = tuple(v)
-        kwargs[k] = v
-    try:
-        return cls(**kwargs)
-    except TypeError as exc:
-        raise ConfigError(f"{where}: {exc}") from exc
+_SECTIONS = {"model": ModelConfig, "data": (DataConfig, {"augment": AugmentConfig}), "optim": OptimConfig,
+             "val": ValConfig}
 
 
 def config_from_dict(d: dict) -> TrainConfig:
     """A :class:`TrainConfig` from a plain mapping (ConfigError on unknown keys)."""
-    return _build(TrainConfig, d, "config")
+    return build_dataclass(TrainConfig, d, "config", _SECTIONS, none_is_empty=True)
 
 
 def config_to_dict(cfg: TrainConfig) -> dict:

@@ -65,7 +65,7 @@ def test_scene_configs_load_and_reject_bad_input(tmp_path):
     assert load_scene_config("bin").bricks == (5, 40)
     p = tmp_path / "s.yaml"
     p.write_text("family: bin\nbrick_count: [1, 2]\n")
-    with pytest.raises(ConfigError, match="unknown keys"):
+    with pytest.raises(ConfigError, match=r"unknown key\(s\)"):
         load_scene_config("bin", p)
     p.write_text("family: flying\n")
     with pytest.raises(ConfigError, match="flying"):

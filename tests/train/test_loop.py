@@ -70,7 +70,7 @@ def test_training_lowers_the_loss_and_validates(syn):
 
 
 def test_bad_configs_and_checkpoints(syn, tmp_path):
-    with pytest.raises(ConfigError, match=r"data: unknown key\(s\) \['crop'\]"):
+    with pytest.raises(ConfigError, match=r"config.data: unknown key\(s\) crop; allowed: augment"):
         config_from_dict({"data": {"crop": 3}})
     with pytest.raises(ConfigError, match="unknown key"):
         config_from_dict({"stepz": 3})
