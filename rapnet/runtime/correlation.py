@@ -16,7 +16,11 @@ Both write the cost directly (log-softmax, +inf outside the right image, scale);
 D = 128): ``blas`` took 0.5-0.9 s at C = 32 but 8-23 s at C = 64, because OpenBLAS's
 spinning threads fight numba's for the two cores (the products alone took 1.3 s);
 ``fused`` took 0.6 s (C = 32) and 1.0 s (C = 64) steadily, so it is the default. The
-same products inside the ONNX graph were measured too (``rapnet.bench.speed``).
+same products inside the ONNX graph were measured too (``rapnet.bench.speed``). On the
+ROI path's volume (C = 32, 378 x 226 left pixels, D = 64; 2 threads, load ~4) copying
+each row's features to row-local arrays, four channels per pass and a vectorised exp
+took ``fused`` from 55 to 32 ms (``blas``: 66 ms); a kernel vectorised over x instead of
+d and explicit register tiles were slower in numba (they spill).
 
 Right features may cover another column range than the left ones (the ROI path matches a
 box against a wider right crop): ``right_x0`` says where the right map starts, in the
@@ -102,50 +106,110 @@ def _diagonals_to_cost(S, out, x0, D, d_min, lo_x, hi_x, mode, scale, pow2):  # 
                     row[i_lo + j] = (np.float32(1.0) - _exp_neg(seg[n - 1 - j] - lse, pow2)) * scale
 
 
+@numba.njit(cache=True, inline="always", fastmath=True)
+def _exp_parts(x, pf, ki):  # pragma: no cover - compiled
+    """exp(x[k]) = pf[k] * ki.view(float32)[k] for x <= 0, in loops that vectorise.
+
+    The Cephes polynomial of :func:`_exp_neg` with 2**k built from its exponent bits
+    instead of a table; x is clamped at -87 (exp < 2e-38 there, below float32 rounding
+    of any sum it joins: each sum here holds a 1).
+    """
+    for k in range(x.size):
+        v = max(x[k], np.float32(-87.0))
+        kk = np.floor(v * np.float32(1.44269504) + np.float32(0.5))
+        r = v - kk * np.float32(0.693359375) - kk * np.float32(-2.12194440e-4)
+        y = ((((np.float32(1.9875691500e-4) * r + np.float32(1.3981999507e-3)) * r
+               + np.float32(8.3334519073e-3)) * r + np.float32(4.1665795894e-2)) * r
+             + np.float32(1.6666665459e-1)) * r + np.float32(5.0000001201e-1)
+        pf[k] = y * r * r + r + np.float32(1.0)
+        ki[k] = (np.int32(kk) + np.int32(127)) << np.int32(23)
+
+
+@numba.njit(cache=True, inline="always", fastmath=True)
+def _pixel_scores(lv, Rr, j0, b, C4):  # pragma: no cover - compiled
+    """b[k] = <lv, Rr[:, j0 + k]>, four channels per pass over b (C4 = C rounded down to 4)."""
+    n = b.size
+    C = lv.size
+    for k in range(n):
+        b[k] = 0.0
+    for c in range(0, C4, 4):
+        l0, l1, l2, l3 = lv[c], lv[c + 1], lv[c + 2], lv[c + 3]
+        r0, r1 = Rr[c, j0:j0 + n], Rr[c + 1, j0:j0 + n]
+        r2, r3 = Rr[c + 2, j0:j0 + n], Rr[c + 3, j0:j0 + n]
+        for k in range(n):
+            b[k] += l0 * r0[k] + l1 * r1[k] + l2 * r2[k] + l3 * r3[k]
+    for c in range(C4, C):
+        lc, rc = lv[c], Rr[c, j0:j0 + n]
+        for k in range(n):
+            b[k] += lc * rc[k]
+
+
 @numba.njit(cache=True, parallel=True, fastmath=True)
-def _fused_cost(fl, fr, d_min, D, lo_x, hi_x, rx0, mode, scale, pow2, out):  # pragma: no cover - compiled
+def _fused_cost(fl, fr, d_min, D, lo_x, hi_x, rx0, mode, scale, out):  # pragma: no cover - compiled
     """Scores and costs in one pass, rows in parallel; no BLAS (see the module docstring).
 
-    For each left pixel the D scores accumulate channel by channel as a vector over
-    disparities (the right row is contiguous in x, so this vectorises), then become costs.
+    Each row's features are first copied to row-local arrays (left (W, C), right (C, Wr):
+    contiguous, cache-resident); for each left pixel the D scores accumulate as a vector
+    over disparities (the right row is contiguous in x, so this vectorises), then become
+    costs with a vectorised exp.
     """
     C, H, W = fl.shape
+    Wr = fr.shape[2]
+    C4 = C - C % 4
     inf = np.float32(np.inf)
     for y in numba.prange(H):
+        Lr = np.empty((W, C), np.float32)
+        Rr = np.empty((C, Wr), np.float32)
+        for c in range(C):
+            for x in range(W):
+                Lr[x, c] = fl[c, y, x]
+            for j in range(Wr):
+                Rr[c, j] = fr[c, y, j]
         buf = np.empty(D, np.float32)
+        t = np.empty(D, np.float32)
+        pf = np.empty(D, np.float32)
+        ki = np.empty(D, np.int32)
+        pw = ki.view(np.float32)
         for x in range(W):
             i_lo = max(0, x - d_min - hi_x + 1)
             i_hi = min(D, x - d_min - lo_x + 1)
             row = out[y, x]
-            for i in range(D):
-                row[i] = inf
             if i_hi <= i_lo:
+                for i in range(D):
+                    row[i] = inf
                 continue
             n = i_hi - i_lo
-            j0 = x - d_min - (i_hi - 1) - rx0  # right column of i = i_hi - 1
-            for k in range(n):
-                buf[k] = 0.0
-            for c in range(C):
-                lv = fl[c, y, x]
-                rr = fr[c, y, j0:j0 + n]  # rr[k] pairs with i = i_hi - 1 - k
-                for k in range(n):
-                    buf[k] += lv * rr[k]
+            b = buf[:n]  # b[k] pairs with i = i_hi - 1 - k
+            _pixel_scores(Lr[x], Rr, x - d_min - (i_hi - 1) - rx0, b, C4)
+            for i in range(i_lo):
+                row[i] = inf
+            for i in range(i_hi, D):
+                row[i] = inf
+            seg = row[i_lo:i_hi]
             if mode == 1:
                 for k in range(n):
-                    row[i_hi - 1 - k] = -buf[k] * scale
+                    seg[n - 1 - k] = -b[k] * scale
                 continue
-            m = buf[0]
+            m = b[0]
             for k in range(n):
-                m = max(m, buf[k])
+                m = max(m, b[k])
+            tn = t[:n]
+            for k in range(n):
+                tn[k] = b[k] - m
+            _exp_parts(tn, pf, ki)
             tot = np.float32(0.0)
             for k in range(n):
-                tot += _exp_neg(buf[k] - m, pow2)
+                tot += pf[k] * pw[k]
             lse = m + np.float32(np.log(tot))
+            if mode == 0:
+                for k in range(n):
+                    seg[n - 1 - k] = (lse - b[k]) * scale
+                continue
             for k in range(n):
-                if mode == 0:
-                    row[i_hi - 1 - k] = (lse - buf[k]) * scale
-                else:
-                    row[i_hi - 1 - k] = (np.float32(1.0) - _exp_neg(buf[k] - lse, pow2)) * scale
+                tn[k] = b[k] - lse
+            _exp_parts(tn, pf, ki)
+            for k in range(n):
+                seg[n - 1 - k] = (np.float32(1.0) - pf[k] * pw[k]) * scale
 
 
 def correlation_cost(fl: np.ndarray, fr: np.ndarray, d_min: int, d_max: int,
@@ -189,7 +253,7 @@ def correlation_cost(fl: np.ndarray, fr: np.ndarray, d_min: int, d_max: int,
     if method == "fused":
         out = np.empty((H, W, D), np.float32)
         _fused_cost(np.ascontiguousarray(fl, np.float32), np.ascontiguousarray(fr, np.float32), d_min, D,
-                    lo_x, hi_x, int(right_x0), mode, np.float32(scale), _POW2, out)
+                    lo_x, hi_x, int(right_x0), mode, np.float32(scale), out)
         return out
     if method != "blas":
         raise ValueRangeError(f"unknown correlation method {method!r}; expected fused or blas")
