@@ -22,6 +22,7 @@ name       layers                      channels  R
 luo9       4 x 3x3                     64        9
 luo9n      4 x 3x3                     32        9
 luo19      9 x 3x3                     64        19
+luo19n     9 x 3x3                     32        19
 luo29      5 x 5x5 + 4 x 3x3           64        29
 luo37      9 x 5x5                     64        37
 =========  ==========================  ========  ===
@@ -29,7 +30,8 @@ luo37      9 x 5x5                     64        37
 ``luo19``/``luo29``/``luo37`` follow, to the best of our knowledge, the paper's KITTI
 networks (9 layers of 64 filters; the 37-pixel one all 5x5, the 19-pixel one all 3x3; the
 exact 5x5/3x3 split of the 29-pixel one is our choice). ``luo9`` is the 9x9 window of the
-seed experiments; ``luo9n`` is its narrow twin (about 4x fewer multiply-adds).
+seed experiments; ``luo9n`` is its narrow twin (about 4x fewer multiply-adds), and ``luo19n``
+the narrow twin of ``luo19``: the 19-pixel window at 2.6x the cost of ``luo9n``, trainable on a CPU.
 
 The forward pass holds no data-dependent Python control flow, so it exports to ONNX
 with dynamic height and width.
@@ -102,6 +104,7 @@ PRESETS: dict[str, LuoPreset] = {
     "luo9": LuoPreset("luo9", (3, 3, 3, 3), 64),
     "luo9n": LuoPreset("luo9n", (3, 3, 3, 3), 32),
     "luo19": LuoPreset("luo19", (3,) * 9, 64),
+    "luo19n": LuoPreset("luo19n", (3,) * 9, 32),
     "luo29": LuoPreset("luo29", (5,) * 5 + (3,) * 4, 64),
     "luo37": LuoPreset("luo37", (5,) * 9, 64),
 }

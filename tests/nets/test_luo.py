@@ -22,7 +22,7 @@ def _trained_like(net: LuoNet, seed: int = 0) -> LuoNet:
     return net.eval()
 
 
-@pytest.mark.parametrize("name,rf", [("luo9", 9), ("luo9n", 9), ("luo19", 19), ("luo29", 29), ("luo37", 37)])
+@pytest.mark.parametrize("name,rf", [("luo9", 9), ("luo9n", 9), ("luo19", 19), ("luo19n", 19), ("luo29", 29), ("luo37", 37)])
 def test_receptive_fields(name, rf):
     assert PRESETS[name].receptive_field == rf
     net = LuoNet(name)
