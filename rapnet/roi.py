@@ -47,7 +47,7 @@ from rapnet.errors import ValueRangeError
 from rapnet.types import Disparity, StereoCalibration, check_pair_images
 
 __all__ = ["BoxError", "DepthRangeError", "Box", "Margin", "RoiResult", "check_box",
-           "disparity_search_range", "chain_margin", "match_roi", "match_roi_depth"]
+           "disparity_search_range", "chain_margin", "fused_sgm_applies", "match_roi", "match_roi_depth"]
 
 
 class BoxError(ValueRangeError):
@@ -221,9 +221,60 @@ def _volume_cost(left, right, d_min, d_max, *, volume=None):
     return volume
 
 
+def _onnx_margin(config, m: Margin, extra: int = 0) -> Margin:
+    """The ROI region's margin for ``luo-onnx``: :func:`chain_margin`'s without the tower's reach.
+
+    The region's features read their context from the full images
+    (:meth:`~rapnet.runtime.cost.OnnxLuoCost.region_volume`), so the region needs only
+    the aggregation window's and the refinement steps' pixels around the box.
+    """
+    p = dict(config.cost.params)
+    from rapnet.runtime.cost import default_model
+    from rapnet.runtime.session import open_model
+
+    half = open_model(p.get("model") or default_model(p.get("preset") or "luo9n")).half
+    return Margin(max(0, m.left - half) + extra, max(0, m.right - half) + extra, max(0, m.vertical - half) + extra)
+
+
+def fused_sgm_applies(config) -> bool:
+    """Whether :func:`_sgm_chain` reproduces the config's general chain on a volume.
+
+    SGM on the numba backend, then an optional subpixel fit as the first step and no
+    uniqueness test (the config already keeps the steps that read the volume before
+    those that rewrite the map).
+    """
+    opt, steps = config.optimise, [s.name for s in config.refine]
+    return opt.name == "sgm" and opt.backend == "numba" and "uniqueness" not in steps \
+        and "subpixel" not in steps[1:]
+
+
+def _sgm_chain(config, cv, guide, d_max: int) -> np.ndarray:
+    """SGM + winners + subpixel (+ LR check) fused (:func:`rapnet.optim.sgm.sgm_winners`), then the map steps.
+
+    Equal to :meth:`StereoMatcher.compute` on the volume (same winners, subpixel to 1e-5 px)
+    when :func:`fused_sgm_applies`, without the aggregated float volume.
+    """
+    from rapnet.optim import index_to_disparity, lr_consistency
+    from rapnet.optim.sgm import sgm_winners
+    from rapnet.stereo import StereoMatcher
+
+    opt, steps = config.optimise, config.refine
+    sub = steps[0].method if steps and steps[0].name == "subpixel" else None
+    want_right = any(s.name == "lr_check" for s in steps)
+    disp, right = sgm_winners(cv, opt.p1, opt.p2, opt.paths, opt.p2_gamma,
+                              guide if opt.p2_gamma > 0 else None, sub, want_right)
+    for step in steps:
+        if step.name == "lr_check":
+            disp = lr_consistency(disp, index_to_disparity(right, cv.d_min), step.max_diff)
+        elif step.name != "subpixel":
+            disp = StereoMatcher._refine(step, disp, None, None, None, d_max)
+    return disp
+
+
 def _onnx_region(matcher, left, right, box: Box, d_min: int, d_max: int, m: Margin):
     """luo-onnx: features only where needed, then the preset's chain on the region volume."""
     from rapnet.cost import register_cost
+    from rapnet.io.images import to_gray_float
     from rapnet.runtime.cost import OnnxLuoCost
     from rapnet.stereo import StereoMatcher
     from rapnet.stereo_config import CostConfig
@@ -241,10 +292,14 @@ def _onnx_region(matcher, left, right, box: Box, d_min: int, d_max: int, m: Marg
     r0, r1 = max(0, lx0 - (d_max - 1)), min(W, lx1 - d_min)
     L, R = matcher._prepare(left, right)
     cv = cost.region_volume(L, R, (lx0, y0, lx1 - lx0, y1 - y0), (r0, r1), d_min, d_max)
-    register_cost("roi-volume", _volume_cost, overwrite=True)
-    chain = StereoMatcher(dataclasses.replace(matcher.config, cost=CostConfig("roi-volume", {"volume": cv})))
     region = np.ascontiguousarray(L[y0:y1, lx0:lx1])
-    disp = chain.compute(region, region, d_min, d_max).data
+    if matcher.fast and fused_sgm_applies(matcher.config):
+        guide = region if region.ndim == 2 else to_gray_float(region)
+        disp = _sgm_chain(matcher.config, cv, guide, d_max)
+    else:
+        register_cost("roi-volume", _volume_cost, overwrite=True)
+        chain = StereoMatcher(dataclasses.replace(matcher.config, cost=CostConfig("roi-volume", {"volume": cv})))
+        disp = chain.compute(region, region, d_min, d_max).data
     return disp, (lx0, y0, lx1 - lx0, y1 - y0), (r0, y0, r1 - r0, y1 - y0)
 
 
@@ -275,9 +330,12 @@ def match_roi(matcher, left: np.ndarray, right: np.ndarray, box, d_min: int, d_m
     d_min, d_max = int(d_min), int(d_max)
     if not 0 <= d_min < d_max <= W:
         raise ValueRangeError(f"need 0 <= d_min < d_max <= image width {W}, got [{d_min}, {d_max})")
+    onnx = matcher.config.cost.name == "luo-onnx"
     m = margin or chain_margin(matcher.config, d_min, d_max, extra_margin)
+    if onnx and margin is None:  # the features' context comes from the full images
+        m = _onnx_margin(matcher.config, chain_margin(matcher.config, d_min, d_max), extra_margin)
     out = np.full((H, W), np.nan, np.float32)
-    if matcher.config.cost.name == "luo-onnx":
+    if onnx:
         t1 = time.perf_counter()
         disp, lwin, rwin = _onnx_region(matcher, left, right, box, d_min, d_max, m)
         lx0, y0 = lwin[0], lwin[1]

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from rapnet.roi import (BoxError, DepthRangeError, Margin, chain_margin, check_box,
-                        disparity_search_range, match_roi, match_roi_depth)
+                        disparity_search_range, fused_sgm_applies, match_roi, match_roi_depth)
 from rapnet.stereo import StereoMatcher
 from rapnet.types import StereoCalibration
 
@@ -99,6 +99,43 @@ def test_sgm_runs_and_stays_in_box(pair):
     _check_outside_nan(r.disparity.data, box)
     inside = _inside(r.disparity.data, box)
     assert np.nanmedian(inside) == pytest.approx(6.0, abs=0.5)
+
+
+@pytest.mark.parametrize("overrides", [{}, {"refine": [{"name": "subpixel"}], "optimise": {"paths": 4}},
+                                       {"refine": [{"name": "lr_check"}, {"name": "median", "size": 3}]}])
+def test_fused_sgm_chain_equals_the_general_chain(pair, onnx_model, overrides):
+    """The ROI path's fused SGM + winners gives what StereoMatcher's chain gives on that volume."""
+    left, right = pair
+    fast = StereoMatcher.from_preset("luo-onnx-sgm", cost={"model": str(onnx_model)}, **overrides)
+    assert fused_sgm_applies(fast.config)
+    slow = StereoMatcher(fast.config, fast=False)
+    for box, (a, b) in BOXES:
+        got = match_roi(fast, left, right, box, a, b).disparity.data
+        ref = match_roi(slow, left, right, box, a, b).disparity.data
+        assert np.array_equal(np.isnan(got), np.isnan(ref)), box
+        assert np.nanmax(np.abs(got - ref)) < 1e-4, box
+
+
+def test_fused_sgm_applies_only_to_equal_chains():
+    ok = [[], [{"name": "subpixel"}], [{"name": "subpixel"}, {"name": "lr_check"}, {"name": "median"}]]
+    bad = [[{"name": "uniqueness"}], [{"name": "lr_check"}, {"name": "subpixel"}]]
+    for refine in ok:
+        assert fused_sgm_applies(StereoMatcher.from_preset("census-sgm", refine=refine).config), refine
+    for refine in bad:
+        assert not fused_sgm_applies(StereoMatcher.from_preset("census-sgm", refine=refine).config), refine
+    assert not fused_sgm_applies(StereoMatcher.from_preset("sad").config)
+
+
+def test_onnx_region_needs_no_tower_margin(pair, onnx_model):
+    """Features read context from the full image: the region is the box plus aggregation and refinement reach."""
+    left, right = pair
+    m = StereoMatcher.from_preset("luo-onnx-sgm", cost={"model": str(onnx_model), "aggregate": 3},
+                                  refine=[{"name": "subpixel"}])
+    r = match_roi(m, left, right, (40, 10, 30, 20), 2, 14)
+    assert r.left_window == (39, 9, 32, 22)
+    assert r.right_window == (39 - 13, 9, 32 + 13 - 2, 22)
+    r = match_roi(m, left, right, (40, 10, 30, 20), 2, 14, extra_margin=3)
+    assert r.left_window == (36, 6, 38, 28)
 
 
 def test_windows_cover_the_reach(pair):

@@ -20,7 +20,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-__all__ = ["sgm_pass", "finite_max", "quantise", "combine", "Q_BOUND"]
+__all__ = ["sgm_pass", "finite_max", "quantise", "combine", "winners_q", "winners_masked", "Q_BOUND"]
 
 _BIG = np.int16(16000)  # padding: above any path cost, and + P1 still fits int16
 Q_BOUND = 4000  # the caller keeps (cap + P2) * scale <= Q_BOUND: 8 paths sum to < 32767
@@ -218,4 +218,62 @@ def winners_q(A, B, d_min, method, scale):  # pragma: no cover - compiled
                 rbest[j] = v if better else r
                 ridx[j] = i if better else ridx[j]
         right[y] = ridx
+    return disp, right
+
+
+@numba.njit(cache=True, parallel=True)
+def winners_masked(C, A, B, d_min, method, want_right):  # pragma: no cover - compiled
+    """WTA of S = A + B where C is finite, subpixel fit, and the right-view WTA.
+
+    The int16 twin of ``wta.winners`` + ``refine.subpixel`` on the float volume that
+    :func:`combine` would build: the same winners and ties (the first minimum; the sums
+    are integers, so their order is the float volume's), +inf samples of C left out, and
+    subpixel offsets through the finite neighbours only. method: 0 none, 1 parabola,
+    2 equiangular.
+
+    Returns:
+        (float32 (H, W) left disparities, NaN where none; int32 (H, W) right indices, -1
+        where none, or (1, 1) when not ``want_right``).
+    """
+    H, W, D = A.shape
+    disp = np.empty((H, W), np.float32)
+    right = np.full((H, W) if want_right else (1, 1), -1, np.int32)
+    big = np.int32(2147483647)
+    for y in numba.prange(H):
+        s = np.empty((W, D), np.int32)
+        for x in range(W):
+            a, b, c, sx = A[y, x], B[y, x], C[y, x], s[x]
+            for i in range(D):
+                sx[i] = (np.int32(a[i]) + np.int32(b[i])) if c[i] < np.inf else big
+            m = big
+            for i in range(D):
+                v = sx[i]
+                m = v if v < m else m
+            if m == big:
+                disp[y, x] = np.nan
+                continue
+            bi = 0
+            for i in range(D):
+                if sx[i] == m:
+                    bi = i
+                    break
+            off = np.float32(0.0)
+            if method > 0 and 0 < bi < D - 1 and sx[bi - 1] < big and sx[bi + 1] < big:
+                cm, c0, cp = np.float32(sx[bi - 1]), np.float32(m), np.float32(sx[bi + 1])
+                den = 2.0 * max(cm - c0, cp - c0) if method == 2 else 2.0 * (cm - 2.0 * c0 + cp)
+                if den > 0:
+                    off = min(max((cm - cp) / den, -0.5), 0.5)
+            disp[y, x] = np.float32(d_min + bi) + off
+        if want_right:
+            for xr in range(W):
+                lo = max(0, -d_min - xr)
+                hi = min(D, W - d_min - xr)
+                m = big
+                bi = -1
+                for i in range(lo, hi):
+                    v = s[xr + d_min + i, i]
+                    better = v < m
+                    m = v if better else m
+                    bi = i if better else bi
+                right[y, xr] = bi
     return disp, right

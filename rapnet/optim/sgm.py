@@ -42,10 +42,10 @@ import threading
 import numpy as np
 
 from rapnet.errors import ConfigError, ShapeError, ValueRangeError
-from rapnet.optim._sgm_kernels import Q_BOUND, combine, finite_max, quantise, sgm_pass, winners_q
+from rapnet.optim._sgm_kernels import Q_BOUND, combine, finite_max, quantise, sgm_pass, winners_masked, winners_q
 from rapnet.types import CostVolume
 
-__all__ = ["sgm", "sgm_scale", "sgm_winners_int16", "census_sgm_winners", "PATHS_4", "PATHS_8"]
+__all__ = ["sgm", "sgm_winners", "sgm_scale", "sgm_winners_int16", "census_sgm_winners", "PATHS_4", "PATHS_8"]
 
 PATHS_4 = ((0, 1), (0, -1), (1, 0), (-1, 0))
 PATHS_8 = PATHS_4 + ((1, 1), (1, -1), (-1, 1), (-1, -1))
@@ -108,6 +108,49 @@ def sgm(
     else:
         raise ConfigError(f"unknown SGM backend {backend!r}; known: numba, libsgm")
     return CostVolume(S, cv.d_min)
+
+
+def sgm_winners(
+    cv: CostVolume, p1: float = 8.0, p2: float = 32.0, paths: int = 8, p2_gamma: float = 0.0,
+    guide: np.ndarray | None = None, subpixel: str | None = "parabola", want_right: bool = False,
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """:func:`sgm` + winners (+ subpixel) of any volume, without the aggregated float volume.
+
+    The same winners as ``wta.winners(sgm(cv, ...))`` (ties included) and the same
+    subpixel fit up to float rounding (the fit reads the integer sums instead of their
+    float32 copies divided by the scale: offsets agree within 1e-5 px), in one pass
+    after the sweeps instead of the float sum, its checks and two passes over it.
+
+    Args:
+        cv, p1, p2, paths, p2_gamma, guide: as :func:`sgm` (numba backend).
+        subpixel: None, "parabola" or "equiangular".
+        want_right: also return the right-view WTA indices (for an LR check).
+
+    Returns:
+        (float32 (H, W) disparities, NaN where every sample is +inf; int32 (H, W) right
+        indices, -1 where none, or None without ``want_right``).
+    """
+    if paths not in (4, 8):
+        raise ConfigError(f"SGM paths must be 4 or 8, got {paths!r}")
+    if not (0 <= p1 <= p2):
+        raise ValueRangeError(f"SGM penalties need 0 <= P1 <= P2, got P1={p1}, P2={p2}")
+    methods = {None: 0, "parabola": 1, "equiangular": 2}
+    if subpixel not in methods:
+        raise ConfigError(f"unknown subpixel method {subpixel!r}; known: parabola, equiangular")
+    H, W, _ = cv.shape
+    if p2_gamma > 0:
+        if guide is None or np.shape(guide) != (H, W):
+            raise ShapeError(f"p2_gamma > 0 needs an (H, W) = {(H, W)} guide image, got {np.shape(guide)}")
+        g = np.asarray(guide, np.float32)
+    else:
+        g = np.zeros((1, 1), np.float32)
+    cost = cv.cost
+    cap = float(finite_max(cost))
+    scale = sgm_scale(cap, p2)
+    q = quantise(cost, np.float32(cap), np.float32(scale))
+    fwd, bwd = _sweeps(q, g, round(p1 * scale), round(p2 * scale), max(float(p2_gamma), 0.0), paths)
+    disp, right = winners_masked(cost, fwd, bwd, int(cv.d_min), methods[subpixel], bool(want_right))
+    return disp, (right if want_right else None)
 
 
 def sgm_scale(cap: float, p2: float) -> float:

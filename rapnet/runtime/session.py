@@ -94,6 +94,9 @@ class FeatureModel:
             opts.intra_op_num_threads = int(threads)
             opts.inter_op_num_threads = 1
         opts.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
+        # no busy-waiting of the pool's threads after a run: the numba kernels that follow
+        # (correlation, aggregation, SGM) need those cores at once
+        opts.add_session_config_entry("session.intra_op.allow_spinning", "0")
         try:
             self.session = ort.InferenceSession(str(self.path), opts, providers=["CPUExecutionProvider"])
         except Exception as exc:  # onnxruntime's InvalidProtobuf / Fail / ...

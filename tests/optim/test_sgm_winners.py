@@ -1,0 +1,57 @@
+"""sgm_winners: the fused SGM + winners equals sgm -> winners -> subpixel on the float volume."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rapnet.errors import ConfigError, ShapeError
+from rapnet.optim import sgm, subpixel, winners
+from rapnet.optim.sgm import sgm_winners
+from rapnet.types import CostVolume
+
+
+def _volume(seed: int, H: int = 18, W: int = 40, D: int = 11, d_min: int = 3) -> CostVolume:
+    rng = np.random.default_rng(seed)
+    c = (rng.random((H, W, D)) * 10).astype(np.float32)
+    x, d = np.arange(W)[:, None], np.arange(d_min, d_min + D)[None]
+    c[:, x - d < -2] = np.inf   # the column rule of a region volume (x - d may leave the crop)
+    c[4, 5, 6] = c[7, 30, 0] = np.inf  # and scattered samples
+    return CostVolume(c, d_min)
+
+
+@pytest.mark.parametrize("paths", [4, 8])
+@pytest.mark.parametrize("method", [None, "parabola", "equiangular"])
+def test_equals_the_general_chain(paths, method):
+    cv = _volume(paths)
+    S = sgm(cv, 1.5, 6.0, paths)
+    left, right = winners(S)
+    ref = subpixel(S, left, method) if method else np.where(left < 0, np.nan, left + cv.d_min).astype(np.float32)
+    got, got_right = sgm_winners(cv, 1.5, 6.0, paths, subpixel=method, want_right=True)
+    assert np.array_equal(np.isnan(got), np.isnan(ref))
+    assert np.nanmax(np.abs(got - ref)) < 1e-5
+    assert np.array_equal(got_right, right)
+    only_left, none = sgm_winners(cv, 1.5, 6.0, paths, subpixel=method)
+    assert none is None and np.array_equal(only_left, got, equal_nan=True)
+
+
+def test_all_inf_pixel_is_nan_and_guide_is_used():
+    cv = _volume(1)
+    cv.cost[2, 3] = np.inf
+    guide = np.random.default_rng(2).random(cv.shape[:2]).astype(np.float32) * 50
+    S = sgm(cv, 1.0, 8.0, 4, p2_gamma=5.0, guide=guide)
+    l, _ = winners(S)
+    ref = subpixel(S, l)
+    got, _ = sgm_winners(cv, 1.0, 8.0, 4, p2_gamma=5.0, guide=guide)
+    assert np.isnan(got[2, 3]) and np.array_equal(np.isnan(got), np.isnan(ref))
+    assert np.nanmax(np.abs(got - ref)) < 1e-5
+
+
+def test_bad_arguments():
+    cv = _volume(0)
+    with pytest.raises(ConfigError, match="paths must be 4 or 8"):
+        sgm_winners(cv, 1, 2, paths=3)
+    with pytest.raises(ConfigError, match="unknown subpixel"):
+        sgm_winners(cv, 1, 2, subpixel="cubic")
+    with pytest.raises(ShapeError, match="guide"):
+        sgm_winners(cv, 1, 2, p2_gamma=3.0, guide=np.zeros((2, 2), np.float32))
