@@ -24,12 +24,12 @@ import time
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from rapnet.cost import check_disparity_range, compute_cost, get_cost
 from rapnet.cost.census import census
 from rapnet.cost.window import parse_window
-from rapnet.errors import ConfigError, FormatError
+from rapnet.io.yamlfile import read_yaml_mapping
+from rapnet.errors import ConfigError
 from rapnet.io.images import to_gray_float
 from rapnet.optim import border_fill, fill_holes, graphcut, index_to_disparity, lr_check, median_filter, sgm, subpixel
 from rapnet.optim import uniqueness, winners, wta_index
@@ -79,12 +79,7 @@ def load_config(name_or_path: str | os.PathLike, **overrides) -> StereoConfig:
     4
     """
     path = preset_path(name_or_path)
-    try:
-        raw = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise FormatError(f"{path}: not valid YAML ({exc})") from exc
-    if not isinstance(raw, dict):
-        raise ConfigError(f"{path}: a stereo preset is a mapping, got {type(raw).__name__}")
+    raw = read_yaml_mapping(path, ConfigError, "a stereo preset mapping")
     raw.setdefault("name", path.stem)
     return StereoConfig.from_dict(_merge(raw, overrides))
 

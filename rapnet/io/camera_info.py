@@ -19,6 +19,7 @@ from typing import Optional
 import numpy as np
 import yaml
 
+from rapnet.io.yamlfile import read_yaml_mapping
 from rapnet.errors import CalibrationError, FormatError
 from rapnet.io.atomic import atomic_write_text
 from rapnet.types import StereoCalibration
@@ -103,12 +104,7 @@ def load_camera_info(path: str | os.PathLike, image_size: Optional[tuple[int, in
     p = Path(path)
     if not p.is_file():
         raise CalibrationError(f"camera_info file not found: {p}")
-    try:
-        data = yaml.safe_load(p.read_text())
-    except yaml.YAMLError as exc:
-        raise FormatError(f"{p}: not valid YAML ({exc})") from exc
-    if not isinstance(data, dict):
-        raise FormatError(f"{p}: expected a camera_info mapping, got {type(data).__name__}")
+    data = read_yaml_mapping(p, FormatError, "a camera_info mapping")
     unknown = set(data) - _KEYS
     if unknown:
         raise CalibrationError(f"{p}: unknown keys {sorted(unknown)}; a camera_info file has {sorted(_KEYS)}")

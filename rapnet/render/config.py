@@ -13,9 +13,9 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import yaml
 
 from rapnet.config_build import build_dataclass
+from rapnet.io.yamlfile import read_yaml_mapping
 from rapnet.errors import ConfigError
 from rapnet.render.sensor import SensorConfig
 
@@ -204,11 +204,8 @@ def load_scene_config(family: str, path: str | os.PathLike | None = None):
         if path is None:
             return FAMILIES[family]()
         raise ConfigError(f"scene config not found: {p}")
-    try:
-        raw = yaml.safe_load(p.read_text()) or {}
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{p}: invalid YAML ({exc})") from exc
-    if isinstance(raw, dict) and "family" in raw:
+    raw = read_yaml_mapping(p, ConfigError, "a scene config mapping", empty_ok=True)
+    if "family" in raw:
         if raw["family"] != family:
             raise ConfigError(f"{p}: is a {raw['family']!r} scene file, expected {family!r}")
         raw = {k: v for k, v in raw.items() if k != "family"}

@@ -19,11 +19,11 @@ import dataclasses
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Optional
+from typing import Optional
 
-import yaml
 
 from rapnet.config_build import build_dataclass
+from rapnet.io.yamlfile import read_yaml_mapping
 from rapnet.errors import ConfigError
 
 __all__ = [
@@ -254,12 +254,7 @@ def load_config(path: str | os.PathLike, overrides: Optional[dict] = None) -> Tr
     p = Path(path)
     if not p.is_file():
         raise ConfigError(f"training config not found: {p}")
-    try:
-        d = yaml.safe_load(p.read_text()) or {}
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{p}: invalid YAML ({exc})") from exc
-    if not isinstance(d, dict):
-        raise ConfigError(f"{p}: expected a mapping at the top level, got {type(d).__name__}")
+    d = read_yaml_mapping(p, ConfigError, "a training config mapping", empty_ok=True)
     for k, v in (overrides or {}).items():
         if isinstance(v, dict) and isinstance(d.get(k), dict):
             d[k] = {**d[k], **v}
