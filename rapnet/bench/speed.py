@@ -1,6 +1,7 @@
 """Speed suite: the ONNX path against torch eager, SAD and OpenCV SGBM, full frame and ROI.
 
     python -m rapnet.bench.speed --out OUT.json [--preset luo9n,luo9] [--weights W.pt ...]
+    rapnet bench --suite speed --json OUT.json          (the same suite from the bench CLI)
 
 In one run, on one frame pair (a development scene resized to 640x480, or random texture):
 
@@ -9,7 +10,11 @@ In one run, on one frame pair (a development scene resized to 640x480, or random
   :func:`rapnet.roi.match_roi` (features only where needed for the ONNX path, crops for
   the others; SGBM on the same crop with ``minDisparity``);
 * **efficiency**: GFLOP/s of the feature tower on onnxruntime and torch
-  (:func:`rapnet.nets.luo.tower_flops`) beside a float32 matrix product in numpy.
+  (:func:`rapnet.nets.luo.tower_flops`) beside a float32 matrix product in numpy;
+* **ROI stages**: the ``luo-onnx-roi`` path cut into its stages (:func:`roi_stage_calls`),
+  each timed alone on the same box.
+
+``--size`` times another frame size; the box and both disparity ranges scale with it.
 
 Each time is the best and the median of ``--repeat`` runs after one warm-up; methods
 interleave per repeat. Without ``--weights`` the towers have random weights (timing does
@@ -29,7 +34,8 @@ from typing import Callable, Optional
 
 import numpy as np
 
-__all__ = ["matmul_gflops", "frame_pair", "time_calls", "open_graph", "run_speed", "markdown", "main"]
+__all__ = ["matmul_gflops", "frame_pair", "time_calls", "open_graph", "roi_stage_calls", "scaled_setup",
+           "run_speed", "markdown", "main"]
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -118,9 +124,86 @@ def _nets(preset: str, weights: Optional[str], folder: Path):
     return net, path, label
 
 
+def roi_stage_calls(matcher, left, right, box, d_min: int, d_max: int) -> dict[str, Callable[[], object]]:
+    """The stages of :func:`rapnet.roi.match_roi` for a ``luo-onnx`` SGM preset, as separate calls.
+
+    "features" (left window and right columns on onnxruntime), "correlation" (to the
+    preset's cost), "aggregation" (box mean and scale), "sgm + winners" (with subpixel,
+    fused) and "map steps" (the remaining refinement), each on the inputs the previous
+    one produced, so their sum is the path's work without its glue.
+    """
+    from rapnet.roi import _onnx_margin, check_box, chain_margin
+    from rapnet.runtime.correlation import correlation_cost
+    from rapnet.runtime.cost import OnnxLuoCost, box_aggregate
+    from rapnet.runtime.session import image_stats
+    from rapnet.optim.sgm import sgm_winners
+    from rapnet.types import CostVolume
+
+    cfg, p = matcher.config, dict(matcher.config.cost.params)
+    cost = OnnxLuoCost(p.get("model"), p.get("preset", "luo9n"), p.get("threads"), p.get("output", "neg_log_softmax"),
+                       p.get("scale", 1.0), p.get("block", 64), p.get("aggregate", 1))
+    L, R = matcher._prepare(left, right)
+    H, W = L.shape[:2]
+    b = check_box(box, (H, W))
+    m = _onnx_margin(cfg, chain_margin(cfg, d_min, d_max))
+    lx0, lx1 = max(0, b.x - m.left), min(W, b.x + b.w + m.right)
+    y0, y1 = max(0, b.y - m.vertical), min(H, b.y + b.h + m.vertical)
+    r0, r1 = max(0, lx0 - (d_max - 1)), min(W, lx1 - d_min)
+    c = cost.model.in_channels
+    sl, sr = image_stats(L, c), image_stats(R, c)
+    state: dict = {}
+
+    def features():
+        state["fl"] = cost._window_features(L, sl, lx0, lx1, y0, y1)
+        state["fr"] = cost._window_features(R, sr, r0, r1, y0, y1)
+
+    def correlation():
+        state["cv"] = correlation_cost(state["fl"], state["fr"], d_min, d_max, cost.output, 1.0, cost.block,
+                                       right_x0=r0 - lx0, right_limits=(-lx0, W - lx0))
+
+    def aggregation():
+        state["agg"] = CostVolume(box_aggregate(state["cv"], cost.aggregate, cost.scale), d_min)
+
+    opt = cfg.optimise
+    sub = cfg.refine[0].method if cfg.refine and cfg.refine[0].name == "subpixel" else None
+
+    def sgm_step():
+        state["disp"] = sgm_winners(state["agg"], opt.p1, opt.p2, opt.paths, subpixel=sub)[0]
+
+    def map_steps():
+        from rapnet.stereo import StereoMatcher
+
+        d = state["disp"]
+        for step in cfg.refine:
+            if step.name != "subpixel":
+                d = StereoMatcher._refine(step, d, None, None, None, d_max)
+
+    return {"features": features, "correlation": correlation, "aggregation": aggregation,
+            "sgm + winners": sgm_step, "map steps": map_steps}
+
+
+def _time_stages(calls: dict[str, Callable[[], object]], repeat: int) -> dict[str, dict]:
+    """Each stage after the previous one (they feed each other), ``repeat`` rounds after a warm-up."""
+    times: dict[str, list[float]] = {k: [] for k in calls}
+    for r in range(repeat + 1):
+        for name, fn in calls.items():
+            t = _timed(fn)
+            if r:
+                times[name].append(t)
+    return {k: {"best_s": min(v), "median_s": statistics.median(v)} for k, v in times.items()}
+
+
+def scaled_setup(size: tuple[int, int]) -> dict:
+    """Box, ROI range and full-frame range of the suite, scaled from 640x480 to ``size`` (W, H)."""
+    sx, sy = size[0] / 640.0, size[1] / 480.0
+    box = (round(208 * sx), round(52 * sy), max(1, round(224 * sx)), max(1, round(376 * sy)))
+    lo, hi = round(16 * sx), max(round(16 * sx) + 2, round(80 * sx))
+    return {"box": box, "roi_range": (lo, hi), "full_ndisp": max(2, round(128 * sx))}
+
+
 def run_speed(presets: list[str], weights: dict[str, str], threads: int = 2, repeat: int = 3,
               box: tuple[int, int, int, int] = (208, 52, 224, 376), roi_range: tuple[int, int] = (16, 80),
-              full_ndisp: int = 128) -> dict:
+              full_ndisp: int = 128, size: tuple[int, int] = (640, 480)) -> dict:
     """Every timing of the suite in one run (see the module docstring); a JSON-able dict."""
     import torch
 
@@ -133,7 +216,7 @@ def run_speed(presets: list[str], weights: dict[str, str], threads: int = 2, rep
     from rapnet.stereo import StereoMatcher
 
     torch.set_num_threads(threads)
-    left, right, scene = frame_pair()
+    left, right, scene = frame_pair(tuple(size))
     H, W = left.shape[:2]
     load0 = os.getloadavg()
     doc = {"scene": scene, "size": [W, H], "full_ndisp": full_ndisp, "box": list(box),
@@ -150,6 +233,7 @@ def run_speed(presets: list[str], weights: dict[str, str], threads: int = 2, rep
             # features of d_max - 1 more columns on the left and D - 1 on the right)
             lean = StereoMatcher.from_preset("luo-onnx-sgm", cost={"model": str(path), "threads": threads},
                                              refine=[{"name": "subpixel"}])
+            roi_preset = StereoMatcher.from_preset("luo-onnx-roi", cost={"model": str(path), "threads": threads})
             wfile = save_weights(Path(tmp) / f"{preset}.safetensors", net)
             tw = StereoMatcher.from_preset("luo-wta", cost={"weights": str(wfile), "preset": preset,
                                                             "threads": threads})
@@ -178,9 +262,12 @@ def run_speed(presets: list[str], weights: dict[str, str], threads: int = 2, rep
                 "roi onnx-wta": lambda: match_roi(ow, left, right, box, a, b),
                 "roi onnx-sgm": lambda: match_roi(og, left, right, box, a, b),
                 "roi onnx-sgm lean": lambda: match_roi(lean, left, right, box, a, b),
+                "full onnx-roi": lambda: roi_preset.compute(left, right, 0, full_ndisp),
+                "roi onnx-roi": lambda: match_roi(roi_preset, left, right, box, a, b),
                 "roi torch-wta": lambda: match_roi(tw, left, right, box, a, b),
             }
             res = time_calls(calls, repeat)
+            res["roi stages"] = _time_stages(roi_stage_calls(roi_preset, left, right, box, a, b), repeat)
             flops = tower_flops(net.preset, H, W)
             res["gflops_onnx"] = flops / res["onnx features"]["best_s"] / 1e9
             res["gflops_torch"] = flops / res["torch features"]["best_s"] / 1e9
@@ -220,6 +307,8 @@ def markdown(doc: dict) -> str:
         for m in ("onnx-wta", "onnx-sgm", "torch-wta"):
             lines.append(f"| {p} ({r['weights']}) | {m} | {ms(r['full ' + m])} | {ms(r['roi ' + m])} |")
         lines.append(f"| {p} ({r['weights']}) | onnx-sgm lean (SGM + subpixel) | - | {ms(r['roi onnx-sgm lean'])} |")
+        lines.append(f"| {p} ({r['weights']}) | onnx-roi (luo-onnx-roi: 4-path SGM, subpixel, median) | "
+                     f"{ms(r['full onnx-roi'])} | {ms(r['roi onnx-roi'])} |")
     c = doc["classical"]
     lines.append(f"| - | SAD 9x9 WTA | {ms(c['full sad'])} | {ms(c['roi sad'])} |")
     lines.append(f"| - | OpenCV SGBM 3-way | {ms(c['full sgbm'])} | {ms(c['roi sgbm'])} |")
@@ -228,10 +317,18 @@ def markdown(doc: dict) -> str:
     for p, r in doc["presets"].items():
         lines.append(f"| {p} | {ms(r['onnx features'])} | {r['gflops_onnx']:.1f} | {ms(r['torch features'])} | "
                      f"{r['gflops_torch']:.1f} |")
-    lines += ["", f"Correlation of 640x480 features over {doc['full_ndisp']} disparities to -log softmax costs, ms:", "",
+    lines += ["", f"Correlation of {doc['size'][0]}x{doc['size'][1]} features over {doc['full_ndisp']} disparities to -log softmax costs, ms:", "",
               "| preset | numpy fused (default) | numpy blas | inside the ONNX graph |", "|---|---|---|---|"]
     for p, r in doc["presets"].items():
         lines.append(f"| {p} | {ms(r['corr numpy fused'])} | {ms(r['corr numpy blas'])} | {ms(r['corr in-graph'])} |")
+    stages = [n for n in next(iter(doc["presets"].values()), {}).get("roi stages", {})]
+    if stages:
+        lines += ["", "Stages of the luo-onnx-roi ROI path, each timed alone on the box, ms:", "",
+                  "| preset | " + " | ".join(stages) + " | sum of bests |", "|---|" + "---|" * (len(stages) + 1)]
+        for p, r in doc["presets"].items():
+            st = r["roi stages"]
+            total = 1000 * sum(st[n]["best_s"] for n in stages)
+            lines.append(f"| {p} | " + " | ".join(ms(st[n]) for n in stages) + f" | {total:.0f} |")
     return "\n".join(lines) + "\n"
 
 
@@ -243,15 +340,27 @@ def main(argv=None) -> int:
                    help="weights of a preset (default: shipped, else random init)")
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--repeat", type=int, default=3)
+    p.add_argument("--size", default="640x480", metavar="WxH",
+                   help="frame size (default 640x480); the box and disparity ranges scale with it")
+    p.add_argument("--quiet", action="store_true", help="no table on stdout")
     args = p.parse_args(argv)
+    from rapnet.errors import ConfigError
     from rapnet.io import atomic_write_text
 
-    weights = dict(w.split("=", 1) for w in args.weights)
-    doc = run_speed([s for s in args.preset.split(",") if s], weights, args.threads, args.repeat)
+    try:
+        size = tuple(int(v) for v in args.size.lower().split("x"))
+        weights = dict(w.split("=", 1) for w in args.weights)
+    except ValueError:
+        raise ConfigError(f"expected --size WxH and --weights PRESET=FILE, got {args.size!r}, {args.weights}") from None
+    if len(size) != 2 or min(size) < 32:
+        raise ConfigError(f"--size must be WxH with both sides >= 32 pixels, got {args.size!r}")
+    doc = run_speed([s for s in args.preset.split(",") if s], weights, args.threads, args.repeat,
+                    size=size, **scaled_setup(size))
     atomic_write_text(args.out, json.dumps(doc, indent=1) + "\n")
     text = markdown(doc)
     atomic_write_text(str(Path(args.out).with_suffix(".md")), text)
-    print(text)
+    if not args.quiet:
+        print(text)
     return 0
 
 

@@ -20,13 +20,18 @@ def register(subparsers) -> None:
     )
     p.add_argument("--data", action="append", default=[], metavar="DIR",
                    help="dataset folder of scenes, or one scene folder (repeatable)")
-    p.add_argument("--suite", action="append", default=[], choices=["robustness"],
-                   help="generated suite with exact ground truth (repeatable; combines with --data)")
+    p.add_argument("--suite", action="append", default=[], choices=["robustness", "speed"],
+                   help="generated suite with exact ground truth (repeatable; combines with --data), or "
+                        "'speed': the timing suite of the learned matcher (rapnet.bench.speed; runs alone, "
+                        "--method then names network presets, default luo9n,luo9)")
+    p.add_argument("--speed-size", default="640x480", metavar="WxH",
+                   help="frame size of --suite speed (default 640x480; its box and ranges scale with it)")
     from rapnet.bench.peers import preset_names
 
-    p.add_argument("--method", required=True, metavar="A,B,...",
+    p.add_argument("--method", metavar="A,B,...",
                    help="comma-separated methods: peers opencv-bm, opencv-sgbm, elas (needs "
-                        "pyelas), or rapnet presets (" + ", ".join(preset_names()) + ")")
+                        "pyelas), or rapnet presets (" + ", ".join(preset_names()) + "); required "
+                        "except for --suite speed")
     p.add_argument("--json", required=True, metavar="OUT.json", help="results file (written atomically)")
     p.add_argument("--plot", metavar="OUT.png", help="bad-2 against s/MPix per method")
     p.add_argument("--seed", type=int, default=0, help="seed of the generated suites (default 0)")
@@ -74,8 +79,12 @@ def run(args: argparse.Namespace) -> int:
     from rapnet.bench import core, peers, report
     from rapnet.errors import ConfigError
 
+    if "speed" in args.suite:
+        return _run_speed(args)
     if not args.data and not args.suite:
         raise ConfigError("nothing to benchmark: give --data DIR and/or --suite robustness")
+    if not args.method:
+        raise ConfigError("--method is required: comma-separated methods to benchmark")
     names = [m.strip() for m in args.method.split(",") if m.strip()]
     if not names or len(set(names)) != len(names):
         raise ConfigError(f"--method needs distinct comma-separated names, got {args.method!r}")
@@ -93,3 +102,16 @@ def run(args: argparse.Namespace) -> int:
     if not args.quiet:
         print(text)
     return 0
+
+
+def _run_speed(args: argparse.Namespace) -> int:
+    """``--suite speed``: :func:`rapnet.bench.speed.main` with this command's options."""
+    from rapnet.bench import speed
+    from rapnet.errors import ConfigError
+
+    if args.data or len(args.suite) > 1:
+        raise ConfigError("--suite speed runs alone (it times its own frame pair): drop --data and other suites")
+    argv = ["--out", args.json, "--size", args.speed_size] + (["--quiet"] if args.quiet else [])
+    if args.method:
+        argv += ["--preset", args.method]
+    return speed.main(argv)

@@ -4,7 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from rapnet.bench.speed import _sgbm_roi, frame_pair, markdown, time_calls
+import json
+
+import pytest
+
+from rapnet.bench.speed import _sgbm_roi, frame_pair, markdown, scaled_setup, time_calls
 
 
 def test_time_calls_interleaves_and_warms_up():
@@ -31,7 +35,9 @@ def test_markdown_has_every_row():
     t = {"best_s": 0.1, "median_s": 0.2}
     preset = {k: t for k in ("full onnx-wta", "full onnx-sgm", "full torch-wta", "roi onnx-wta",
                              "roi onnx-sgm", "roi onnx-sgm lean", "roi torch-wta", "onnx features",
-                             "torch features", "corr numpy fused", "corr numpy blas", "corr in-graph")}
+                             "torch features", "corr numpy fused", "corr numpy blas", "corr in-graph",
+                             "full onnx-roi", "roi onnx-roi")}
+    preset["roi stages"] = {"features": t, "correlation": {"best_s": 0.01, "median_s": 0.02}}
     preset.update(weights="random init", gflops_onnx=50.0, gflops_torch=20.0)
     doc = {"size": [640, 480], "scene": "s", "full_ndisp": 128, "box": [1, 2, 3, 4], "roi_range": [16, 80],
            "threads": 2, "repeat": 3, "cpu": "x", "load_avg": {"start": [1.0], "end": [2.0]},
@@ -40,3 +46,36 @@ def test_markdown_has_every_row():
     text = markdown(doc)
     assert "| luo9n (random init) | onnx-wta | 100 / 200 | 100 / 200 |" in text
     assert "OpenCV SGBM" in text and "80.0 GFLOP/s" in text and "inside the ONNX graph" in text
+    assert "| luo9n (random init) | onnx-roi (luo-onnx-roi: 4-path SGM, subpixel, median) | 100 / 200 | 100 / 200 |" in text
+    assert "| luo9n | 100 / 200 | 10 / 20 | 110 |" in text  # stages and the sum of their bests
+
+
+def test_scaled_setup_keeps_the_640x480_suite():
+    assert scaled_setup((640, 480)) == {"box": (208, 52, 224, 376), "roi_range": (16, 80), "full_ndisp": 128}
+    assert scaled_setup((160, 120)) == {"box": (52, 13, 56, 94), "roi_range": (4, 20), "full_ndisp": 32}
+
+
+def test_bench_cli_runs_the_speed_suite(tmp_path):
+    """``rapnet bench --suite speed`` is the speed suite: one real run on a small frame."""
+    pytest.importorskip("torch")
+    from rapnet.cli import main
+
+    out = tmp_path / "speed.json"
+    assert main(["bench", "--suite", "speed", "--json", str(out), "--speed-size", "96x72",
+                 "--method", "luo9n", "--quiet"]) == 0
+    doc = json.loads(out.read_text())
+    assert doc["size"] == [96, 72] and doc["box"] == list(scaled_setup((96, 72))["box"])
+    r = doc["presets"]["luo9n"]
+    for key in ("roi onnx-roi", "full onnx-roi", "roi onnx-sgm", "full sgbm"):
+        t = r[key] if key in r else doc["classical"][key]
+        assert 0 < t["best_s"] <= t["median_s"]
+    assert set(r["roi stages"]) == {"features", "correlation", "aggregation", "sgm + winners", "map steps"}
+    assert "onnx-roi" in (tmp_path / "speed.md").read_text()
+
+
+def test_bench_cli_speed_suite_runs_alone(tmp_path):
+    from rapnet.cli import main
+
+    # the CLI turns the ConfigError into exit status 1 with a message
+    assert main(["bench", "--suite", "speed", "--suite", "robustness", "--json", str(tmp_path / "a.json")]) == 1
+    assert main(["bench", "--suite", "robustness", "--json", str(tmp_path / "a.json")]) == 1  # no --method
