@@ -248,15 +248,16 @@ def fused_sgm_applies(config) -> bool:
         and "subpixel" not in steps[1:]
 
 
-def _sgm_chain(config, cv, guide, d_max: int) -> np.ndarray:
+def _sgm_chain(config, cv, guide, d_max: int, x0: int = 0) -> np.ndarray:
     """SGM + winners + subpixel (+ LR check) fused (:func:`rapnet.optim.sgm.sgm_winners`), then the map steps.
 
     Equal to :meth:`StereoMatcher.compute` on the volume (same winners, subpixel to 1e-5 px)
-    when :func:`fused_sgm_applies`, without the aggregated float volume.
+    when :func:`fused_sgm_applies`, without the aggregated float volume. ``x0`` is the
+    image column of the volume's first column: ``border_fill`` works in image columns
+    (its band is the image's left ``d_max`` columns, and it tests ``x - d < 0``).
     """
     from rapnet.optim import index_to_disparity, lr_consistency
     from rapnet.optim.sgm import sgm_winners
-    from rapnet.stereo import StereoMatcher
 
     opt, steps = config.optimise, config.refine
     sub = steps[0].method if steps and steps[0].name == "subpixel" else None
@@ -266,7 +267,27 @@ def _sgm_chain(config, cv, guide, d_max: int) -> np.ndarray:
     for step in steps:
         if step.name == "lr_check":
             disp = lr_consistency(disp, index_to_disparity(right, cv.d_min), step.max_diff)
-        elif step.name != "subpixel":
+    return _map_steps([s for s in steps if s.name not in _VOLUME_STEPS], disp, d_max, x0)
+
+
+_VOLUME_STEPS = ("subpixel", "lr_check", "uniqueness")  # the refinement steps that read the volume
+
+
+def _map_steps(steps, disp: np.ndarray, d_max: int, x0: int) -> np.ndarray:
+    """The refinement steps that rewrite the map, on a region whose first column is image column ``x0``.
+
+    ``border_fill`` works in image columns (its band is the image's left ``d_max``
+    columns, and it tests ``x - d < 0``): the region is placed at ``x0`` for it.
+    """
+    from rapnet.optim import border_fill
+    from rapnet.stereo import StereoMatcher
+
+    for step in steps:
+        if step.name == "border_fill" and x0 > 0:
+            wide = np.full((disp.shape[0], x0 + disp.shape[1]), np.nan, np.float32)
+            wide[:, x0:] = disp
+            disp = np.ascontiguousarray(border_fill(wide, d_max, step.tolerance)[:, x0:])
+        else:
             disp = StereoMatcher._refine(step, disp, None, None, None, d_max)
     return disp
 
@@ -295,11 +316,16 @@ def _onnx_region(matcher, left, right, box: Box, d_min: int, d_max: int, m: Marg
     region = np.ascontiguousarray(L[y0:y1, lx0:lx1])
     if matcher.fast and fused_sgm_applies(matcher.config):
         guide = region if region.ndim == 2 else to_gray_float(region)
-        disp = _sgm_chain(matcher.config, cv, guide, d_max)
+        disp = _sgm_chain(matcher.config, cv, guide, d_max, lx0)
     else:
+        # the steps that read the volume in the preset's own chain, the map steps here
         register_cost("roi-volume", _volume_cost, overwrite=True)
-        chain = StereoMatcher(dataclasses.replace(matcher.config, cost=CostConfig("roi-volume", {"volume": cv})))
+        cfg = matcher.config
+        steps = [s for s in cfg.refine if s.name in _VOLUME_STEPS]
+        chain = StereoMatcher(dataclasses.replace(cfg, cost=CostConfig("roi-volume", {"volume": cv}), refine=steps),
+                              fast=matcher.fast)
         disp = chain.compute(region, region, d_min, d_max).data
+        disp = _map_steps([s for s in cfg.refine if s.name not in _VOLUME_STEPS], disp, d_max, lx0)
     return disp, (lx0, y0, lx1 - lx0, y1 - y0), (r0, y0, r1 - r0, y1 - y0)
 
 

@@ -138,6 +138,22 @@ def test_onnx_region_needs_no_tower_margin(pair, onnx_model):
     assert r.left_window == (36, 6, 38, 28)
 
 
+@pytest.mark.parametrize("preset", ["luo-onnx-wta", "luo-onnx-sgm"])
+def test_onnx_border_fill_works_in_image_columns(onnx_model, preset):
+    """border_fill's band and its x - d < 0 test are image columns, not the region's."""
+    rng = np.random.default_rng(5)
+    left, right = (rng.integers(0, 256, (40, 120), dtype=np.uint8) for _ in range(2))  # no true match
+    box, (a, b) = (50, 8, 30, 20), (2, 14)
+    m = StereoMatcher.from_preset(preset, cost={"model": str(onnx_model)}, refine=[{"name": "border_fill"}])
+    got = _inside(match_roi(m, left, right, box, a, b).disparity.data, box)
+    if preset == "luo-onnx-wta":  # a local chain: border_fill keeps every box pixel (x >= d_max)
+        want = _inside(m.compute(left, right, a, b).data, box)
+        assert np.array_equal(got, want, equal_nan=True)
+    plain = StereoMatcher.from_preset(preset, cost={"model": str(onnx_model)}, refine=[])
+    assert np.array_equal(got, _inside(match_roi(plain, left, right, box, a, b).disparity.data, box),
+                          equal_nan=True)
+
+
 def test_windows_cover_the_reach(pair):
     left, right = pair
     m = StereoMatcher.from_preset("sad")  # 9x9 window: reach 4
