@@ -115,19 +115,25 @@ def sgm_pass(C, S, guide, forward, eight, p1, p2, gamma):  # pragma: no cover - 
         pmin, cmin = cmin, pmin
 
 
+@numba.njit(cache=True)
+def _row_finite_max(row):  # pragma: no cover - compiled
+    """max(0, largest finite value) of a (W, D) row; branch-free, so it vectorises."""
+    m = np.float32(0)
+    for x in range(row.shape[0]):
+        c = row[x]
+        for d in range(row.shape[1]):
+            w = c[d] if c[d] < np.inf else np.float32(0)
+            m = w if w > m else m
+    return m
+
+
 @numba.njit(cache=True, parallel=True)
 def finite_max(C):  # pragma: no cover - compiled
     """Largest finite value of C (0 if none), one parallel pass."""
     H = C.shape[0]
     rows = np.zeros(H, np.float32)
     for y in numba.prange(H):
-        m = np.float32(0)
-        for x in range(C.shape[1]):
-            for d in range(C.shape[2]):
-                v = C[y, x, d]
-                if v < np.inf and v > m:
-                    m = v
-        rows[y] = m
+        rows[y] = _row_finite_max(C[y])
     return rows.max()
 
 
@@ -252,11 +258,10 @@ def winners_masked(C, A, B, d_min, method, want_right):  # pragma: no cover - co
             if m == big:
                 disp[y, x] = np.nan
                 continue
-            bi = 0
-            for i in range(D):
-                if sx[i] == m:
-                    bi = i
-                    break
+            bi = D
+            for i in range(D):  # the first index holding the minimum, as a vectorised min
+                k = i if sx[i] == m else D
+                bi = k if k < bi else bi
             off = np.float32(0.0)
             if method > 0 and 0 < bi < D - 1 and sx[bi - 1] < big and sx[bi + 1] < big:
                 cm, c0, cp = np.float32(sx[bi - 1]), np.float32(m), np.float32(sx[bi + 1])

@@ -8,11 +8,22 @@
 
 Nothing here imports torch (tested with torch blocked). Names load lazily, so
 ``import rapnet.runtime`` costs nothing until one is used.
+
+Importing it sets ``OMP_WAIT_POLICY=PASSIVE`` unless the environment says otherwise:
+numba's OpenMP threads otherwise spin after each parallel kernel, taking the cores
+from the two SGM sweep threads and the onnxruntime pool that run next. Measured on
+the ROI path (``luo-onnx-roi``, 224x376 box, 64 disparities, machine loaded by two
+other jobs): SGM + winners 66 ms of CPU with spinning, 31 ms without; the whole
+path 256 -> 203 ms. It acts only if set before numba starts its OpenMP pool (the first
+parallel kernel of the process).
 """
 
 from __future__ import annotations
 
 import importlib
+import os
+
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 _WHERE = {
     "FeatureModel": "session", "open_model": "session", "normalize_image": "session",

@@ -219,3 +219,13 @@ def test_box_aggregate_equals_torch_for_any_inf_pattern(k):
         ref = torch_box(torch.from_numpy(vol.copy()), k).numpy()
         assert np.array_equal(np.isinf(got), np.isinf(ref))
         assert np.abs(got[np.isfinite(got)] - ref[np.isfinite(ref)]).max() < 1e-5
+
+
+def test_import_sets_passive_openmp_wait_unless_given():
+    code = "import os, rapnet.runtime; print(os.environ.get('OMP_WAIT_POLICY'))"
+    env = {k: v for k, v in __import__("os").environ.items() if k != "OMP_WAIT_POLICY"}
+    r = subprocess.run([sys.executable, "-c", code], cwd=REPO, env=env, capture_output=True, text=True, timeout=60)
+    assert r.stdout.strip() == "PASSIVE", r.stderr[-500:]
+    env["OMP_WAIT_POLICY"] = "ACTIVE"
+    r = subprocess.run([sys.executable, "-c", code], cwd=REPO, env=env, capture_output=True, text=True, timeout=60)
+    assert r.stdout.strip() == "ACTIVE", r.stderr[-500:]
