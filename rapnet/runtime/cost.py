@@ -211,7 +211,9 @@ class OnnxLuoCost:
         k = self.half
         cx0, cx1, cy0, cy1 = max(0, x0 - k), min(W, x1 + k), max(0, y0 - k), min(H, y1 + k)
         x = normalize_image(img[cy0:cy1, cx0:cx1], self.model.in_channels, stats)
-        # the model pads k zeros on every side; where the window is inside the image that
-        # padding must be real pixels: give them, then cut the model's extra border off
-        f = self.model.run(x)[0]
-        return np.ascontiguousarray(f[:, y0 - cy0:y1 - cy0, x0 - cx0:x1 - cx0])
+        # the window with k pixels of context on every side: real pixels inside the image,
+        # the zeros the full frame is padded with beyond it; then the unpadded tower
+        pad = ((0, 0), (0, 0), (cy0 - (y0 - k), (y1 + k) - cy1), (cx0 - (x0 - k), (x1 + k) - cx1))
+        if any(p for pair in pad for p in pair):
+            x = np.pad(x, pad)
+        return self.model.run_valid(x)[0]

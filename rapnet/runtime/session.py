@@ -106,6 +106,8 @@ class FeatureModel:
                 f"with python export/export_onnx.py"
             ) from exc
         self.threads = threads
+        self._opts = opts
+        self._valid: Optional[object] = None  # the session without the input padding, built on first use
         self.metadata = dict(self.session.get_modelmeta().custom_metadata_map)
         fmt = self.metadata.get("rapnet_format", "")
         if not fmt.startswith(FORMAT_PREFIX):
@@ -138,12 +140,64 @@ class FeatureModel:
             raise ShapeError(f"expected (B, {self.in_channels}, H, W) input, got {x.shape}")
         return self.session.run(None, {self._input: np.ascontiguousarray(x, np.float32)})[0]
 
+    def run_valid(self, x: np.ndarray) -> np.ndarray:
+        """(B, Cin, H + 2h, W + 2h) normalised input with its context -> (B, C, H, W) features.
+
+        The tower without the model's own zero padding (``h`` = :attr:`half`): each output
+        pixel reads only the given pixels, so a window with its ``h`` pixels of context
+        costs the window's pixels, not the window's plus a padded border (the ROI path:
+        5 % fewer tower pixels on a 226x378 box window). Equal to :meth:`run` on the
+        zero-padded input, cropped. Models whose graph does not start with that padding
+        run through :meth:`run` with the result cropped.
+        """
+        k = self.half
+        if x.ndim != 4 or x.shape[1] != self.in_channels or x.shape[2] <= 2 * k or x.shape[3] <= 2 * k:
+            raise ShapeError(f"expected (B, {self.in_channels}, H > {2 * k}, W > {2 * k}) input, got {x.shape}")
+        if self._valid is None:
+            self._valid = _unpadded_session(self.path, self._input, self._opts) or False
+        if self._valid is False:
+            return np.ascontiguousarray(self.run(x)[:, :, k:x.shape[2] - k, k:x.shape[3] - k])
+        return self._valid.run(None, {self._input: np.ascontiguousarray(x, np.float32)})[0]
+
     def features(self, img: np.ndarray, stats: Optional[tuple[float, float]] = None) -> np.ndarray:
         """(H, W[, 3]) image -> (C, H, W) float32 features (full-image mode)."""
         return self.run(normalize_image(img, self.in_channels, stats))[0]
 
     def __repr__(self) -> str:
         return f"FeatureModel({str(self.path)!r}, preset={self.name}, R={self.receptive_field}, C={self.channels})"
+
+
+def _unpadded_session(path: Path, input_name: str, opts):
+    """An onnxruntime session of the model with its input ``Pad`` removed, or None.
+
+    The exported towers pad the image by half the receptive field (one ``Pad`` on the
+    input) and then run unpadded convolutions; without that node the output shrinks by
+    the padding, as a "valid" convolution does.
+    """
+    import onnx
+    import onnxruntime as ort
+
+    model = onnx.load(str(path))
+    g = model.graph
+    pads = [n for n in g.node if n.op_type == "Pad" and n.input and n.input[0] == input_name]
+    if len(pads) != 1:
+        return None
+    out = pads[0].output[0]
+    for n in g.node:
+        for i, name in enumerate(n.input):
+            if name == out:
+                n.input[i] = input_name
+    keep = {o.name for o in g.output}
+    nodes = [n for n in g.node if n is not pads[0]]
+    while True:  # drop what fed only the padding (its size computation)
+        used = keep | {i for n in nodes for i in n.input}
+        live = [n for n in nodes if any(o in used for o in n.output)]
+        if len(live) == len(nodes):
+            break
+        nodes = live
+    del g.node[:]
+    g.node.extend(nodes)
+    return ort.InferenceSession(model.SerializeToString(), opts, providers=["CPUExecutionProvider"])
 
 
 _CACHE: dict[tuple[str, float, Optional[int]], FeatureModel] = {}

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rapnet.errors import ModelError, ValueRangeError
+from rapnet.errors import ModelError, ShapeError, ValueRangeError
 from rapnet.runtime.correlation import correlation_cost
 from rapnet.runtime.cost import OnnxLuoCost, default_model
 from rapnet.runtime.session import FeatureModel, normalize_image
@@ -229,3 +229,20 @@ def test_import_sets_passive_openmp_wait_unless_given():
     env["OMP_WAIT_POLICY"] = "ACTIVE"
     r = subprocess.run([sys.executable, "-c", code], cwd=REPO, env=env, capture_output=True, text=True, timeout=60)
     assert r.stdout.strip() == "ACTIVE", r.stderr[-500:]
+
+
+def test_run_valid_is_the_padded_run_cropped(net_and_model, monkeypatch):
+    from rapnet.runtime import session
+
+    _, path = net_and_model
+    m = FeatureModel(path, threads=1)
+    k = m.half
+    x = np.random.default_rng(3).standard_normal((1, m.in_channels, 21 + 2 * k, 30 + 2 * k)).astype(np.float32)
+    want = m.run(x)[:, :, k:-k, k:-k]
+    got = m.run_valid(x)
+    assert got.shape == (1, m.channels, 21, 30) and np.array_equal(got, want)
+    monkeypatch.setattr(session, "_unpadded_session", lambda *a: None)  # a graph without the input Pad
+    plain = FeatureModel(path, threads=1)
+    assert np.array_equal(plain.run_valid(x), want)
+    with pytest.raises(ShapeError, match="H >"):
+        m.run_valid(x[:, :, :2 * k])
