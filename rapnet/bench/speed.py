@@ -127,17 +127,16 @@ def _nets(preset: str, weights: Optional[str], folder: Path):
 def roi_stage_calls(matcher, left, right, box, d_min: int, d_max: int) -> dict[str, Callable[[], object]]:
     """The stages of :func:`rapnet.roi.match_roi` for a ``luo-onnx`` SGM preset, as separate calls.
 
-    "features" (left window and right columns on onnxruntime), "correlation" (to the
-    preset's cost), "aggregation" (box mean and scale), "sgm + winners" (with subpixel,
-    fused) and "map steps" (the remaining refinement), each on the inputs the previous
-    one produced, so their sum is the path's work without its glue.
+    "features" (left window and right columns on onnxruntime), "cost" (correlation to
+    the preset's cost with its box mean and scale, one pass), "sgm + winners" (with
+    subpixel, fused) and "map steps" (the remaining refinement), each on what the
+    previous one produced, so their sum is the path's work without its glue.
     """
     from rapnet.roi import _onnx_margin, check_box, chain_margin
     from rapnet.runtime.correlation import correlation_cost
-    from rapnet.runtime.cost import OnnxLuoCost, box_aggregate
+    from rapnet.runtime.cost import OnnxLuoCost, _volume
     from rapnet.runtime.session import image_stats
     from rapnet.optim.sgm import sgm_winners
-    from rapnet.types import CostVolume
 
     cfg, p = matcher.config, dict(matcher.config.cost.params)
     cost = OnnxLuoCost(p.get("model"), p.get("preset", "luo9n"), p.get("threads"), p.get("output", "neg_log_softmax"),
@@ -157,29 +156,25 @@ def roi_stage_calls(matcher, left, right, box, d_min: int, d_max: int) -> dict[s
         state["fl"] = cost._window_features(L, sl, lx0, lx1, y0, y1)
         state["fr"] = cost._window_features(R, sr, r0, r1, y0, y1)
 
-    def correlation():
-        state["cv"] = correlation_cost(state["fl"], state["fr"], d_min, d_max, cost.output, 1.0, cost.block,
-                                       right_x0=r0 - lx0, right_limits=(-lx0, W - lx0))
-
-    def aggregation():
-        state["agg"] = CostVolume(box_aggregate(state["cv"], cost.aggregate, cost.scale), d_min)
+    def cost_step():
+        state["cv"] = _volume(correlation_cost(state["fl"], state["fr"], d_min, d_max, cost.output, cost.scale,
+                                               cost.block, right_x0=r0 - lx0, right_limits=(-lx0, W - lx0),
+                                               aggregate=cost.aggregate), d_min)
 
     opt = cfg.optimise
     sub = cfg.refine[0].method if cfg.refine and cfg.refine[0].name == "subpixel" else None
+    guide = L[y0:y1, lx0:lx1] if opt.p2_gamma > 0 else None
 
     def sgm_step():
-        state["disp"] = sgm_winners(state["agg"], opt.p1, opt.p2, opt.paths, subpixel=sub)[0]
+        state["disp"] = sgm_winners(state["cv"], opt.p1, opt.p2, opt.paths, opt.p2_gamma, guide, sub)[0]
 
     def map_steps():
-        from rapnet.stereo import StereoMatcher
+        from rapnet.roi import _map_steps
 
-        d = state["disp"]
-        for step in cfg.refine:
-            if step.name != "subpixel":
-                d = StereoMatcher._refine(step, d, None, None, None, d_max)
+        _map_steps([s for s in cfg.refine if s.name not in ("subpixel", "lr_check", "uniqueness")],
+                   state["disp"], d_max, lx0)
 
-    return {"features": features, "correlation": correlation, "aggregation": aggregation,
-            "sgm + winners": sgm_step, "map steps": map_steps}
+    return {"features": features, "cost": cost_step, "sgm + winners": sgm_step, "map steps": map_steps}
 
 
 def _time_stages(calls: dict[str, Callable[[], object]], repeat: int) -> dict[str, dict]:

@@ -144,78 +144,143 @@ def _pixel_scores(lv, Rr, j0, b, C4):  # pragma: no cover - compiled
             b[k] += lc * rc[k]
 
 
+@numba.njit(cache=True, inline="always", fastmath=True)
+def _row_cost(fl, fr, y, d_min, lo_x, hi_x, rx0, mode, scale, fill, Lr, Rr, buf, t, pf, ki, orow):  # pragma: no cover
+    """Row ``y`` of the cost volume into ``orow`` (W, D); ``fill`` where x - d is outside.
+
+    Copies the row's features to row-local arrays (left (W, C), right (C, Wr):
+    contiguous, cache-resident); for each left pixel the D scores accumulate as a vector
+    over disparities (the right row is contiguous in x, so this vectorises), then
+    become costs with a vectorised exp.
+    """
+    C, _, W = fl.shape
+    Wr = fr.shape[2]
+    D = orow.shape[1]
+    C4 = C - C % 4
+    pw = ki.view(np.float32)
+    for c in range(C):
+        for x in range(W):
+            Lr[x, c] = fl[c, y, x]
+        for j in range(Wr):
+            Rr[c, j] = fr[c, y, j]
+    for x in range(W):
+        i_lo = max(0, x - d_min - hi_x + 1)
+        i_hi = min(D, x - d_min - lo_x + 1)
+        row = orow[x]
+        if i_hi <= i_lo:
+            for i in range(D):
+                row[i] = fill
+            continue
+        n = i_hi - i_lo
+        b = buf[:n]  # b[k] pairs with i = i_hi - 1 - k
+        _pixel_scores(Lr[x], Rr, x - d_min - (i_hi - 1) - rx0, b, C4)
+        for i in range(i_lo):
+            row[i] = fill
+        for i in range(i_hi, D):
+            row[i] = fill
+        seg = row[i_lo:i_hi]
+        if mode == 1:
+            for k in range(n):
+                seg[n - 1 - k] = -b[k] * scale
+            continue
+        m = b[0]
+        for k in range(n):
+            m = max(m, b[k])
+        tn = t[:n]
+        for k in range(n):
+            tn[k] = b[k] - m
+        _exp_parts(tn, pf, ki)
+        tot = np.float32(0.0)
+        for k in range(n):
+            tot += pf[k] * pw[k]
+        lse = m + np.float32(np.log(tot))
+        if mode == 0:
+            for k in range(n):
+                seg[n - 1 - k] = (lse - b[k]) * scale
+            continue
+        for k in range(n):
+            tn[k] = b[k] - lse
+        _exp_parts(tn, pf, ki)
+        for k in range(n):
+            seg[n - 1 - k] = (np.float32(1.0) - pf[k] * pw[k]) * scale
+
+
 @numba.njit(cache=True, parallel=True, fastmath=True)
 def _fused_cost(fl, fr, d_min, D, lo_x, hi_x, rx0, mode, scale, out):  # pragma: no cover - compiled
-    """Scores and costs in one pass, rows in parallel; no BLAS (see the module docstring).
+    """Scores and costs in one pass, rows in parallel; no BLAS (see the module docstring)."""
+    C, H, W = fl.shape
+    for y in numba.prange(H):
+        _row_cost(fl, fr, y, d_min, lo_x, hi_x, rx0, mode, scale, np.float32(np.inf),
+                  np.empty((W, C), np.float32), np.empty((C, fr.shape[2]), np.float32), np.empty(D, np.float32),
+                  np.empty(D, np.float32), np.empty(D, np.float32), np.empty(D, np.int32), out[y])
 
-    Each row's features are first copied to row-local arrays (left (W, C), right (C, Wr):
-    contiguous, cache-resident); for each left pixel the D scores accumulate as a vector
-    over disparities (the right row is contiguous in x, so this vectorises), then become
-    costs with a vectorised exp.
+
+@numba.njit(cache=True, parallel=True, fastmath=True)
+def _fused_box_cost(fl, fr, d_min, D, lo_x, hi_x, rx0, mode, k, scale, chunks, out):  # pragma: no cover
+    """Costs and their k x k box mean (times ``scale``) in one pass; +inf outside.
+
+    Row chunks in parallel; each keeps the raw cost rows its output rows need in a ring
+    of k rows (computing k // 2 rows beyond each chunk edge twice), so the raw volume is
+    never stored. The finite samples follow the column rule (x - d inside the right map),
+    so each window's count is (rows in it) x (columns in it where d is valid). The sums
+    run in the order of :func:`rapnet.runtime.cost.box_aggregate`: the same numbers.
     """
     C, H, W = fl.shape
-    Wr = fr.shape[2]
-    C4 = C - C % 4
+    r = k // 2
     inf = np.float32(np.inf)
-    for y in numba.prange(H):
-        Lr = np.empty((W, C), np.float32)
-        Rr = np.empty((C, Wr), np.float32)
-        for c in range(C):
-            for x in range(W):
-                Lr[x, c] = fl[c, y, x]
-            for j in range(Wr):
-                Rr[c, j] = fr[c, y, j]
-        buf = np.empty(D, np.float32)
-        t = np.empty(D, np.float32)
-        pf = np.empty(D, np.float32)
-        ki = np.empty(D, np.int32)
-        pw = ki.view(np.float32)
-        for x in range(W):
-            i_lo = max(0, x - d_min - hi_x + 1)
-            i_hi = min(D, x - d_min - lo_x + 1)
-            row = out[y, x]
-            if i_hi <= i_lo:
-                for i in range(D):
-                    row[i] = inf
-                continue
-            n = i_hi - i_lo
-            b = buf[:n]  # b[k] pairs with i = i_hi - 1 - k
-            _pixel_scores(Lr[x], Rr, x - d_min - (i_hi - 1) - rx0, b, C4)
-            for i in range(i_lo):
-                row[i] = inf
-            for i in range(i_hi, D):
-                row[i] = inf
-            seg = row[i_lo:i_hi]
-            if mode == 1:
-                for k in range(n):
-                    seg[n - 1 - k] = -b[k] * scale
-                continue
-            m = b[0]
-            for k in range(n):
-                m = max(m, b[k])
-            tn = t[:n]
-            for k in range(n):
-                tn[k] = b[k] - m
-            _exp_parts(tn, pf, ki)
-            tot = np.float32(0.0)
-            for k in range(n):
-                tot += pf[k] * pw[k]
-            lse = m + np.float32(np.log(tot))
-            if mode == 0:
-                for k in range(n):
-                    seg[n - 1 - k] = (lse - b[k]) * scale
-                continue
-            for k in range(n):
-                tn[k] = b[k] - lse
-            _exp_parts(tn, pf, ki)
-            for k in range(n):
-                seg[n - 1 - k] = (np.float32(1.0) - pf[k] * pw[k]) * scale
+    ilo = np.empty(W, np.int64)
+    ihi = np.empty(W, np.int64)
+    for x in range(W):
+        ilo[x] = max(0, x - d_min - hi_x + 1)
+        ihi[x] = max(ilo[x], min(D, x - d_min - lo_x + 1))
+    cols = np.zeros((W, D), np.float32)  # columns of each x's window where index i is valid
+    for x in range(W):
+        for xx in range(max(0, x - r), min(W, x + r + 1)):
+            for i in range(ilo[xx], ihi[xx]):
+                cols[x, i] += np.float32(1.0)
+    for ch in numba.prange(chunks):
+        y0, y1 = ch * H // chunks, (ch + 1) * H // chunks
+        ring = np.zeros((k, W, D), np.float32)
+        Lr, Rr = np.empty((W, C), np.float32), np.empty((C, fr.shape[2]), np.float32)
+        buf, t, pf, ki = np.empty(D, np.float32), np.empty(D, np.float32), np.empty(D, np.float32), np.empty(D, np.int32)
+        vs = np.empty((W, D), np.float32)
+        for yy in range(max(0, y0 - r), min(H, y1 + r)):
+            _row_cost(fl, fr, yy, d_min, lo_x, hi_x, rx0, mode, np.float32(1.0), np.float32(0.0),
+                      Lr, Rr, buf, t, pf, ki, ring[yy % k])
+            ready = range(yy - r, yy - r + 1) if yy < H - 1 else range(yy - r, H)  # rows whose window is complete
+            for y in ready:
+                if y < y0 or y >= y1:
+                    continue
+                a, b = max(0, y - r), min(H, y + r + 1)
+                vs[:] = 0.0
+                for q in range(a, b):
+                    src = ring[q % k]
+                    for x in range(W):
+                        s, v = vs[x], src[x]
+                        for i in range(D):
+                            s[i] += v[i]
+                rows = np.float32(b - a)
+                orow = out[y]
+                for x in range(W):
+                    o, c = orow[x], cols[x]
+                    for i in range(D):
+                        o[i] = 0.0
+                    for xx in range(max(0, x - r), min(W, x + r + 1)):
+                        s = vs[xx]
+                        for i in range(D):
+                            o[i] += s[i]
+                    for i in range(D):
+                        o[i] = o[i] / (rows * c[i]) * scale
+                    for i in range(ilo[x]):
+                        o[i] = inf
+                    for i in range(ihi[x], D):
+                        o[i] = inf
 
 
 def correlation_cost(fl: np.ndarray, fr: np.ndarray, d_min: int, d_max: int,
                      output: str = "neg_log_softmax", scale: float = 1.0, block: int = 64,
                      right_x0: int = 0, right_limits: Optional[tuple[int, int]] = None,
-                     method: str = "fused") -> np.ndarray:
+                     method: str = "fused", aggregate: int = 1) -> np.ndarray:
     """Cost volume of two feature maps over disparities ``[d_min, d_max)``.
 
     Args:
@@ -232,6 +297,9 @@ def correlation_cost(fl: np.ndarray, fr: np.ndarray, d_min: int, d_max: int,
         method: ``"fused"`` (default: numba, scores and costs in one pass, no BLAS) or
             ``"blas"`` (numpy's batched matrix products per column block, then the numba
             cost pass); see the module docstring for the measurement that chose.
+        aggregate: odd side k of a box mean of the costs per disparity (1 = none), then
+            ``scale``: the numbers of :func:`rapnet.runtime.cost.box_aggregate` on the
+            unscaled costs, computed in the same pass (``method="fused"`` only).
 
     Returns:
         float32 (H, W, D), lower is better, +inf where the right pixel is outside.
@@ -250,6 +318,16 @@ def correlation_cost(fl: np.ndarray, fr: np.ndarray, d_min: int, d_max: int,
     lo_x, hi_x = right_limits if right_limits is not None else (right_x0, right_x0 + Wr)
     lo_x, hi_x = max(int(lo_x), right_x0), min(int(hi_x), right_x0 + Wr)
     mode = OUTPUTS.index(output)
+    if isinstance(aggregate, bool) or int(aggregate) != aggregate or aggregate < 1 or aggregate % 2 == 0:
+        raise ValueRangeError(f"cost aggregate window must be odd and >= 1, got {aggregate}")
+    if aggregate > 1:
+        if method != "fused":
+            raise ValueRangeError(f"aggregate > 1 is computed by the fused method only, got method {method!r}")
+        out = np.empty((H, W, D), np.float32)
+        chunks = min(H, 4 * max(1, numba.get_num_threads()))
+        _fused_box_cost(np.ascontiguousarray(fl, np.float32), np.ascontiguousarray(fr, np.float32), d_min, D,
+                        lo_x, hi_x, int(right_x0), mode, int(aggregate), np.float32(scale), chunks, out)
+        return out
     if method == "fused":
         out = np.empty((H, W, D), np.float32)
         _fused_cost(np.ascontiguousarray(fl, np.float32), np.ascontiguousarray(fr, np.float32), d_min, D,

@@ -106,6 +106,18 @@ def box_aggregate(cost: np.ndarray, k: int, scale: float = 1.0) -> np.ndarray:
     return out
 
 
+def _volume(cost: np.ndarray, d_min: int) -> CostVolume:
+    """A :class:`CostVolume` of a volume :func:`correlation_cost` wrote, without the NaN scan.
+
+    Its kernels write no NaN (finite features give finite scores and costs; +inf only
+    where x - d is outside; tested), and the scan is a serial pass over the whole
+    volume: 1.7 ms on the ROI path's 378 x 226 x 64 volume, 2 % of its time budget.
+    """
+    cv = CostVolume.__new__(CostVolume)
+    cv.cost, cv.d_min = cost, int(d_min)
+    return cv
+
+
 class OnnxLuoCost:
     """An ONNX feature model ready to turn image pairs into cost volumes.
 
@@ -156,16 +168,8 @@ class OnnxLuoCost:
         sl, sr = (None, None) if stats is None else (tuple(stats[:2]), tuple(stats[2:]))
         fl = self.model.features(left, sl)
         fr = self.model.features(right, sr)
-        cost = correlation_cost(fl, fr, d_min, d_max, self.output, 1.0, self.block)
-        return CostVolume(self._finish(cost), d_min)
-
-    def _finish(self, cost: np.ndarray) -> np.ndarray:
-        """Aggregation, then scale (the torch path's order), in one pass."""
-        if self.aggregate == 1:
-            if self.scale != 1.0:
-                cost *= np.float32(self.scale)
-            return cost
-        return box_aggregate(cost, self.aggregate, self.scale)
+        cost = correlation_cost(fl, fr, d_min, d_max, self.output, self.scale, self.block, aggregate=self.aggregate)
+        return _volume(cost, d_min)
 
     def region_volume(self, left: np.ndarray, right: np.ndarray, left_box: tuple[int, int, int, int],
                       right_cols: tuple[int, int], d_min: int, d_max: int) -> CostVolume:
@@ -199,9 +203,9 @@ class OnnxLuoCost:
         fl = self._window_features(left, image_stats(left, c), x, x + w, y, y + h)
         fr = self._window_features(right, image_stats(right, c), r0, r1, y, y + h)
         # left-map column u is image column x + u: the right map starts at r0 - x
-        cost = correlation_cost(fl, fr, int(d_min), int(d_max), self.output, 1.0,
-                                self.block, right_x0=r0 - x, right_limits=(-x, W - x))
-        return CostVolume(self._finish(cost), int(d_min))
+        cost = correlation_cost(fl, fr, int(d_min), int(d_max), self.output, self.scale, self.block,
+                                right_x0=r0 - x, right_limits=(-x, W - x), aggregate=self.aggregate)
+        return _volume(cost, int(d_min))
 
     def _window_features(self, img: np.ndarray, stats, x0: int, x1: int, y0: int, y1: int) -> np.ndarray:
         """(C, y1 - y0, x1 - x0) features of a window, equal to the full frame's there."""

@@ -37,7 +37,7 @@ def test_markdown_has_every_row():
                              "roi onnx-sgm", "roi onnx-sgm lean", "roi torch-wta", "onnx features",
                              "torch features", "corr numpy fused", "corr numpy blas", "corr in-graph",
                              "full onnx-roi", "roi onnx-roi")}
-    preset["roi stages"] = {"features": t, "correlation": {"best_s": 0.01, "median_s": 0.02}}
+    preset["roi stages"] = {"features": t, "cost": {"best_s": 0.01, "median_s": 0.02}}
     preset.update(weights="random init", gflops_onnx=50.0, gflops_torch=20.0)
     doc = {"size": [640, 480], "scene": "s", "full_ndisp": 128, "box": [1, 2, 3, 4], "roi_range": [16, 80],
            "threads": 2, "repeat": 3, "cpu": "x", "load_avg": {"start": [1.0], "end": [2.0]},
@@ -69,7 +69,7 @@ def test_bench_cli_runs_the_speed_suite(tmp_path):
     for key in ("roi onnx-roi", "full onnx-roi", "roi onnx-sgm", "full sgbm"):
         t = r[key] if key in r else doc["classical"][key]
         assert 0 < t["best_s"] <= t["median_s"]
-    assert set(r["roi stages"]) == {"features", "correlation", "aggregation", "sgm + winners", "map steps"}
+    assert set(r["roi stages"]) == {"features", "cost", "sgm + winners", "map steps"}
     assert "onnx-roi" in (tmp_path / "speed.md").read_text()
 
 

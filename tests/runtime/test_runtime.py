@@ -246,3 +246,22 @@ def test_run_valid_is_the_padded_run_cropped(net_and_model, monkeypatch):
     assert np.array_equal(plain.run_valid(x), want)
     with pytest.raises(ShapeError, match="H >"):
         m.run_valid(x[:, :, :2 * k])
+
+
+@pytest.mark.parametrize("output", ["neg_log_softmax", "neg_score", "one_minus_prob"])
+@pytest.mark.parametrize("k", [3, 5])
+def test_fused_aggregation_equals_box_aggregate(output, k):
+    from rapnet.runtime.cost import box_aggregate
+
+    rng = np.random.default_rng(k)
+    fl = rng.standard_normal((6, 13, 40)).astype(np.float32)
+    fr = rng.standard_normal((6, 13, 52)).astype(np.float32)
+    for kw in ({}, {"right_x0": -12, "right_limits": (-5, 40)}):  # a full frame; a region near the left border
+        ref = box_aggregate(correlation_cost(fl, fr, 2, 14, output, **kw), k, 0.5)
+        got = correlation_cost(fl, fr, 2, 14, output, 0.5, aggregate=k, **kw)
+        assert np.array_equal(np.isinf(got), np.isinf(ref)) and not np.isnan(got).any()
+        assert np.abs(got[np.isfinite(got)] - ref[np.isfinite(ref)]).max() < 1e-5
+    with pytest.raises(ValueRangeError, match="odd"):
+        correlation_cost(fl, fr, 0, 4, aggregate=2)
+    with pytest.raises(ValueRangeError, match="fused method only"):
+        correlation_cost(fl, fr, 0, 4, aggregate=3, method="blas")
