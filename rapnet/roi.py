@@ -41,6 +41,7 @@ import time
 from dataclasses import dataclass
 from typing import Optional
 
+import numba
 import numpy as np
 
 from rapnet.errors import ValueRangeError
@@ -172,7 +173,11 @@ def chain_margin(config, d_min: int, d_max: int, extra: int = 0) -> Margin:
         config: a :class:`rapnet.stereo_config.StereoConfig`.
         d_min, d_max: the disparity range searched. The LR check of a box pixel reads the
             right pixel ``x - d`` (up to ``d_max - 1`` to the left) and that pixel's
-            matches (up to ``d_max - d_min - 1`` to the right of the box pixel).
+            matches (up to ``d_max - d_min - 1`` to the right of the box pixel); an
+            ``lr_check`` with ``roi_margin: false`` adds nothing: it checks against the
+            right view the region itself sees (right pixels whose matches leave the region
+            compete among fewer candidates, so near the box's sides it differs from the
+            full frame's check), for a region as small as the box.
         extra: pixels added on every side (for SGM / graph cuts / hole filling, which are
             not local: it moves their border effects away from the box).
     """
@@ -180,7 +185,7 @@ def chain_margin(config, d_min: int, d_max: int, extra: int = 0) -> Margin:
     left = right = hx
     vertical = hy
     for step in config.refine:
-        if step.name == "lr_check":
+        if step.name == "lr_check" and step.roi_margin:
             left, right = left + d_max - 1, right + d_max - d_min - 1
         elif step.name == "median":
             left, right, vertical = left + step.size // 2, right + step.size // 2, vertical + step.size // 2
@@ -261,13 +266,47 @@ def _sgm_chain(config, cv, guide, d_max: int, x0: int = 0) -> np.ndarray:
 
     opt, steps = config.optimise, config.refine
     sub = steps[0].method if steps and steps[0].name == "subpixel" else None
-    want_right = any(s.name == "lr_check" for s in steps)
+    lr = next((s for s in steps if s.name == "lr_check"), None)
+    right_lo = -min(d_max - 1, x0)  # right pixels left of the region that its pixels match
     disp, right = sgm_winners(cv, opt.p1, opt.p2, opt.paths, opt.p2_gamma,
-                              guide if opt.p2_gamma > 0 else None, sub, want_right)
-    for step in steps:
-        if step.name == "lr_check":
-            disp = lr_consistency(disp, index_to_disparity(right, cv.d_min), step.max_diff)
+                              guide if opt.p2_gamma > 0 else None, sub, lr is not None, right_lo)
+    if lr is not None:
+        disp = _lr_wide(disp, right, cv.d_min, right_lo, lr.max_diff)
     return _map_steps([s for s in steps if s.name not in _VOLUME_STEPS], disp, d_max, x0)
+
+
+def _lr_wide(disp: np.ndarray, right: np.ndarray, d_min: int, right_lo: int, max_diff: float) -> np.ndarray:
+    """:func:`rapnet.optim.lr_consistency` against right indices of columns [right_lo, W)."""
+    from rapnet.optim import index_to_disparity, lr_consistency
+
+    if right_lo == 0:
+        return lr_consistency(disp, index_to_disparity(right, d_min), max_diff)
+    wide = np.full(right.shape, np.nan, np.float32)  # column j: region column j + right_lo
+    wide[:, -right_lo:] = disp
+    return np.ascontiguousarray(lr_consistency(wide, index_to_disparity(right, d_min), max_diff)[:, -right_lo:])
+
+
+@numba.njit(cache=True, parallel=True)
+def _right_wta_wide(cost, d_min, right_lo):  # pragma: no cover - compiled
+    """Right-view WTA indices (H, W - right_lo) of a float volume over columns [right_lo, W).
+
+    As :func:`rapnet.optim.winners`' right view (C_R(x_r, d) = C_L(x_r + d, d), ties to
+    the smallest disparity, -1 where every candidate is +inf), for right pixels left of
+    the volume's first column too.
+    """
+    H, W, D = cost.shape
+    out = np.full((H, W - right_lo), -1, np.int32)
+    for y in numba.prange(H):
+        for xr in range(right_lo, W):
+            m = np.float32(np.inf)
+            bi = -1
+            for i in range(max(0, -d_min - xr), min(D, W - d_min - xr)):
+                v = cost[y, xr + d_min + i, i]
+                if v < m:
+                    m = v
+                    bi = i
+            out[y, xr - right_lo] = bi
+    return out
 
 
 _VOLUME_STEPS = ("subpixel", "lr_check", "uniqueness")  # the refinement steps that read the volume
@@ -294,11 +333,8 @@ def _map_steps(steps, disp: np.ndarray, d_max: int, x0: int) -> np.ndarray:
 
 def _onnx_region(matcher, left, right, box: Box, d_min: int, d_max: int, m: Margin):
     """luo-onnx: features only where needed, then the preset's chain on the region volume."""
-    from rapnet.cost import register_cost
     from rapnet.io.images import to_gray_float
     from rapnet.runtime.cost import OnnxLuoCost
-    from rapnet.stereo import StereoMatcher
-    from rapnet.stereo_config import CostConfig
 
     H, W = left.shape[:2]
     p = {**dict(matcher.config.cost.params)}
@@ -318,15 +354,39 @@ def _onnx_region(matcher, left, right, box: Box, d_min: int, d_max: int, m: Marg
         guide = region if region.ndim == 2 else to_gray_float(region)
         disp = _sgm_chain(matcher.config, cv, guide, d_max, lx0)
     else:
-        # the steps that read the volume in the preset's own chain, the map steps here
-        register_cost("roi-volume", _volume_cost, overwrite=True)
-        cfg = matcher.config
-        steps = [s for s in cfg.refine if s.name in _VOLUME_STEPS]
-        chain = StereoMatcher(dataclasses.replace(cfg, cost=CostConfig("roi-volume", {"volume": cv}), refine=steps),
-                              fast=matcher.fast)
-        disp = chain.compute(region, region, d_min, d_max).data
-        disp = _map_steps([s for s in cfg.refine if s.name not in _VOLUME_STEPS], disp, d_max, lx0)
+        disp = _general_chain(matcher, cv, region, d_min, d_max, lx0)
     return disp, (lx0, y0, lx1 - lx0, y1 - y0), (r0, y0, r1 - r0, y1 - y0)
+
+
+def _general_chain(matcher, cv, region: np.ndarray, d_min: int, d_max: int, x0: int) -> np.ndarray:
+    """The preset's optimiser and volume steps through StereoMatcher, the LR check and map steps here.
+
+    The LR check compares with the right view over the region's columns and the right
+    pixels left of it that its pixels match (:func:`_right_wta_wide`), on the volume the
+    optimiser left (the region volume for WTA, its SGM sums for SGM).
+    """
+    from rapnet.cost import register_cost
+    from rapnet.io.images import to_gray_float
+    from rapnet.optim import sgm
+    from rapnet.stereo import StereoMatcher
+    from rapnet.stereo_config import CostConfig, WTAConfig
+
+    cfg, opt = matcher.config, matcher.config.optimise
+    lr = next((s for s in cfg.refine if s.name == "lr_check"), None)
+    steps = [s for s in cfg.refine if s.name in _VOLUME_STEPS and s is not lr]
+    replace = {"refine": steps}
+    if lr is not None and opt.name == "sgm":  # the volume the LR check reads: SGM's sums
+        guide = (region if region.ndim == 2 else to_gray_float(region)) if opt.p2_gamma > 0 else None
+        cv = sgm(cv, opt.p1, opt.p2, opt.paths, opt.p2_gamma, guide, opt.backend)
+        replace["optimise"] = WTAConfig()
+    register_cost("roi-volume", _volume_cost, overwrite=True)
+    chain = StereoMatcher(dataclasses.replace(cfg, cost=CostConfig("roi-volume", {"volume": cv}), **replace),
+                          fast=matcher.fast)
+    disp = chain.compute(region, region, d_min, d_max).data
+    if lr is not None:
+        right_lo = -min(d_max - 1, x0)
+        disp = _lr_wide(disp, _right_wta_wide(cv.cost, cv.d_min, right_lo), cv.d_min, right_lo, lr.max_diff)
+    return _map_steps([s for s in cfg.refine if s.name not in _VOLUME_STEPS], disp, d_max, x0)
 
 
 def match_roi(matcher, left: np.ndarray, right: np.ndarray, box, d_min: int, d_max: int,

@@ -151,7 +151,7 @@ _OPTIMISERS = {"wta": WTAConfig, "sgm": SGMConfig, "graphcut": GraphCutConfig}
 
 _STEP_PARAMS: dict[str, dict[str, Any]] = {
     "subpixel": {"method": "parabola"},
-    "lr_check": {"max_diff": 1.0},
+    "lr_check": {"max_diff": 1.0, "roi_margin": True},  # roi_margin: see rapnet.roi.chain_margin
     "uniqueness": {"ratio": 0.1},
     "median": {"size": 3},
     "fill_holes": {"method": "background"},
@@ -179,6 +179,8 @@ class StepConfig:
             _choice(p["method"], "subpixel method", SUBPIXEL_METHODS)
         elif n == "lr_check":
             p["max_diff"] = _num(p["max_diff"], "lr_check max_diff", 0)
+            if not isinstance(p["roi_margin"], bool):
+                raise ConfigError(f"lr_check roi_margin must be true or false, got {p['roi_margin']!r}")
         elif n == "uniqueness":
             p["ratio"] = _num(p["ratio"], "uniqueness ratio", 0, 0.99)
         elif n == "median":

@@ -154,6 +154,31 @@ def test_onnx_border_fill_works_in_image_columns(onnx_model, preset):
                           equal_nan=True)
 
 
+def test_lr_check_without_roi_margin(pair, onnx_model):
+    """roi_margin: false keeps the region at the box; the check is exact where the right view's candidates are inside."""
+    left, right = pair
+    refine = [{"name": "lr_check", "roi_margin": False}]
+    m = StereoMatcher.from_preset("luo-onnx-wta", cost={"model": str(onnx_model)}, refine=refine)
+    exact = StereoMatcher.from_preset("luo-onnx-wta", cost={"model": str(onnx_model)}, refine=[{"name": "lr_check"}])
+    wta = StereoMatcher.from_preset("luo-onnx-wta", cost={"model": str(onnx_model)}, refine=[])
+    assert chain_margin(m.config, 2, 14) == chain_margin(wta.config, 2, 14)
+    checked = 0
+    for box, (a, b) in BOXES:
+        r = match_roi(m, left, right, box, a, b)
+        assert r.left_window == match_roi(wta, left, right, box, a, b).left_window
+        got, full = _inside(r.disparity.data, box), _inside(exact.compute(left, right, a, b).data, box)
+        d = _inside(wta.compute(left, right, a, b).data, box)
+        x = np.arange(box[0], box[0] + box[2])[None] - r.left_window[0]   # region columns
+        xr = x - d                                   # the right pixel each box pixel matches
+        inside = (xr + a >= 0) & (xr + b - 1 < r.left_window[2])  # all its candidates in the region
+        inside |= (xr + a >= 0) & (sum(r.left_window[::2]) == left.shape[1])  # (or the image ends there)
+        assert np.array_equal(got[inside], full[inside], equal_nan=True), box
+        checked += int(inside.sum())
+    assert checked > 1000
+    with pytest.raises(Exception, match="roi_margin must be true or false"):
+        StereoMatcher.from_preset("sad", refine=[{"name": "lr_check", "roi_margin": "no"}])
+
+
 def test_windows_cover_the_reach(pair):
     left, right = pair
     m = StereoMatcher.from_preset("sad")  # 9x9 window: reach 4

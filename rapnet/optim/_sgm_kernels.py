@@ -228,7 +228,7 @@ def winners_q(A, B, d_min, method, scale):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, parallel=True)
-def winners_masked(C, A, B, d_min, method, want_right):  # pragma: no cover - compiled
+def winners_masked(C, A, B, d_min, method, want_right, right_lo=0):  # pragma: no cover - compiled
     """WTA of S = A + B where C is finite, subpixel fit, and the right-view WTA.
 
     The int16 twin of ``wta.winners`` + ``refine.subpixel`` on the float volume that
@@ -237,13 +237,17 @@ def winners_masked(C, A, B, d_min, method, want_right):  # pragma: no cover - co
     subpixel offsets through the finite neighbours only. method: 0 none, 1 parabola,
     2 equiangular.
 
+    ``right_lo`` <= 0: the right view covers columns [right_lo, W) of the volume's grid
+    (a region's right pixels left of its first column; their candidates inside it).
+
     Returns:
-        (float32 (H, W) left disparities, NaN where none; int32 (H, W) right indices, -1
-        where none, or (1, 1) when not ``want_right``).
+        (float32 (H, W) left disparities, NaN where none; int32 (H, W - right_lo) right
+        indices (column j is right pixel j + right_lo), -1 where none, or (1, 1) when
+        not ``want_right``).
     """
     H, W, D = A.shape
     disp = np.empty((H, W), np.float32)
-    right = np.full((H, W) if want_right else (1, 1), -1, np.int32)
+    right = np.full((H, W - right_lo) if want_right else (1, 1), -1, np.int32)
     big = np.int32(2147483647)
     for y in numba.prange(H):
         s = np.empty((W, D), np.int32)
@@ -270,7 +274,7 @@ def winners_masked(C, A, B, d_min, method, want_right):  # pragma: no cover - co
                     off = min(max((cm - cp) / den, -0.5), 0.5)
             disp[y, x] = np.float32(d_min + bi) + off
         if want_right:
-            for xr in range(W):
+            for xr in range(right_lo, W):
                 lo = max(0, -d_min - xr)
                 hi = min(D, W - d_min - xr)
                 m = big
@@ -280,5 +284,5 @@ def winners_masked(C, A, B, d_min, method, want_right):  # pragma: no cover - co
                     better = v < m
                     m = v if better else m
                     bi = i if better else bi
-                right[y, xr] = bi
+                right[y, xr - right_lo] = bi
     return disp, right

@@ -113,6 +113,7 @@ def sgm(
 def sgm_winners(
     cv: CostVolume, p1: float = 8.0, p2: float = 32.0, paths: int = 8, p2_gamma: float = 0.0,
     guide: np.ndarray | None = None, subpixel: str | None = "parabola", want_right: bool = False,
+    right_lo: int = 0,
 ) -> tuple[np.ndarray, np.ndarray | None]:
     """:func:`sgm` + winners (+ subpixel) of any volume, without the aggregated float volume.
 
@@ -125,11 +126,16 @@ def sgm_winners(
         cv, p1, p2, paths, p2_gamma, guide: as :func:`sgm` (numba backend).
         subpixel: None, "parabola" or "equiangular".
         want_right: also return the right-view WTA indices (for an LR check).
+        right_lo: <= 0; the right view covers columns [right_lo, W): a region's right
+            pixels left of its first column too (their candidates inside the region).
 
     Returns:
-        (float32 (H, W) disparities, NaN where every sample is +inf; int32 (H, W) right
-        indices, -1 where none, or None without ``want_right``).
+        (float32 (H, W) disparities, NaN where every sample is +inf; int32 (H, W -
+        right_lo) right indices (column j is right pixel j + right_lo), -1 where none,
+        or None without ``want_right``).
     """
+    if right_lo > 0:
+        raise ValueRangeError(f"right_lo must be <= 0 (columns left of the volume), got {right_lo}")
     if paths not in (4, 8):
         raise ConfigError(f"SGM paths must be 4 or 8, got {paths!r}")
     if not (0 <= p1 <= p2):
@@ -149,7 +155,7 @@ def sgm_winners(
     scale = sgm_scale(cap, p2)
     q = quantise(cost, np.float32(cap), np.float32(scale))
     fwd, bwd = _sweeps(q, g, round(p1 * scale), round(p2 * scale), max(float(p2_gamma), 0.0), paths)
-    disp, right = winners_masked(cost, fwd, bwd, int(cv.d_min), methods[subpixel], bool(want_right))
+    disp, right = winners_masked(cost, fwd, bwd, int(cv.d_min), methods[subpixel], bool(want_right), int(right_lo))
     return disp, (right if want_right else None)
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rapnet.errors import ConfigError, ShapeError
+from rapnet.errors import ConfigError, ShapeError, ValueRangeError
 from rapnet.optim import sgm, subpixel, winners
 from rapnet.optim.sgm import sgm_winners
 from rapnet.types import CostVolume
@@ -55,3 +55,21 @@ def test_bad_arguments():
         sgm_winners(cv, 1, 2, subpixel="cubic")
     with pytest.raises(ShapeError, match="guide"):
         sgm_winners(cv, 1, 2, p2_gamma=3.0, guide=np.zeros((2, 2), np.float32))
+
+
+def test_right_view_left_of_the_volume():
+    """right_lo < 0: right pixels left of the first column, their candidates inside the volume."""
+    cv = _volume(3)
+    S = sgm(cv, 1.5, 6.0, 4)
+    _, right = winners(S)
+    _, wide = sgm_winners(cv, 1.5, 6.0, 4, want_right=True, right_lo=-5)
+    assert wide.shape == (cv.shape[0], cv.shape[1] + 5)
+    assert np.array_equal(wide[:, 5:], right)
+    H, W, D = cv.shape
+    for y in range(H):
+        for xr in range(-5, 0):
+            vals = [(S.cost[y, xr + cv.d_min + i, i], i) for i in range(D) if 0 <= xr + cv.d_min + i < W]
+            vals = [(v, i) for v, i in vals if np.isfinite(v)]
+            assert wide[y, xr + 5] == (min(vals)[1] if vals else -1)
+    with pytest.raises(ValueRangeError, match="right_lo"):
+        sgm_winners(cv, 1, 2, right_lo=1)
