@@ -217,7 +217,8 @@ class Trainer:
                 "crop": [self.cfg.data.crop_height, self.cfg.data.crop_width],
                 "max_disp": self.cfg.data.max_disp, "world_size": self.dist.world_size,
                 "scenes": dict(zip(self.cfg.data.train, self.sampler.sizes)) if hasattr(self, "sampler") else {},
-                "device": str(self.device), "torch_threads": torch.get_num_threads()}
+                "device": str(self.device), "torch_threads": torch.get_num_threads(),
+                **({"init": self.cfg.model.init} if self.cfg.model.init else {})}
 
     # -- one step ----------------------------------------------------------------------------
     def train_step(self) -> dict:

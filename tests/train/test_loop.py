@@ -121,6 +121,8 @@ def test_init_starts_from_given_weights_and_rejects_another_preset(syn):
     tuned = Trainer(_cfg(syn, "tuned", model={"init": str(start)}))
     a, b = load_weights(start).state_dict(), tuned.net.state_dict()
     assert all(torch.equal(a[k], b[k]) for k in a)
+    tuned.run()
+    assert load_weights(syn / "tuned" / "final.safetensors").info["init"] == str(start)  # provenance
     fresh = Trainer(_cfg(syn, "fresh")).net.state_dict()
     assert not all(torch.equal(a[k], fresh[k]) for k in a)
     with pytest.raises(ModelError, match="luo9"):
