@@ -1,0 +1,33 @@
+# Stage 2 of the shipped narrow model: fine-tune stage 1 (luo9n-cpu) on textured procedural pairs
+# (photographs, dead leaves and the other renderer textures on layered slanted planes) mixed with the
+# renders. ~18 min of training steps on 1 CPU thread; see rapnet/weights/MODEL_CARD.md. Data:
+# python -c "from rapnet.train.procedural import write_procedural_dataset as w; w('/work/data_h5/proclib', 1500, seed=11, height=288, width=384, max_disp=96, library=0.7)"
+model: {preset: luo9n, init: runs/luo9n-cpu/final.safetensors}
+data:
+  train: [/work/data_h5/proclib, /work/data_h5/procedural, /work/data/render/flying, /work/data/render/rooms, /work/data/render/bin]
+  weights: [2.0, 0.5, 0.5, 0.5, 0.5]
+  val_fraction: 0.0
+  crop_height: 48
+  crop_width: 64
+  max_disp: 128
+  max_scenes: 500
+  rescan_every: 0
+  augment: {gain: 0.2, bias: 0.1, gamma: 0.3, noise: 0.02, blur_prob: 0.2, vflip_prob: 0.5}
+optim: {name: adam, lr: 0.001, schedule: cosine, warmup_steps: 50, min_lr_ratio: 0.02}
+val:
+  every: 500
+  datasets: [/work/shared/data/stereo/middlebury2001, /work/shared/data/stereo/middlebury2003_quarter, /work/shared/data/stereo/middlebury2005_third]
+  rendered: [/work/data/render/val_flying, /work/data/render/val_rooms, /work/data/render/val_bin]
+  max_rendered: 3
+  sgm: true
+  sgm_p1: 1.0
+  sgm_p2: 8.0
+steps: 2000
+batch_size: 8
+seed: 1
+out_dir: runs/luo9n-finetune-cpu
+checkpoint_every: 250
+keep_checkpoints: 8
+log_every: 50
+threads: 1
+max_minutes: 75
