@@ -129,8 +129,8 @@ def roi_stage_calls(matcher, left, right, box, d_min: int, d_max: int) -> dict[s
 
     "features" (left window and right columns on onnxruntime), "cost" (correlation to
     the preset's cost with its box mean and scale, one pass), "sgm + winners" (with
-    subpixel, fused) and "map steps" (the remaining refinement), each on what the
-    previous one produced, so their sum is the path's work without its glue.
+    subpixel and the LR check, fused) and "map steps" (the remaining refinement), each
+    on what the previous one produced, so their sum is the path's work without its glue.
     """
     from rapnet.roi import _onnx_margin, check_box, chain_margin
     from rapnet.runtime.correlation import correlation_cost
@@ -163,10 +163,16 @@ def roi_stage_calls(matcher, left, right, box, d_min: int, d_max: int) -> dict[s
 
     opt = cfg.optimise
     sub = cfg.refine[0].method if cfg.refine and cfg.refine[0].name == "subpixel" else None
+    lr = next((s for s in cfg.refine if s.name == "lr_check"), None)
     guide = L[y0:y1, lx0:lx1] if opt.p2_gamma > 0 else None
+    right_lo = -min(d_max - 1, lx0)
 
     def sgm_step():
-        state["disp"] = sgm_winners(state["cv"], opt.p1, opt.p2, opt.paths, opt.p2_gamma, guide, sub)[0]
+        from rapnet.roi import _lr_wide
+
+        disp, right = sgm_winners(state["cv"], opt.p1, opt.p2, opt.paths, opt.p2_gamma, guide, sub,
+                                  lr is not None, right_lo)
+        state["disp"] = disp if lr is None else _lr_wide(disp, right, d_min, right_lo, lr.max_diff)
 
     def map_steps():
         from rapnet.roi import _map_steps

@@ -1,12 +1,18 @@
-description: the ROI tracking chain of luo-onnx-sgm (shipped luo9n model on onnxruntime, -log softmax, 3x3 mean) with 4-path SGM, subpixel, a 3x3 median and the left-border fill; no LR check, so rapnet.roi needs no margin beyond the box for it
+description: the ROI tracking preset - luo-onnx-sgm (shipped luo9n model on onnxruntime, -log softmax, 3x3 mean, the census-sgm SGM and refinement) with 4-path SGM and an LR check that needs no region margin in rapnet.roi
 ndisp: 64
-# cost, penalties and P2 adaptation as luo-onnx-sgm (scale 0.5 and aggregate 3 chosen for luo-sgm
-# on rendered validation pairs). 4 paths instead of 8: the horizontal and vertical sweeps only.
-# No lr_check / fill_holes: an exact LR check in a box reads d_max - 1 more columns on the left
-# and D - 1 on the right (rapnet.roi.chain_margin), which costs more tower work than the box itself.
+# cost, penalties, P2 adaptation and refinement as luo-onnx-sgm (scale 0.5 and aggregate 3 were
+# chosen for luo-sgm on rendered validation pairs); two differences, both for the ROI path's speed:
+# * 4 paths (the horizontal and vertical sweeps) instead of 8. On the development set the 8-path
+#   twin of this preset scored the same bad-2 (see rapnet/roi.py), at 1.3x the SGM time.
+# * lr_check with roi_margin: false. In a box, rapnet.roi checks against the right view the
+#   region itself sees instead of widening the region by d_max - 1 columns on the left and D - 1
+#   on the right for an exact check (that widening costs more tower work than the box itself).
+#   On a full frame the check is luo-onnx-sgm's.
 cost: {name: luo-onnx, preset: luo9n, output: neg_log_softmax, scale: 0.5, aggregate: 3}
 optimise: {name: sgm, p1: 8, p2: 32, paths: 4, p2_gamma: 20}
 refine:
   - {name: subpixel, method: parabola}
+  - {name: lr_check, max_diff: 1, roi_margin: false}
   - {name: median, size: 3}
   - {name: border_fill, tolerance: 1}   # left band x < d_max: carry the interior disparity
+  - {name: fill_holes, method: background}
