@@ -2,8 +2,10 @@ description: the ROI tracking preset - luo-onnx-sgm (shipped luo9n model on onnx
 ndisp: 64
 # cost, penalties, P2 adaptation and refinement as luo-onnx-sgm (scale 0.5 and aggregate 3 were
 # chosen for luo-sgm on rendered validation pairs); two differences, both for the ROI path's speed:
-# * 4 paths (the horizontal and vertical sweeps) instead of 8. On the development set the 8-path
-#   twin of this preset scored the same bad-2 (see rapnet/roi.py), at 1.3x the SGM time.
+# * 4 paths (the horizontal and vertical sweeps) instead of 8. On the development set (bad-2 %,
+#   Middlebury 2001 / 2003 / 2005, shipped luo9n of d7b6fe6) this preset scored 3.8 / 12.3 / 19.7,
+#   its 8-path twin 3.9 / 12.3 / 20.1 (= luo-onnx-sgm's), and on the ROI path's 378 x 226 x 64
+#   volume the two 4-path sweeps took 18 ms of CPU against 33 ms for 8 paths.
 # * lr_check with roi_margin: false. In a box, rapnet.roi checks against the right view the
 #   region itself sees instead of widening the region by d_max - 1 columns on the left and D - 1
 #   on the right for an exact check (that widening costs more tower work than the box itself).
