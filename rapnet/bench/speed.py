@@ -205,7 +205,13 @@ def scaled_setup(size: tuple[int, int]) -> dict:
 def run_speed(presets: list[str], weights: dict[str, str], threads: int = 2, repeat: int = 3,
               box: tuple[int, int, int, int] = (208, 52, 224, 376), roi_range: tuple[int, int] = (16, 80),
               full_ndisp: int = 128, size: tuple[int, int] = (640, 480)) -> dict:
-    """Every timing of the suite in one run (see the module docstring); a JSON-able dict."""
+    """Every timing of the suite in one run (see the module docstring); a JSON-able dict.
+
+    OpenMP threads wait passively (``OMP_WAIT_POLICY=PASSIVE`` unless set) from before
+    torch loads its OpenMP runtime: spinning torch threads otherwise take the cores from
+    the ONNX path timed next in the same process (the deployed path has no torch).
+    """
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     import torch
 
     from rapnet.nets.luo import prepare_image, tower_flops
@@ -235,6 +241,8 @@ def run_speed(presets: list[str], weights: dict[str, str], threads: int = 2, rep
             lean = StereoMatcher.from_preset("luo-onnx-sgm", cost={"model": str(path), "threads": threads},
                                              refine=[{"name": "subpixel"}])
             roi_preset = StereoMatcher.from_preset("luo-onnx-roi", cost={"model": str(path), "threads": threads})
+            roi_lean = StereoMatcher.from_preset("luo-onnx-roi", cost={"model": str(path), "threads": threads},
+                                                 refine=[{"name": "subpixel"}])
             wfile = save_weights(Path(tmp) / f"{preset}.safetensors", net)
             tw = StereoMatcher.from_preset("luo-wta", cost={"weights": str(wfile), "preset": preset,
                                                             "threads": threads})
@@ -265,6 +273,7 @@ def run_speed(presets: list[str], weights: dict[str, str], threads: int = 2, rep
                 "roi onnx-sgm lean": lambda: match_roi(lean, left, right, box, a, b),
                 "full onnx-roi": lambda: roi_preset.compute(left, right, 0, full_ndisp),
                 "roi onnx-roi": lambda: match_roi(roi_preset, left, right, box, a, b),
+                "roi onnx-roi lean": lambda: match_roi(roi_lean, left, right, box, a, b),
                 "roi torch-wta": lambda: match_roi(tw, left, right, box, a, b),
             }
             res = time_calls(calls, repeat)
@@ -308,8 +317,10 @@ def markdown(doc: dict) -> str:
         for m in ("onnx-wta", "onnx-sgm", "torch-wta"):
             lines.append(f"| {p} ({r['weights']}) | {m} | {ms(r['full ' + m])} | {ms(r['roi ' + m])} |")
         lines.append(f"| {p} ({r['weights']}) | onnx-sgm lean (SGM + subpixel) | - | {ms(r['roi onnx-sgm lean'])} |")
-        lines.append(f"| {p} ({r['weights']}) | onnx-roi (luo-onnx-roi: 4-path SGM, subpixel, median) | "
-                     f"{ms(r['full onnx-roi'])} | {ms(r['roi onnx-roi'])} |")
+        lines.append(f"| {p} ({r['weights']}) | onnx-roi (luo-onnx-roi: 4-path SGM, luo-onnx-sgm's refinement, "
+                     f"LR check in the box) | {ms(r['full onnx-roi'])} | {ms(r['roi onnx-roi'])} |")
+        lines.append(f"| {p} ({r['weights']}) | onnx-roi lean (4-path SGM + subpixel) | - | "
+                     f"{ms(r['roi onnx-roi lean'])} |")
     c = doc["classical"]
     lines.append(f"| - | SAD 9x9 WTA | {ms(c['full sad'])} | {ms(c['roi sad'])} |")
     lines.append(f"| - | OpenCV SGBM 3-way | {ms(c['full sgbm'])} | {ms(c['roi sgbm'])} |")

@@ -36,7 +36,7 @@ def test_markdown_has_every_row():
     preset = {k: t for k in ("full onnx-wta", "full onnx-sgm", "full torch-wta", "roi onnx-wta",
                              "roi onnx-sgm", "roi onnx-sgm lean", "roi torch-wta", "onnx features",
                              "torch features", "corr numpy fused", "corr numpy blas", "corr in-graph",
-                             "full onnx-roi", "roi onnx-roi")}
+                             "full onnx-roi", "roi onnx-roi", "roi onnx-roi lean")}
     preset["roi stages"] = {"features": t, "cost": {"best_s": 0.01, "median_s": 0.02}}
     preset.update(weights="random init", gflops_onnx=50.0, gflops_torch=20.0)
     doc = {"size": [640, 480], "scene": "s", "full_ndisp": 128, "box": [1, 2, 3, 4], "roi_range": [16, 80],
@@ -46,7 +46,8 @@ def test_markdown_has_every_row():
     text = markdown(doc)
     assert "| luo9n (random init) | onnx-wta | 100 / 200 | 100 / 200 |" in text
     assert "OpenCV SGBM" in text and "80.0 GFLOP/s" in text and "inside the ONNX graph" in text
-    assert "| luo9n (random init) | onnx-roi (luo-onnx-roi: 4-path SGM, subpixel, median) | 100 / 200 | 100 / 200 |" in text
+    assert "LR check in the box) | 100 / 200 | 100 / 200 |" in text
+    assert "| luo9n (random init) | onnx-roi lean (4-path SGM + subpixel) | - | 100 / 200 |" in text
     assert "| luo9n | 100 / 200 | 10 / 20 | 110 |" in text  # stages and the sum of their bests
 
 
@@ -66,7 +67,7 @@ def test_bench_cli_runs_the_speed_suite(tmp_path):
     doc = json.loads(out.read_text())
     assert doc["size"] == [96, 72] and doc["box"] == list(scaled_setup((96, 72))["box"])
     r = doc["presets"]["luo9n"]
-    for key in ("roi onnx-roi", "full onnx-roi", "roi onnx-sgm", "full sgbm"):
+    for key in ("roi onnx-roi", "roi onnx-roi lean", "full onnx-roi", "roi onnx-sgm", "full sgbm"):
         t = r[key] if key in r else doc["classical"][key]
         assert 0 < t["best_s"] <= t["median_s"]
     assert set(r["roi stages"]) == {"features", "cost", "sgm + winners", "map steps"}
