@@ -20,7 +20,12 @@ same products inside the ONNX graph were measured too (``rapnet.bench.speed``). 
 ROI path's volume (C = 32, 378 x 226 left pixels, D = 64; 2 threads, load ~4) copying
 each row's features to row-local arrays, four channels per pass and a vectorised exp
 took ``fused`` from 55 to 32 ms (``blas``: 66 ms); a kernel vectorised over x instead of
-d and explicit register tiles were slower in numba (they spill).
+d and explicit register tiles were slower in numba (they spill). For comparison, the
+products alone as tiled batched matrix products (T left pixels against T + D - 1 right
+ones, the band kept) took 16-22 ms on one core in numpy/OpenBLAS for T = 16-128 and
+17-24 ms on two in onnxruntime's MatMul: no faster than the fused pass with its costs.
+With ``aggregate`` the box mean of the costs is taken in the same pass (a ring of k cost
+rows per chunk of rows), so the raw volume is never stored either.
 
 Right features may cover another column range than the left ones (the ROI path matches a
 box against a wider right crop): ``right_x0`` says where the right map starts, in the
