@@ -212,8 +212,9 @@ def run_speed(presets: list[str], weights: dict[str, str], threads: int = 2, rep
     the ONNX path timed next in the same process (the deployed path has no torch; with
     spinning the ROI stages took 65 / 31 ms for features / SGM against 57 / 23 alone).
     It costs torch eager: its tower took 159 ms (108 GFLOP/s) against 114 ms (151 GFLOP/s)
-    in a run of the same suite without it minutes later (luo9n, 640x480). Read the torch
-    rows with that in mind, or set ``OMP_WAIT_POLICY=ACTIVE`` for them.
+    in the suite's previous version (no passive waits) run right after on the same quiet
+    machine (luo9n, 640x480). Read the torch rows with that in mind, or set
+    ``OMP_WAIT_POLICY=ACTIVE`` for them.
     """
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     import torch
