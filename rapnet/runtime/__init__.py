@@ -16,6 +16,13 @@ the ROI path (``luo-onnx-roi``, 224x376 box, 64 disparities, machine loaded by t
 other jobs): SGM + winners 66 ms of CPU with spinning, 31 ms without; the whole
 path 256 -> 203 ms. It acts only if set before numba starts its OpenMP pool (the first
 parallel kernel of the process).
+
+It also raises glibc's thresholds for returning freed memory to the system (mmap above
+64 MB instead of ~32 MB at most, trimming above 128 MB): the ROI path allocates and
+frees a dozen arrays of 10-25 MB per frame, and each came back as fresh pages, 5300 page
+faults and 9-11 ms of system time per frame (measured, machine loaded: the whole path
+207 -> 197 ms). A process keeps up to 128 MB of freed memory for reuse. Not on other C
+libraries; ``RAPNET_MALLOC_TUNING=0`` leaves malloc alone.
 """
 
 from __future__ import annotations
@@ -24,6 +31,23 @@ import importlib
 import os
 
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+
+def _tune_malloc() -> bool:
+    """glibc: keep freed blocks up to 64 MB in the heap, trim above 128 MB; False elsewhere."""
+    if os.environ.get("RAPNET_MALLOC_TUNING", "1") == "0":
+        return False
+    import ctypes
+
+    try:
+        mallopt = ctypes.CDLL("libc.so.6").mallopt
+    except (OSError, AttributeError):  # not glibc
+        return False
+    M_TRIM_THRESHOLD, M_MMAP_THRESHOLD = -1, -3  # malloc.h
+    return bool(mallopt(M_MMAP_THRESHOLD, 64 << 20)) and bool(mallopt(M_TRIM_THRESHOLD, 128 << 20))
+
+
+MALLOC_TUNED = _tune_malloc()
 
 _WHERE = {
     "FeatureModel": "session", "open_model": "session", "normalize_image": "session",

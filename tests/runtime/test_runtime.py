@@ -265,3 +265,31 @@ def test_fused_aggregation_equals_box_aggregate(output, k):
         correlation_cost(fl, fr, 0, 4, aggregate=2)
     with pytest.raises(ValueRangeError, match="fused method only"):
         correlation_cost(fl, fr, 0, 4, aggregate=3, method="blas")
+
+
+def test_import_keeps_freed_arrays_for_reuse():
+    """With the malloc tuning, arrays of 10-25 MB freed and made again (in several threads, as
+    the ROI path's kernels do) come back without fresh pages."""
+    code = textwrap.dedent("""
+        import resource, threading, numpy as np, rapnet.runtime as rt
+        def work():
+            a = np.ones(5 << 20, np.float32); b = np.ones(3 << 20, np.float32); del a
+            c = np.ones(6 << 20, np.float32)
+        work()
+        r0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+        for _ in range(5):
+            t = threading.Thread(target=work); t.start(); t.join()
+            work()
+        print(rt.MALLOC_TUNED, resource.getrusage(resource.RUSAGE_SELF).ru_minflt - r0)
+    """)
+    env = {k: v for k, v in __import__("os").environ.items() if k != "RAPNET_MALLOC_TUNING"}
+    runs = {}
+    for flag in ("1", "0"):
+        env["RAPNET_MALLOC_TUNING"] = flag
+        r = subprocess.run([sys.executable, "-c", code], cwd=REPO, env=env, capture_output=True, text=True, timeout=60)
+        assert r.returncode == 0, r.stderr[-500:]
+        tuned, faults = r.stdout.split()
+        runs[flag] = (tuned, int(faults))
+    assert runs["0"][0] == "False"
+    if runs["1"][0] == "True":  # glibc
+        assert runs["1"][1] * 3 < runs["0"][1], runs
