@@ -265,13 +265,16 @@ def fused_sgm_applies(config) -> bool:
         and "subpixel" not in steps[1:]
 
 
-def _sgm_chain(config, cv, guide, d_max: int, x0: int = 0) -> np.ndarray:
+def _sgm_chain(config, cv, guide, d_max: int, x0: int = 0, cap: float | None = None,
+               ranges: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """SGM + winners + subpixel (+ LR check) fused (:func:`rapnet.optim.sgm.sgm_winners`), then the map steps.
 
     Equal to :meth:`StereoMatcher.compute` on the volume (same winners, subpixel to 1e-5 px)
     when :func:`fused_sgm_applies`, without the aggregated float volume. ``x0`` is the
     image column of the volume's first column: ``border_fill`` works in image columns
     (its band is the image's left ``d_max`` columns, and it tests ``x - d < 0``).
+    ``cap`` and ``ranges``: the volume's largest finite cost and finite index ranges
+    when known (see :func:`rapnet.optim.sgm.sgm_winners`).
     """
     from rapnet.optim import index_to_disparity, lr_consistency
     from rapnet.optim.sgm import sgm_winners
@@ -281,7 +284,7 @@ def _sgm_chain(config, cv, guide, d_max: int, x0: int = 0) -> np.ndarray:
     lr = next((s for s in steps if s.name == "lr_check"), None)
     right_lo = -min(d_max - 1, x0)  # right pixels left of the region that its pixels match
     disp, right = sgm_winners(cv, opt.p1, opt.p2, opt.paths, opt.p2_gamma,
-                              guide if opt.p2_gamma > 0 else None, sub, lr is not None, right_lo)
+                              guide if opt.p2_gamma > 0 else None, sub, lr is not None, right_lo, cap, ranges)
     if lr is not None:
         disp = _lr_wide(disp, right, cv.d_min, right_lo, lr.max_diff)
     return _map_steps([s for s in steps if s.name not in _VOLUME_STEPS], disp, d_max, x0)
@@ -360,11 +363,13 @@ def _onnx_region(matcher, left, right, box: Box, d_min: int, d_max: int, m: Marg
     y0, y1 = max(0, box.y - m.vertical), min(H, box.y + box.h + m.vertical)
     r0, r1 = max(0, lx0 - (d_max - 1)), min(W, lx1 - d_min)
     L, R = matcher._prepare(left, right)
-    cv = cost.region_volume(L, R, (lx0, y0, lx1 - lx0, y1 - y0), (r0, r1), d_min, d_max)
+    row_max = np.empty(y1 - y0, np.float32)
+    cv = cost.region_volume(L, R, (lx0, y0, lx1 - lx0, y1 - y0), (r0, r1), d_min, d_max, row_max=row_max)
     region = np.ascontiguousarray(L[y0:y1, lx0:lx1])
     if matcher.fast and fused_sgm_applies(matcher.config):
         guide = region if region.ndim == 2 else to_gray_float(region)
-        disp = _sgm_chain(matcher.config, cv, guide, d_max, lx0)
+        ranges = cost.region_ranges(lx1 - lx0, lx0, (r0, r1), W, d_min, d_max)
+        disp = _sgm_chain(matcher.config, cv, guide, d_max, lx0, float(row_max.max()), ranges)
     else:
         disp = _general_chain(matcher, cv, region, d_min, d_max, lx0)
     return disp, (lx0, y0, lx1 - lx0, y1 - y0), (r0, y0, r1 - r0, y1 - y0)

@@ -156,10 +156,13 @@ def roi_stage_calls(matcher, left, right, box, d_min: int, d_max: int) -> dict[s
         state["fl"] = cost._window_features(L, sl, lx0, lx1, y0, y1)
         state["fr"] = cost._window_features(R, sr, r0, r1, y0, y1)
 
+    row_max = np.empty(y1 - y0, np.float32)
+    ranges = cost.region_ranges(lx1 - lx0, lx0, (r0, r1), W, d_min, d_max)
+
     def cost_step():
         state["cv"] = _volume(correlation_cost(state["fl"], state["fr"], d_min, d_max, cost.output, cost.scale,
                                                cost.block, right_x0=r0 - lx0, right_limits=(-lx0, W - lx0),
-                                               aggregate=cost.aggregate), d_min)
+                                               aggregate=cost.aggregate, row_max=row_max), d_min)
 
     opt = cfg.optimise
     sub = cfg.refine[0].method if cfg.refine and cfg.refine[0].name == "subpixel" else None
@@ -171,7 +174,7 @@ def roi_stage_calls(matcher, left, right, box, d_min: int, d_max: int) -> dict[s
         from rapnet.roi import _lr_wide
 
         disp, right = sgm_winners(state["cv"], opt.p1, opt.p2, opt.paths, opt.p2_gamma, guide, sub,
-                                  lr is not None, right_lo)
+                                  lr is not None, right_lo, float(row_max.max()), ranges)
         state["disp"] = disp if lr is None else _lr_wide(disp, right, d_min, right_lo, lr.max_diff)
 
     def map_steps():

@@ -228,7 +228,7 @@ def winners_q(A, B, d_min, method, scale):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, parallel=True)
-def winners_masked(C, A, B, d_min, method, want_right, right_lo=0):  # pragma: no cover - compiled
+def winners_masked(C, A, B, d_min, method, want_right, right_lo=0, col_lo=None, col_hi=None):  # pragma: no cover
     """WTA of S = A + B where C is finite, subpixel fit, and the right-view WTA.
 
     The int16 twin of ``wta.winners`` + ``refine.subpixel`` on the float volume that
@@ -239,6 +239,8 @@ def winners_masked(C, A, B, d_min, method, want_right, right_lo=0):  # pragma: n
 
     ``right_lo`` <= 0: the right view covers columns [right_lo, W) of the volume's grid
     (a region's right pixels left of its first column; their candidates inside it).
+    ``col_lo``, ``col_hi`` (W,): when given, the finite samples of column x are
+    [col_lo[x], col_hi[x]) in every row (the column rule) and C is not read.
 
     Returns:
         (float32 (H, W) left disparities, NaN where none; int32 (H, W - right_lo) right
@@ -252,9 +254,18 @@ def winners_masked(C, A, B, d_min, method, want_right, right_lo=0):  # pragma: n
     for y in numba.prange(H):
         s = np.empty((W, D), np.int32)
         for x in range(W):
-            a, b, c, sx = A[y, x], B[y, x], C[y, x], s[x]
-            for i in range(D):
-                sx[i] = (np.int32(a[i]) + np.int32(b[i])) if c[i] < np.inf else big
+            a, b, sx = A[y, x], B[y, x], s[x]
+            if col_lo is None:
+                c = C[y, x]
+                for i in range(D):
+                    sx[i] = (np.int32(a[i]) + np.int32(b[i])) if c[i] < np.inf else big
+            else:
+                for i in range(D):
+                    sx[i] = np.int32(a[i]) + np.int32(b[i])
+                for i in range(col_lo[x]):
+                    sx[i] = big
+                for i in range(col_hi[x], D):
+                    sx[i] = big
             m = big
             for i in range(D):
                 v = sx[i]

@@ -113,7 +113,7 @@ def sgm(
 def sgm_winners(
     cv: CostVolume, p1: float = 8.0, p2: float = 32.0, paths: int = 8, p2_gamma: float = 0.0,
     guide: np.ndarray | None = None, subpixel: str | None = "parabola", want_right: bool = False,
-    right_lo: int = 0,
+    right_lo: int = 0, cap: float | None = None, ranges: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray | None]:
     """:func:`sgm` + winners (+ subpixel) of any volume, without the aggregated float volume.
 
@@ -128,6 +128,13 @@ def sgm_winners(
         want_right: also return the right-view WTA indices (for an LR check).
         right_lo: <= 0; the right view covers columns [right_lo, W): a region's right
             pixels left of its first column too (their candidates inside the region).
+        cap: max(0, the largest finite cost of ``cv``) when the caller knows it (e.g.
+            :func:`rapnet.runtime.correlation.correlation_cost`'s ``row_max``); saves a
+            pass over the volume.
+        ranges: (lo, hi) int arrays (W,) when the +inf samples follow the column rule
+            (finite iff lo[x] <= i < hi[x] in every row, e.g.
+            :func:`rapnet.runtime.correlation.finite_ranges`); the winners then do not
+            read the float volume.
 
     Returns:
         (float32 (H, W) disparities, NaN where every sample is +inf; int32 (H, W -
@@ -151,11 +158,18 @@ def sgm_winners(
     else:
         g = np.zeros((1, 1), np.float32)
     cost = cv.cost
-    cap = float(finite_max(cost))
+    cap = float(finite_max(cost)) if cap is None else float(cap)
     scale = sgm_scale(cap, p2)
     q = quantise(cost, np.float32(cap), np.float32(scale))
     fwd, bwd = _sweeps(q, g, round(p1 * scale), round(p2 * scale), max(float(p2_gamma), 0.0), paths)
-    disp, right = winners_masked(cost, fwd, bwd, int(cv.d_min), methods[subpixel], bool(want_right), int(right_lo))
+    if ranges is not None:
+        lo, hi = (np.ascontiguousarray(r, np.int64) for r in ranges)
+        if lo.shape != (W,) or hi.shape != (W,):
+            raise ShapeError(f"ranges must be two ({W},) arrays, got {lo.shape} and {hi.shape}")
+        disp, right = winners_masked(cost, fwd, bwd, int(cv.d_min), methods[subpixel], bool(want_right),
+                                     int(right_lo), lo, hi)
+    else:
+        disp, right = winners_masked(cost, fwd, bwd, int(cv.d_min), methods[subpixel], bool(want_right), int(right_lo))
     return disp, (right if want_right else None)
 
 

@@ -49,7 +49,7 @@ import numpy as np
 
 from rapnet.errors import ShapeError, ValueRangeError
 
-__all__ = ["OUTPUTS", "correlation_cost"]
+__all__ = ["OUTPUTS", "correlation_cost", "finite_ranges"]
 
 OUTPUTS = ("neg_log_softmax", "neg_score", "one_minus_prob")
 
@@ -210,18 +210,33 @@ def _row_cost(fl, fr, y, d_min, lo_x, hi_x, rx0, mode, scale, fill, Lr, Rr, buf,
             seg[n - 1 - k] = (np.float32(1.0) - pf[k] * pw[k]) * scale
 
 
+@numba.njit(cache=True, inline="always", fastmath=True)
+def _row_max(orow, ilo, ihi):  # pragma: no cover - compiled
+    """max(0, largest cost of a row over each column's finite range [ilo[x], ihi[x]))."""
+    m = np.float32(0.0)
+    for x in range(orow.shape[0]):
+        o = orow[x]
+        for i in range(ilo[x], ihi[x]):
+            m = max(m, o[i])
+    return m
+
+
 @numba.njit(cache=True, parallel=True, fastmath=True)
-def _fused_cost(fl, fr, d_min, D, lo_x, hi_x, rx0, mode, scale, out):  # pragma: no cover - compiled
-    """Scores and costs in one pass, rows in parallel; no BLAS (see the module docstring)."""
+def _fused_cost(fl, fr, d_min, D, lo_x, hi_x, rx0, mode, scale, out, ilo, ihi, rowmax):  # pragma: no cover
+    """Scores and costs in one pass, rows in parallel; no BLAS (see the module docstring).
+
+    ``rowmax[y]`` receives the row's largest finite cost (>= 0).
+    """
     C, H, W = fl.shape
     for y in numba.prange(H):
         _row_cost(fl, fr, y, d_min, lo_x, hi_x, rx0, mode, scale, np.float32(np.inf),
                   np.empty((W, C), np.float32), np.empty((C, fr.shape[2]), np.float32), np.empty(D, np.float32),
                   np.empty(D, np.float32), np.empty(D, np.float32), np.empty(D, np.int32), out[y])
+        rowmax[y] = _row_max(out[y], ilo, ihi)
 
 
 @numba.njit(cache=True, parallel=True, fastmath=True)
-def _fused_box_cost(fl, fr, d_min, D, lo_x, hi_x, rx0, mode, k, scale, chunks, out):  # pragma: no cover
+def _fused_box_cost(fl, fr, d_min, D, lo_x, hi_x, rx0, mode, k, scale, chunks, out, ilo, ihi, rowmax):  # pragma: no cover
     """Costs and their k x k box mean (times ``scale``) in one pass; +inf outside.
 
     Row chunks in parallel; each keeps the raw cost rows its output rows need in a ring
@@ -229,15 +244,11 @@ def _fused_box_cost(fl, fr, d_min, D, lo_x, hi_x, rx0, mode, k, scale, chunks, o
     never stored. The finite samples follow the column rule (x - d inside the right map),
     so each window's count is (rows in it) x (columns in it where d is valid). The sums
     run in the order of :func:`rapnet.runtime.cost.box_aggregate`: the same numbers.
+    ``ilo``, ``ihi``: :func:`finite_ranges`; ``rowmax[y]``: the row's largest finite cost.
     """
     C, H, W = fl.shape
     r = k // 2
     inf = np.float32(np.inf)
-    ilo = np.empty(W, np.int64)
-    ihi = np.empty(W, np.int64)
-    for x in range(W):
-        ilo[x] = max(0, x - d_min - hi_x + 1)
-        ihi[x] = max(ilo[x], min(D, x - d_min - lo_x + 1))
     cols = np.zeros((W, D), np.float32)  # columns of each x's window where index i is valid
     for x in range(W):
         for xx in range(max(0, x - r), min(W, x + r + 1)):
@@ -280,12 +291,39 @@ def _fused_box_cost(fl, fr, d_min, D, lo_x, hi_x, rx0, mode, k, scale, chunks, o
                         o[i] = inf
                     for i in range(ihi[x], D):
                         o[i] = inf
+                rowmax[y] = _row_max(orow, ilo, ihi)
+
+
+def finite_ranges(width: int, d_min: int, d_max: int, right_x0: int = 0, right_width: Optional[int] = None,
+                  right_limits: Optional[tuple[int, int]] = None) -> tuple[np.ndarray, np.ndarray]:
+    """Index range ``[lo[x], hi[x])`` of the finite costs of each column of :func:`correlation_cost`'s volume.
+
+    The column rule: disparity index i of left-map column x is finite iff its right column
+    ``x - d_min - i`` lies inside the right map and ``right_limits`` (the same in every
+    row). Arguments as :func:`correlation_cost`'s (``right_width``: the right map's width,
+    default ``width``).
+
+    Returns:
+        (lo, hi): int64 (width,) each, ``0 <= lo <= hi <= d_max - d_min``.
+    """
+    lo_x, hi_x = _limits(int(right_x0), int(width if right_width is None else right_width), right_limits)
+    D = int(d_max) - int(d_min)
+    x = np.arange(int(width), dtype=np.int64)
+    lo = np.clip(x - int(d_min) - hi_x + 1, 0, D)
+    hi = np.maximum(lo, np.clip(x - int(d_min) - lo_x + 1, 0, D))
+    return lo, hi
+
+
+def _limits(right_x0: int, right_width: int, right_limits) -> tuple[int, int]:
+    lo_x, hi_x = right_limits if right_limits is not None else (right_x0, right_x0 + right_width)
+    return max(int(lo_x), right_x0), min(int(hi_x), right_x0 + right_width)
 
 
 def correlation_cost(fl: np.ndarray, fr: np.ndarray, d_min: int, d_max: int,
                      output: str = "neg_log_softmax", scale: float = 1.0, block: int = 64,
                      right_x0: int = 0, right_limits: Optional[tuple[int, int]] = None,
-                     method: str = "fused", aggregate: int = 1) -> np.ndarray:
+                     method: str = "fused", aggregate: int = 1,
+                     row_max: Optional[np.ndarray] = None) -> np.ndarray:
     """Cost volume of two feature maps over disparities ``[d_min, d_max)``.
 
     Args:
@@ -305,6 +343,9 @@ def correlation_cost(fl: np.ndarray, fr: np.ndarray, d_min: int, d_max: int,
         aggregate: odd side k of a box mean of the costs per disparity (1 = none), then
             ``scale``: the numbers of :func:`rapnet.runtime.cost.box_aggregate` on the
             unscaled costs, computed in the same pass (``method="fused"`` only).
+        row_max: float32 (H,) array that receives each row's largest finite cost (at
+            least 0; what :func:`rapnet.optim._sgm_kernels.finite_max` would find, for
+            free; ``method="fused"`` only).
 
     Returns:
         float32 (H, W, D), lower is better, +inf where the right pixel is outside.
@@ -320,9 +361,14 @@ def correlation_cost(fl: np.ndarray, fr: np.ndarray, d_min: int, d_max: int,
         raise ValueRangeError(f"cost scale must be > 0, got {scale}")
     C, H, W = fl.shape
     Wr, D = fr.shape[2], d_max - d_min
-    lo_x, hi_x = right_limits if right_limits is not None else (right_x0, right_x0 + Wr)
-    lo_x, hi_x = max(int(lo_x), right_x0), min(int(hi_x), right_x0 + Wr)
+    lo_x, hi_x = _limits(int(right_x0), Wr, right_limits)
     mode = OUTPUTS.index(output)
+    if row_max is not None and (row_max.shape != (H,) or row_max.dtype != np.float32 or method != "fused"):
+        raise ValueRangeError(f"row_max must be a float32 ({H},) array (method fused), got {row_max.shape} "
+                              f"{row_max.dtype}, method {method!r}")
+    if method == "fused":
+        ilo, ihi = finite_ranges(W, d_min, d_max, right_x0, Wr, right_limits)
+        rm = row_max if row_max is not None else np.empty(H, np.float32)
     if isinstance(aggregate, bool) or int(aggregate) != aggregate or aggregate < 1 or aggregate % 2 == 0:
         raise ValueRangeError(f"cost aggregate window must be odd and >= 1, got {aggregate}")
     if aggregate > 1:
@@ -331,12 +377,12 @@ def correlation_cost(fl: np.ndarray, fr: np.ndarray, d_min: int, d_max: int,
         out = np.empty((H, W, D), np.float32)
         chunks = min(H, 4 * max(1, numba.get_num_threads()))
         _fused_box_cost(np.ascontiguousarray(fl, np.float32), np.ascontiguousarray(fr, np.float32), d_min, D,
-                        lo_x, hi_x, int(right_x0), mode, int(aggregate), np.float32(scale), chunks, out)
+                        lo_x, hi_x, int(right_x0), mode, int(aggregate), np.float32(scale), chunks, out, ilo, ihi, rm)
         return out
     if method == "fused":
         out = np.empty((H, W, D), np.float32)
         _fused_cost(np.ascontiguousarray(fl, np.float32), np.ascontiguousarray(fr, np.float32), d_min, D,
-                    lo_x, hi_x, int(right_x0), mode, np.float32(scale), out)
+                    lo_x, hi_x, int(right_x0), mode, np.float32(scale), out, ilo, ihi, rm)
         return out
     if method != "blas":
         raise ValueRangeError(f"unknown correlation method {method!r}; expected fused or blas")

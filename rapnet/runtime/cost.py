@@ -19,7 +19,7 @@ import numba
 import numpy as np
 
 from rapnet.errors import ModelError, ShapeError, ValueRangeError
-from rapnet.runtime.correlation import OUTPUTS, correlation_cost
+from rapnet.runtime.correlation import OUTPUTS, correlation_cost, finite_ranges
 from rapnet.runtime.session import FeatureModel, open_model
 from rapnet.types import CostVolume, check_pair_images
 
@@ -172,7 +172,8 @@ class OnnxLuoCost:
         return _volume(cost, d_min)
 
     def region_volume(self, left: np.ndarray, right: np.ndarray, left_box: tuple[int, int, int, int],
-                      right_cols: tuple[int, int], d_min: int, d_max: int) -> CostVolume:
+                      right_cols: tuple[int, int], d_min: int, d_max: int,
+                      row_max: Optional[np.ndarray] = None) -> CostVolume:
         """Cost volume of a left window against the right columns it can reach.
 
         Features are computed on the window plus ``half`` pixels of context (clipped to the
@@ -186,10 +187,12 @@ class OnnxLuoCost:
             left_box: (x, y, w, h) window of the left image.
             right_cols: [x0, x1) columns of the right image to match against (same rows).
             d_min, d_max: disparity range.
+            row_max: float32 (h,) array for each row's largest finite cost (see
+                :func:`~rapnet.runtime.correlation.correlation_cost`).
 
         Returns:
             CostVolume (h, w, d_max - d_min); +inf where ``x - d`` leaves the right image
-            or ``right_cols``.
+            or ``right_cols``: the column rule of :meth:`region_ranges`.
         """
         from rapnet.runtime.session import image_stats
 
@@ -204,8 +207,22 @@ class OnnxLuoCost:
         fr = self._window_features(right, image_stats(right, c), r0, r1, y, y + h)
         # left-map column u is image column x + u: the right map starts at r0 - x
         cost = correlation_cost(fl, fr, int(d_min), int(d_max), self.output, self.scale, self.block,
-                                right_x0=r0 - x, right_limits=(-x, W - x), aggregate=self.aggregate)
+                                right_x0=r0 - x, right_limits=(-x, W - x), aggregate=self.aggregate,
+                                row_max=row_max)
         return _volume(cost, int(d_min))
+
+    @staticmethod
+    def region_ranges(width: int, left_x: int, right_cols: tuple[int, int], image_width: int,
+                      d_min: int, d_max: int) -> tuple[np.ndarray, np.ndarray]:
+        """Finite index range per column of :meth:`region_volume`'s volume (``finite_ranges``).
+
+        Args:
+            width: the window's width; left_x: its first image column.
+            right_cols, d_min, d_max: as :meth:`region_volume`; image_width: the image's.
+        """
+        r0, r1 = max(0, int(right_cols[0])), min(int(image_width), int(right_cols[1]))
+        return finite_ranges(int(width), int(d_min), int(d_max), r0 - int(left_x), r1 - r0,
+                             (-int(left_x), int(image_width) - int(left_x)))
 
     def _window_features(self, img: np.ndarray, stats, x0: int, x1: int, y0: int, y1: int) -> np.ndarray:
         """(C, y1 - y0, x1 - x0) features of a window, equal to the full frame's there."""

@@ -73,3 +73,22 @@ def test_right_view_left_of_the_volume():
             assert wide[y, xr + 5] == (min(vals)[1] if vals else -1)
     with pytest.raises(ValueRangeError, match="right_lo"):
         sgm_winners(cv, 1, 2, right_lo=1)
+
+
+def test_known_cap_and_ranges_give_the_same_result():
+    from rapnet.optim._sgm_kernels import finite_max
+
+    rng = np.random.default_rng(4)
+    H, W, D, d_min = 14, 30, 9, 2
+    c = (rng.random((H, W, D)) * 7).astype(np.float32)
+    i = np.arange(D)[None]
+    lo, hi = np.maximum(0, 5 - np.arange(W)), np.full(W, D)
+    hi[-3:] = D - 2
+    finite = (i >= lo[:, None]) & (i < hi[:, None])
+    c[:, ~finite] = np.inf
+    cv = CostVolume(c, d_min)
+    ref = sgm_winners(cv, 1.0, 5.0, 4, want_right=True, right_lo=-3)
+    got = sgm_winners(cv, 1.0, 5.0, 4, want_right=True, right_lo=-3, cap=float(finite_max(c)), ranges=(lo, hi))
+    assert np.array_equal(ref[0], got[0], equal_nan=True) and np.array_equal(ref[1], got[1])
+    with pytest.raises(ShapeError, match="ranges"):
+        sgm_winners(cv, 1.0, 5.0, 4, ranges=(lo[:-1], hi))

@@ -293,3 +293,22 @@ def test_import_keeps_freed_arrays_for_reuse():
     assert runs["0"][0] == "False"
     if runs["1"][0] == "True":  # glibc
         assert runs["1"][1] * 3 < runs["0"][1], runs
+
+
+@pytest.mark.parametrize("aggregate", [1, 3])
+def test_row_max_and_finite_ranges_describe_the_volume(aggregate):
+    from rapnet.optim._sgm_kernels import finite_max
+    from rapnet.runtime.correlation import finite_ranges
+
+    rng = np.random.default_rng(aggregate)
+    fl = rng.standard_normal((5, 9, 30)).astype(np.float32)
+    fr = rng.standard_normal((5, 9, 41)).astype(np.float32)
+    for kw in ({}, {"right_x0": -11, "right_limits": (-4, 30)}):
+        rm = np.empty(9, np.float32)
+        c = correlation_cost(fl, fr, 2, 14, scale=0.5, aggregate=aggregate, row_max=rm, **kw)
+        assert np.array_equal(rm, [finite_max(c[y:y + 1]) for y in range(9)])
+        lo, hi = finite_ranges(30, 2, 14, kw.get("right_x0", 0), 41, kw.get("right_limits"))
+        i = np.arange(12)[None]
+        assert np.array_equal(np.isfinite(c), np.broadcast_to((i >= lo[:, None]) & (i < hi[:, None]), c.shape))
+    with pytest.raises(ValueRangeError, match="row_max"):
+        correlation_cost(fl, fr, 0, 4, row_max=np.empty(3, np.float32))
