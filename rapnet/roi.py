@@ -35,6 +35,10 @@ depth range would give; the shipped luo9n of commit d7b6fe6, script in the sessi
 notes) bad-2 inside the box was 9.1 % for luo-onnx-sgm's ROI (exact LR margin, 8 paths)
 and 9.7 % for luo-onnx-roi's, against 9.1 % and 9.3 % for their full frames in the box;
 ROI and full frame agreed within 1 px at 99.2 % and 98.4 % of the box pixels valid in both.
+Time per 224x376 box over 64 disparities of a 640x480 frame (``rapnet bench --suite
+speed``, 2 cores, other jobs paused, best of 3): luo-onnx-roi 100 ms, its lean chain (SGM
++ subpixel) 91 ms, luo-onnx-sgm 165 ms, against 330 ms for luo-onnx-sgm before the fused
+region chain.
 
 >>> import numpy as np
 >>> from rapnet.stereo import StereoMatcher

@@ -214,10 +214,10 @@ def run_speed(presets: list[str], weights: dict[str, str], threads: int = 2, rep
     torch loads its OpenMP runtime: spinning torch threads otherwise take the cores from
     the ONNX path timed next in the same process (the deployed path has no torch; with
     spinning the ROI stages took 65 / 31 ms for features / SGM against 57 / 23 alone).
-    It costs torch eager: its tower took 159 ms (108 GFLOP/s) against 114 ms (151 GFLOP/s)
-    in the suite's previous version (no passive waits) run right after on the same quiet
-    machine (luo9n, 640x480). Read the torch rows with that in mind, or set
-    ``OMP_WAIT_POLICY=ACTIVE`` for them.
+    Its cost to torch eager is lost in the noise here: the torch tower took 159 and 119 ms
+    in two runs with it, 114 and 243 ms in two runs of the suite's previous version
+    without it (luo9n, 640x480, same quiet windows); set ``OMP_WAIT_POLICY=ACTIVE`` to
+    time torch with spinning threads.
     """
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     import torch
