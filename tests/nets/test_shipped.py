@@ -12,14 +12,15 @@ needs_weights = pytest.mark.skipif(not SHIPPED.is_file(), reason="no shipped luo
 
 
 @needs_weights
-def test_shipped_weights_load_with_their_card():
-    net = load_weights(SHIPPED, preset="luo9n")
+@pytest.mark.parametrize("name", ["luo9n", "luo19n"])
+def test_shipped_weights_load_with_their_card(name):
+    net = load_weights(WEIGHTS_DIR / f"{name}.safetensors", preset=name)
     assert net.info.get("steps", 0) > 0
     assert (WEIGHTS_DIR / "MODEL_CARD.md").is_file()
 
 
 @needs_weights
-@pytest.mark.parametrize("preset", ["luo-wta", "luo-sgm"])
+@pytest.mark.parametrize("preset", ["luo-wta", "luo-sgm", "luo19n-wta"])
 def test_presets_recover_a_shifted_texture(preset):
     import cv2
 
