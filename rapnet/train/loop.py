@@ -247,7 +247,12 @@ class Trainer:
         if not self.val_samples:
             return {}
         v = self.cfg.val
-        return evaluate_samples(self.net, self.val_samples, v.output, v.sgm, v.sgm_p1, v.sgm_p2)
+        res = evaluate_samples(self.net, self.val_samples, v.output, v.sgm, v.sgm_p1, v.sgm_p2)
+        if self.cfg.threads:
+            # numba's parallel SGM starts an OpenMP pool that resets torch's thread count
+            # (it shares the OpenMP runtime): training would go on with every core
+            torch.set_num_threads(self.cfg.threads)
+        return res
 
     def checkpoint(self) -> Optional[Path]:
         state = self._state()  # every rank joins the gather

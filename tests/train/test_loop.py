@@ -127,3 +127,15 @@ def test_init_starts_from_given_weights_and_rejects_another_preset(syn):
     assert not all(torch.equal(a[k], fresh[k]) for k in a)
     with pytest.raises(ModelError, match="luo9"):
         Trainer(_cfg(syn, "wrong", model={"preset": "luo9", "init": str(start)}))
+
+
+def test_validation_keeps_the_configured_thread_count(syn):
+    before = torch.get_num_threads()
+    try:
+        tr = Trainer(_cfg(syn, "threads", val={"every": 0, "max_rendered": 2}, threads=1))
+        tr.train_step()
+        assert tr.validate()  # SGM validation ran
+        assert torch.get_num_threads() == 1
+        assert tr.summary()["torch_threads"] == 1
+    finally:
+        torch.set_num_threads(before)
