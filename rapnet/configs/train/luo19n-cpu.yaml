@@ -1,5 +1,5 @@
 # luo19n from scratch on textured procedural pairs (see luo9n-finetune-cpu.yaml for the proclib data) mixed with the renders.
-# ~57 min of training steps on 1 shared CPU thread; see rapnet/weights/MODEL_CARD.md.
+# ~57 min of training steps on 2 shared CPU cores (measured: 1 thread to step 1000, then 2); see rapnet/weights/MODEL_CARD.md.
 model: {preset: luo19n}
 data:
   train: [/work/data_h5/proclib, /work/data_h5/procedural, /work/data/render/flying, /work/data/render/rooms, /work/data/render/bin]
@@ -27,5 +27,5 @@ out_dir: runs/luo19n-cpu
 checkpoint_every: 250
 keep_checkpoints: 8
 log_every: 50
-threads: 1
+threads: 2
 max_minutes: 120

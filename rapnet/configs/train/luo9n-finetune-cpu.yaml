@@ -1,6 +1,6 @@
 # Stage 2 of the shipped narrow model: fine-tune stage 1 (luo9n-cpu) on textured procedural pairs
 # (photographs, dead leaves and the other renderer textures on layered slanted planes) mixed with the
-# renders. ~18 min of training steps on 1 CPU thread; see rapnet/weights/MODEL_CARD.md. Data:
+# renders. ~18 min of training steps on 2 shared CPU cores (measured: 1 thread to step 500, then 2); see rapnet/weights/MODEL_CARD.md. Data:
 # python -c "from rapnet.train.procedural import write_procedural_dataset as w; w('/work/data_h5/proclib', 1500, seed=11, height=288, width=384, max_disp=96, library=0.7)"
 model: {preset: luo9n, init: runs/luo9n-cpu/final.safetensors}
 data:
@@ -29,5 +29,5 @@ out_dir: runs/luo9n-finetune-cpu
 checkpoint_every: 250
 keep_checkpoints: 8
 log_every: 50
-threads: 1
+threads: 2
 max_minutes: 75
