@@ -1,25 +1,31 @@
-# The 64-channel 9x9 net on CPU: ~90 minutes on 2 cores.
+# The 64-channel 9x9 net from scratch on textured procedural pairs (see luo9n-finetune-cpu.yaml for the
+# proclib data) mixed with the renders: ~37 min of training steps on 2 shared CPU cores; see rapnet/weights/MODEL_CARD.md.
 model: {preset: luo9}
 data:
-  train: [/work/data/render]      # every scene folder below (bin, flying, rooms mixed)
-  val_fraction: 0.05
+  train: [/work/data_h5/proclib, /work/data_h5/procedural, /work/data/render/flying, /work/data/render/rooms, /work/data/render/bin]
+  weights: [2.0, 0.5, 0.5, 0.5, 0.5]
+  val_fraction: 0.0
   crop_height: 48
   crop_width: 64
   max_disp: 128
+  max_scenes: 500
+  rescan_every: 0
   augment: {gain: 0.2, bias: 0.1, gamma: 0.3, noise: 0.02, blur_prob: 0.2, vflip_prob: 0.5}
 optim: {name: adam, lr: 0.002, schedule: cosine, warmup_steps: 200, min_lr_ratio: 0.02}
 val:
-  every: 1000
+  every: 4000
   datasets: [/work/shared/data/stereo/middlebury2001, /work/shared/data/stereo/middlebury2003_quarter, /work/shared/data/stereo/middlebury2005_third]
-  max_rendered: 8
+  rendered: [/work/data/render/val_flying, /work/data/render/val_rooms, /work/data/render/val_bin]
+  max_rendered: 3
   sgm: true
   sgm_p1: 1.0
   sgm_p2: 8.0
-steps: 6000
+steps: 4000
 batch_size: 8
-seed: 0
+seed: 1
 out_dir: runs/luo9-cpu
-checkpoint_every: 500
+checkpoint_every: 250
+keep_checkpoints: 8
 log_every: 50
 threads: 2
-max_minutes: 100
+max_minutes: 90
