@@ -8,6 +8,23 @@ import numpy as np
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
+
+
+def _register_onnx_nets() -> None:
+    """Make tests/onnx_nets.py importable as ``rapnet_tests_onnx_nets`` for every test module
+    (the suite imports test modules with --import-mode=importlib, so tests/ is not on sys.path)."""
+    import importlib.util
+    import sys
+
+    name = "rapnet_tests_onnx_nets"
+    if name not in sys.modules:
+        spec = importlib.util.spec_from_file_location(name, Path(__file__).with_name("onnx_nets.py"))
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        spec.loader.exec_module(module)
+
+
+_register_onnx_nets()
 SHARED_STEREO = REPO.parent / "shared" / "data" / "stereo"
 
 

@@ -4,22 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import rapnet_tests_onnx_nets  # registered by tests/conftest.py
 
 from rapnet.roi import (BoxError, DepthRangeError, Margin, chain_margin, check_box,
                         disparity_search_range, fused_sgm_applies, match_roi, match_roi_depth)
 from rapnet.stereo import StereoMatcher
 from rapnet.types import StereoCalibration
-
-def _load_helpers():
-    """tests/onnx_nets.py by path (the suite imports test modules with --import-mode=importlib)."""
-    import importlib.util
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parents[0] / "onnx_nets.py"
-    spec = importlib.util.spec_from_file_location("rapnet_tests_onnx_nets", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 BOXES = [((40, 10, 30, 20), (2, 14)),   # inside
@@ -38,7 +28,7 @@ def pair():
 @pytest.fixture(scope="module")
 def onnx_model(tmp_path_factory):
     pytest.importorskip("torch")
-    return _load_helpers().export_model(tmp_path_factory.mktemp("roi") / "m.onnx")[1]
+    return rapnet_tests_onnx_nets.export_model(tmp_path_factory.mktemp("roi") / "m.onnx")[1]
 
 
 def _inside(disp, box):

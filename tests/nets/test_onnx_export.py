@@ -18,20 +18,7 @@ from rapnet.nets.weights import save_weights  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
 
-
-def _load_helpers():
-    """tests/onnx_nets.py by path (the suite imports test modules with --import-mode=importlib)."""
-    import importlib.util
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parents[1] / "onnx_nets.py"
-    spec = importlib.util.spec_from_file_location("rapnet_tests_onnx_nets", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-make_net = _load_helpers().make_net
+from rapnet_tests_onnx_nets import make_net  # noqa: E402  (registered by tests/conftest.py)
 
 
 @pytest.fixture(scope="module")
