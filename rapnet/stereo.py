@@ -28,9 +28,9 @@ import numpy as np
 from rapnet.cost import check_disparity_range, compute_cost, get_cost
 from rapnet.cost.census import census
 from rapnet.cost.window import parse_window
-from rapnet.io.yamlfile import read_yaml_mapping
 from rapnet.errors import ConfigError
 from rapnet.io.images import to_gray_float
+from rapnet.io.yamlfile import read_yaml_mapping
 from rapnet.optim import border_fill, fill_holes, graphcut, index_to_disparity, lr_check, median_filter, sgm, subpixel
 from rapnet.optim import uniqueness, winners, wta_index
 from rapnet.optim.sgm import census_sgm_winners

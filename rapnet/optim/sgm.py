@@ -59,6 +59,34 @@ def _finite_cost(cost: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
     return np.where(inf, np.float32(finite_max), cost).astype(np.float32, copy=False), inf
 
 
+_SUBPIXEL_CODES = {None: 0, "parabola": 1, "equiangular": 2}  # the winner kernels' ``method``
+
+
+def _subpixel_code(subpixel: str | None) -> int:
+    if subpixel not in _SUBPIXEL_CODES:
+        raise ConfigError(f"unknown subpixel method {subpixel!r}; known: parabola, equiangular")
+    return _SUBPIXEL_CODES[subpixel]
+
+
+def _checked_guide(cv: CostVolume, p1: float, p2: float, paths: int, p2_gamma: float,
+                   guide: np.ndarray | None) -> np.ndarray:
+    """Check the SGM parameters; the guide for the kernels (a (1, 1) dummy for constant P2)."""
+    if paths not in (4, 8):
+        raise ConfigError(f"SGM paths must be 4 or 8, got {paths!r}")
+    if not (0 <= p1 <= p2):
+        raise ValueRangeError(f"SGM penalties need 0 <= P1 <= P2, got P1={p1}, P2={p2}")
+    if p2_gamma < 0:
+        raise ValueRangeError(f"p2_gamma must be >= 0, got {p2_gamma}")
+    if p2_gamma == 0:
+        return np.zeros((1, 1), np.float32)
+    if guide is None:
+        raise ConfigError("p2_gamma > 0 needs a guide image (the left image, grey)")
+    guide = np.asarray(guide, np.float32)
+    if guide.shape != cv.shape[:2]:
+        raise ShapeError(f"SGM guide must be (H, W) = {cv.shape[:2]}, got {guide.shape}")
+    return guide
+
+
 def sgm(
     cv: CostVolume,
     p1: float = 8.0,
@@ -83,21 +111,7 @@ def sgm(
     Returns:
         CostVolume (H, W, D) of aggregated costs, +inf where the input was +inf.
     """
-    if paths not in (4, 8):
-        raise ConfigError(f"SGM paths must be 4 or 8, got {paths!r}")
-    if not (0 <= p1 <= p2):
-        raise ValueRangeError(f"SGM penalties need 0 <= P1 <= P2, got P1={p1}, P2={p2}")
-    if p2_gamma < 0:
-        raise ValueRangeError(f"p2_gamma must be >= 0, got {p2_gamma}")
-    H, W, _ = cv.shape
-    if p2_gamma > 0:
-        if guide is None:
-            raise ConfigError("p2_gamma > 0 needs a guide image (the left image, grey)")
-        guide = np.asarray(guide, np.float32)
-        if guide.shape != (H, W):
-            raise ShapeError(f"SGM guide must be (H, W) = {(H, W)}, got {guide.shape}")
-    else:
-        guide = np.zeros((1, 1), np.float32)
+    guide = _checked_guide(cv, p1, p2, paths, p2_gamma, guide)
     if backend == "numba":
         S = _sgm_numba(cv.cost, guide, float(p1), float(p2), float(p2_gamma), paths)
     elif backend == "libsgm":
@@ -143,33 +157,16 @@ def sgm_winners(
     """
     if right_lo > 0:
         raise ValueRangeError(f"right_lo must be <= 0 (columns left of the volume), got {right_lo}")
-    if paths not in (4, 8):
-        raise ConfigError(f"SGM paths must be 4 or 8, got {paths!r}")
-    if not (0 <= p1 <= p2):
-        raise ValueRangeError(f"SGM penalties need 0 <= P1 <= P2, got P1={p1}, P2={p2}")
-    methods = {None: 0, "parabola": 1, "equiangular": 2}
-    if subpixel not in methods:
-        raise ConfigError(f"unknown subpixel method {subpixel!r}; known: parabola, equiangular")
-    H, W, _ = cv.shape
-    if p2_gamma > 0:
-        if guide is None or np.shape(guide) != (H, W):
-            raise ShapeError(f"p2_gamma > 0 needs an (H, W) = {(H, W)} guide image, got {np.shape(guide)}")
-        g = np.asarray(guide, np.float32)
-    else:
-        g = np.zeros((1, 1), np.float32)
-    cost = cv.cost
-    cap = float(finite_max(cost)) if cap is None else float(cap)
-    scale = sgm_scale(cap, p2)
-    q = quantise(cost, np.float32(cap), np.float32(scale))
-    fwd, bwd = _sweeps(q, g, round(p1 * scale), round(p2 * scale), max(float(p2_gamma), 0.0), paths)
+    g = _checked_guide(cv, p1, p2, paths, p2_gamma, guide)
+    method = _subpixel_code(subpixel)
+    W = cv.shape[1]
+    lo = hi = None
     if ranges is not None:
         lo, hi = (np.ascontiguousarray(r, np.int64) for r in ranges)
         if lo.shape != (W,) or hi.shape != (W,):
             raise ShapeError(f"ranges must be two ({W},) arrays, got {lo.shape} and {hi.shape}")
-        disp, right = winners_masked(cost, fwd, bwd, int(cv.d_min), methods[subpixel], bool(want_right),
-                                     int(right_lo), lo, hi)
-    else:
-        disp, right = winners_masked(cost, fwd, bwd, int(cv.d_min), methods[subpixel], bool(want_right), int(right_lo))
+    fwd, bwd, _ = _quantised_sweeps(cv.cost, g, p1, p2, p2_gamma, paths, cap)
+    disp, right = winners_masked(cv.cost, fwd, bwd, int(cv.d_min), method, bool(want_right), int(right_lo), lo, hi)
     return disp, (right if want_right else None)
 
 
@@ -196,12 +193,19 @@ def _sweeps(q, guide, p1q, p2q, gamma, paths):
     return fwd, bwd
 
 
-def _sgm_numba(cost, guide, p1, p2, gamma, paths) -> np.ndarray:
-    """Quantise to int16, sweep, and return the float32 sum (+inf kept)."""
-    cap = float(finite_max(cost))
+def _quantised_sweeps(cost, guide, p1, p2, gamma, paths, cap=None):
+    """Quantise the float costs to int16 (``cap``: their largest finite value, found when
+    None) and sweep; returns (forward sums, backward sums, scale)."""
+    cap = float(finite_max(cost)) if cap is None else float(cap)
     scale = sgm_scale(cap, p2)
     q = quantise(cost, np.float32(cap), np.float32(scale))
-    fwd, bwd = _sweeps(q, guide, round(p1 * scale), round(p2 * scale), gamma, paths)
+    fwd, bwd = _sweeps(q, guide, round(p1 * scale), round(p2 * scale), max(float(gamma), 0.0), paths)
+    return fwd, bwd, scale
+
+
+def _sgm_numba(cost, guide, p1, p2, gamma, paths) -> np.ndarray:
+    """Quantise to int16, sweep, and return the float32 sum (+inf kept)."""
+    fwd, bwd, scale = _quantised_sweeps(cost, guide, p1, p2, gamma, paths)
     return combine(cost, fwd, bwd, np.float32(scale))
 
 
@@ -228,8 +232,7 @@ def sgm_winners_int16(
         raise ConfigError(f"SGM paths must be 4 or 8, got {paths!r}")
     g = np.zeros((1, 1), np.float32) if guide is None or p2_gamma <= 0 else np.asarray(guide, np.float32)
     fwd, bwd = _sweeps(q, g, round(p1 * scale), round(p2 * scale), p2_gamma, paths)
-    method = {None: 0, "parabola": 1, "equiangular": 2}[subpixel]
-    return winners_q(fwd, bwd, int(d_min), method, np.float32(scale))
+    return winners_q(fwd, bwd, int(d_min), _subpixel_code(subpixel), np.float32(scale))
 
 
 def _sgm_libsgm(cost, p1, p2, paths, gamma) -> np.ndarray:
@@ -323,7 +326,7 @@ def census_sgm_winners(
     S = np.empty((H, W, Dp) if paths > 3 else (1, 1, Dp), np.int16)
     disp = np.empty((H, W), np.float32)
     right_idx = np.empty((H, W), np.int32)
-    method = {None: 0, "parabola": 1, "equiangular": 2}[subpixel]
+    method = _subpixel_code(subpixel)
     common = (cl, rrev, g, int(d_min), D, np.int16(scale), np.int16(scale * cap),
               np.int16(round(p1 * scale)), np.int16(round(p2 * scale)), np.float32(p2_gamma), paths == 8)
     states = [(np.full((2, nd, W, Dp + 2), 16000, np.int16), np.zeros((2, nd, W), np.int16)) for _ in range(2)]
