@@ -280,7 +280,6 @@ def _sgm_chain(config, cv, guide, d_max: int, x0: int = 0, cap: float | None = N
     ``cap`` and ``ranges``: the volume's largest finite cost and finite index ranges
     when known (see :func:`rapnet.optim.sgm.sgm_winners`).
     """
-    from rapnet.optim import index_to_disparity, lr_consistency
     from rapnet.optim.sgm import sgm_winners
 
     opt, steps = config.optimise, config.refine

@@ -74,7 +74,6 @@ def _cost_row(cl, rrev, y, d_min, D, scale, fill, out):  # pragma: no cover - co
     word (census windows up to 65 px, grey) has a loop of its own (9.6 -> 6.8 ms on Art).
     """
     K, W = cl.shape[1], cl.shape[2]
-    Dp = out.shape[1]
     if K == 1:
         rr = rrev[y, 0]
         cy = cl[y, 0]
@@ -410,7 +409,6 @@ def sweep_rows(cl, rrev, guide, d_min, D, scale, fill, p1, p2, gamma, eight, for
     H, W = cl.shape[0], cl.shape[2]
     Dp = S.shape[2]
     s = 1 if forward else -1
-    nd = 3 if eight else 1
     padlo = np.full(Dp, np.int16(-32768), np.int16)
     padlo[D:] = _BIG
     crow = np.zeros((W, Dp), np.int16)  # padded lanes stay 0
@@ -419,7 +417,6 @@ def sweep_rows(cl, rrev, guide, d_min, D, scale, fill, p1, p2, gamma, eight, for
     tot = np.empty((W, Dp), np.int16)
     p2r = np.empty((4, W), np.int16)
     rb = np.empty(W, np.int32)
-    shifts = (0, s, -s)  # vertical, diagonal from x - s, diagonal from x + s
     for k in range(k0, k1):
         y = k if forward else H - 1 - k
         yp = y - s
