@@ -60,3 +60,13 @@ def test_bad_config(tmp_path):
         load_arm(p)
     with pytest.raises(ConfigError, match="not found"):
         load_arm(tmp_path / "none.yaml")
+
+
+def test_cell_config_reads_and_sorts():
+    from rapnet.arm.cell import load_cell
+
+    cell = load_cell()
+    assert cell.bin_for("bright_red/2x2").name == "small"
+    assert cell.bin_for("lime/2x4").name == "large"
+    assert cell.bin_for("tan/?").name == "reject"
+    assert cell.tray_centre == pytest.approx([0.235, 0.0, 0.0])

@@ -22,7 +22,7 @@ forearm_minus_rear_arm: null
 # Tool points: forward = radial offset of the tool point from the forearm's end (Dobot's
 # demos set 59.7 mm for the suction cup), down = how far the tool point hangs below it.
 tools:
-  suction: {forward_mm: 59.7, down_mm: 0.0}
-  gripper: {forward_mm: 59.7, down_mm: 0.0}
+  suction: {forward_mm: 59.7, down_mm: 70.0}   # cup tip below the flange: measure yours
+  gripper: {forward_mm: 59.7, down_mm: 70.0}
 default_tool: suction
 home_deg: [0.0, 30.0, 30.0, 0.0]   # base, rear arm, forearm, wrist
