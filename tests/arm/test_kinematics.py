@@ -20,7 +20,7 @@ def test_config_is_read_in_metres_and_radians(arm):
 
 def test_fk_of_upright_rear_arm_and_level_forearm(arm):
     p, yaw = fk(arm, [0.0, 0.0, 0.0, 0.0])
-    assert p == pytest.approx([0.147 + 0.0597, 0.0, arm.shoulder_height + 0.135])
+    assert p == pytest.approx([0.147 + 0.0597, 0.0, arm.shoulder_height + 0.135 - arm.tool().down])
     p, yaw = fk(arm, [math.pi / 2, 0.0, 0.0, 0.25])
     assert p[:2] == pytest.approx([0.0, 0.147 + 0.0597], abs=1e-12) and yaw == pytest.approx(math.pi / 2 + 0.25)
 
