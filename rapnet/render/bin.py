@@ -15,7 +15,7 @@ from rapnet.render.config import BinConfig
 from rapnet.render.rig import RenderRig, look_at, project
 from rapnet.render.scene import SceneBuilder, random_rotation
 
-__all__ = ["LEGO_PALETTE", "PITCH_M", "BRICK_H_M", "STUD_D_M", "STUD_H_M", "brick_dims", "build_bin"]
+__all__ = ["LEGO_PALETTE", "PITCH_M", "BRICK_H_M", "STUD_D_M", "STUD_H_M", "brick_dims", "add_brick", "build_bin"]
 
 PITCH_M = 0.008
 BRICK_H_M = 0.0096
@@ -42,7 +42,7 @@ def brick_dims(size: str) -> tuple[int, int, np.ndarray]:
     return nx, ny, np.array([nx * PITCH_M - _PLAY_M, ny * PITCH_M - _PLAY_M, BRICK_H_M])
 
 
-def _add_brick(b: SceneBuilder, size: str, colour: str, pos, quat) -> None:
+def _add_brick(b: SceneBuilder, size: str, colour: str, pos, quat):
     rng = b.rng
     nx, ny, full = brick_dims(size)
     rgb = np.asarray(LEGO_PALETTE[colour], np.float64)
@@ -60,6 +60,15 @@ def _add_brick(b: SceneBuilder, size: str, colour: str, pos, quat) -> None:
             x = (i - (nx - 1) / 2) * PITCH_M
             y = (j - (ny - 1) / 2) * PITCH_M
             b.add_geom(inst, "cylinder", (r, hh), mat, pos=(x, y, full[2] / 2 + hh), collide=False, mass=1e-5)
+    return inst
+
+
+def add_brick(b: SceneBuilder, size: str, colour: str, pos, quat=(1, 0, 0, 0)):
+    """Add one brick (body + studs) of ``size`` ('2x4') and Lego ``colour`` at ``pos``, ``quat``
+    (world); returns its :class:`~rapnet.render.scene.Instance` (long side along body x)."""
+    if colour not in LEGO_PALETTE:
+        raise RenderError(f"unknown brick colour {colour!r}; known: {', '.join(sorted(LEGO_PALETTE))}")
+    return _add_brick(b, size, colour, pos, quat)
 
 
 def _add_distractor(b: SceneBuilder, pos, quat) -> None:

@@ -124,6 +124,21 @@ class StereoRenderer:
         self.last_times = {"upload": t1 - t0, "colour+depth": total - t_ids, "ids": t_ids}
         return RenderedViews(lrgb, rrgb, ld, rd, geom)
 
+    def render_camera(self, model, data, camera: str) -> np.ndarray:
+        """Colour (uint8 RGB, H x W of the renderer) of any fixed camera of ``model``, e.g. an
+        overview camera beside the rig (mj_forward is called)."""
+        mj = self.mujoco
+        if self._gl is None:
+            raise RenderError("render_camera() called after close()")
+        self._gl.make_current()
+        mj.mj_forward(model, data)
+        ctx = mj.MjrContext(model, mj.mjtFontScale.mjFONTSCALE_50)
+        try:
+            mj.mjr_setBuffer(mj.mjtFramebuffer.mjFB_OFFSCREEN, ctx)
+            return _Passes(mj, model, data, ctx, self.width, self.height).lit(camera, 1, False)[0]
+        finally:
+            ctx.free()
+
 
 class _Passes:
     """Render passes of one scene in one MjrContext (images top row first)."""

@@ -1,0 +1,1 @@
+"""The simulated work cell (placeholder docstring, see below)."""
