@@ -43,6 +43,11 @@ def driver_names() -> list[str]:
 
 
 def make_driver(name: str, arm: ArmModel, **options) -> "ArmDriver":
+    if name not in _DRIVERS and name.isidentifier():   # built-in drivers register on import
+        import importlib.util
+
+        if importlib.util.find_spec(f"rapnet.arm.{name}") is not None:
+            importlib.import_module(f"rapnet.arm.{name}")
     if name not in _DRIVERS:
         raise ConfigError(f"unknown arm driver {name!r}; known: {', '.join(driver_names()) or 'none'}")
     return _DRIVERS[name](arm, **options)

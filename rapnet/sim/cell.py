@@ -24,7 +24,7 @@ from rapnet.arm.kinematics import fk
 from rapnet.errors import ConfigError, ShapeError
 from rapnet.sim.arm_body import ARM_JOINTS, arm_qpos
 from rapnet.sim.truth import TrueObject, make_true_object
-from rapnet.sim.world import HandoverPath, build_world, load_cell_scene
+from rapnet.sim.world import HandoverPath, build_world, default_sim_cell_path, load_cell_scene
 
 __all__ = ["SimCell", "TruthViews", "SUCTION_TOL_M", "GRIP_TOL_M", "CONTACT_TOL_M"]
 
@@ -69,7 +69,7 @@ class SimCell:
 
     Args:
         cell: a :class:`~rapnet.arm.cell.Cell` or a path to a cell config (default
-            ``configs/arm/cell.yaml``); its ``T_base_cam`` is replaced by the simulated mount's.
+            ``configs/arm/cell_sim.yaml``); its ``T_base_cam`` is replaced by the simulated mount's.
         scene: a bin scene config file (default ``configs/scenes/bin_cell.yaml``) or a
             :class:`~rapnet.render.config.BinConfig`; the tray size always comes from the cell.
         rig: the :class:`~rapnet.render.rig.RenderRig` (default: the bundled 640x480 rig).
@@ -91,7 +91,7 @@ class SimCell:
         from rapnet.render.sensor import draw_sensor
 
         self._mj = mujoco
-        cell = cell if isinstance(cell, Cell) else load_cell(cell)
+        cell = cell if isinstance(cell, Cell) else load_cell(default_sim_cell_path() if cell is None else cell)
         self.rig = rig if rig is not None else load_rig(default_rig_path())
         self.tool_name = tool or cell.arm.default_tool
         self.tool = cell.arm.tool(self.tool_name)
@@ -119,7 +119,9 @@ class SimCell:
         arm_bodies = {m.body(n).id for n in ("arm_cup", "arm_flange")}
         self._tool_geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] in arm_bodies]
         self._face = int(m.geom("arm_g_cup").id)
-        self._hard = [g for g in range(m.ngeom) if m.body_weldid[m.geom_bodyid[g]] == 0 and m.geom_group[g] != 3]
+        self._hard = np.array([g for g in range(m.ngeom)
+                               if m.body_weldid[m.geom_bodyid[g]] == 0 and m.geom_group[g] != 3], np.int64)
+        self._hard_box = None  # world AABBs of the static geoms (planes: unbounded), on first use
         self._arm_geom = np.zeros(m.ngeom, bool)
         for g in range(m.ngeom):
             self._arm_geom[g] = (mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, int(m.geom_bodyid[g])) or "").startswith("arm_")
@@ -221,9 +223,23 @@ class SimCell:
         """Names of the static geoms (tray, bins, table) the tool presses into deeper than ``tol``."""
         mj, m, d = self._mj, self.model, self.data
         mj.mj_kinematics(m, d)
+        if self._hard_box is None:
+            lo, hi = [], []
+            for h in self._hard:
+                c, half = m.geom_aabb[h, :3], m.geom_aabb[h, 3:]
+                R = d.geom_xmat[h].reshape(3, 3)
+                w, e = d.geom_xpos[h] + R @ c, np.abs(R) @ half
+                inf = m.geom_type[h] == mj.mjtGeom.mjGEOM_PLANE
+                lo.append(np.full(3, -np.inf) if inf else w - e)
+                hi.append(np.full(3, np.inf) if inf else w + e)
+            self._hard_box = (np.array(lo), np.array(hi))
+        r = m.geom_rbound[self._tool_geoms][:, None]
+        t_lo = (d.geom_xpos[self._tool_geoms] - r).min(axis=0)
+        t_hi = (d.geom_xpos[self._tool_geoms] + r).max(axis=0)
+        near = self._hard[np.all((self._hard_box[0] <= t_hi) & (self._hard_box[1] >= t_lo), axis=1)]
         hit = []
-        for h in self._hard:
-            if any(mj.mj_geomDistance(m, d, g, h, 0.01, None) < -tol for g in self._tool_geoms):
+        for h in near:
+            if any(mj.mj_geomDistance(m, d, g, int(h), 0.01, None) < -tol for g in self._tool_geoms):
                 body = mj.mj_id2name(m, mj.mjtObj.mjOBJ_BODY, int(m.geom_bodyid[h])) or "world"
                 inst = self.world.g2i[h]
                 hit.append(self.world.builder.instances[inst - 1].cls if inst else body)
@@ -235,6 +251,8 @@ class SimCell:
         best, best_d = None, math.inf
         tip = (self.T_world_base @ self.T_base_tool())[:3, 3]
         for k, (_, _, g) in self._adr.items():
+            if np.linalg.norm(d.xpos[m.geom_bodyid[g]] - tip) > 0.06:   # farther than any brick reaches
+                continue
             if kind == "suction":
                 dist = mj.mj_geomDistance(m, d, self._face, g, SUCTION_TOL_M + 0.002, None)
                 ok = dist <= SUCTION_TOL_M
@@ -351,3 +369,45 @@ class SimCell:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def main(argv: Optional[list[str]] = None) -> int:
+    """``python -m rapnet.sim.cell``: render the cell with the arm at its view pose."""
+    ap = argparse.ArgumentParser(prog="python -m rapnet.sim.cell", description=main.__doc__)
+    ap.add_argument("--png", type=Path, help="left camera image (BGR PNG) at the view pose")
+    ap.add_argument("--overview", type=Path, help="overview image of the whole cell")
+    ap.add_argument("--pose-deg", type=float, nargs=4, metavar=("BASE", "REAR", "FORE", "WRIST"),
+                    help="arm joints for the images (default: the cell's view pose)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--bricks", type=int, default=None)
+    ap.add_argument("--handover", action="store_true", help="add the scripted handover brick")
+    ap.add_argument("--write-calibration", type=Path, metavar="DIR",
+                    help="write rig.yaml and T_base_cam.yaml of the simulated mount into DIR")
+    args = ap.parse_args(argv)
+    from rapnet.errors import RapnetError
+    from rapnet.io import write_image
+
+    try:
+        with SimCell(seed=args.seed, bricks=args.bricks, handover=HandoverPath() if args.handover else None) as sc:
+            if args.pose_deg is not None:
+                sc.set_arm(np.radians(args.pose_deg))
+            if args.png:
+                write_image(args.png, sc.capture().left)
+                print(f"wrote {args.png}")
+            if args.overview:
+                write_image(args.overview, sc.render_overview())
+                print(f"wrote {args.overview}")
+            if args.write_calibration:
+                for k, v in sc.write_calibration(args.write_calibration).items():
+                    print(f"wrote {k}: {v}")
+            for o in sc.truth():
+                print(f"  #{o.id:<3d} {o.label or o.cls:26s} {o.region:9s} at "
+                      f"({o.position[0] * 1000:6.1f}, {o.position[1] * 1000:6.1f}, {o.position[2] * 1000:5.1f}) mm")
+    except RapnetError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -22,12 +22,17 @@ from rapnet.arm.cell import Cell
 from rapnet.errors import ConfigError
 from rapnet.render.config import BinConfig, load_scene_config
 
-__all__ = ["HandoverPath", "World", "default_cell_scene_path", "load_cell_scene", "build_world", "T_world_base_of"]
+__all__ = ["HandoverPath", "World", "default_cell_scene_path", "default_sim_cell_path", "load_cell_scene", "build_world", "T_world_base_of"]
 
 _SCENES = Path(__file__).resolve().parent.parent / "configs" / "scenes"
 BIN_WALL_M = 0.03
 BIN_THICK_M = 0.003
 _BIN_COLOURS = ((0.80, 0.55, 0.15), (0.20, 0.45, 0.75), (0.30, 0.60, 0.30), (0.55, 0.55, 0.58))
+
+
+def default_sim_cell_path() -> Path:
+    """``configs/arm/cell_sim.yaml``: cell.yaml with the simulated mount's T_base_cam."""
+    return _SCENES.parent / "arm" / "cell_sim.yaml"
 
 
 def default_cell_scene_path() -> Path:
