@@ -48,7 +48,7 @@ sinusoid in the air over the tray (base frame, within reach) and is rendered lik
 the gripper closing (tool point within 12 mm of its centre) or suction (cup within 3 mm
 of its body) takes it off the path; released, it falls.
 
-Demo: ``python -m rapnet.sim.cell --png left.png --overview cell.png [--handover]``.
+Demo: ``python -m rapnet.sim --png left.png --overview cell.png [--handover]``.
 """
 
 from rapnet.sim.cell import CONTACT_TOL_M, GRIP_TOL_M, SUCTION_TOL_M, SimCell, TruthViews

@@ -8,11 +8,9 @@ cameras see (BGR uint8, rectified); :meth:`SimCell.truth` the true poses, for sc
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import math
 import os
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
@@ -108,10 +106,25 @@ class SimCell:
         #: the cell, with T_base_cam of the simulated fixed mount
         self.cell = dataclasses.replace(cell, camera_mount="fixed", T_base_cam=self.T_base_world @ w.T_world_cam)
         self.handover = handover
+        self._index()
+        self.arm_q = np.asarray(cell.view_pose, np.float64).copy()
+        self.arm_qd = np.zeros(4)
+        self._held: Optional[tuple[int, np.ndarray]] = None
+        self._scripted = handover is not None
+        self._sensor = draw_sensor(sample_rng(seed, 1), cfg.sensor)
+        self._frame = 0
+        self._renderer = None
+        self._sync()
+        if settle:
+            self.step(cfg.physics_steps)
+
+    def _index(self) -> None:
+        """Addresses of the arm joints, the loose bodies, the tool and the static geoms."""
+        mujoco = self._mj
         m = self.model
         self._arm_qadr = np.array([m.jnt_qposadr[m.joint(n).id] for n in ARM_JOINTS])
         self._arm_dof = np.array([m.jnt_dofadr[m.joint(n).id] for n in ARM_JOINTS])
-        self._inst = {i.id: i for i in w.builder.instances if i.free}
+        self._inst = {i.id: i for i in self.world.builder.instances if i.free}
         self._adr = {}
         for k, inst in self._inst.items():
             j = m.body(f"b{k}").jntadr[0]
@@ -125,16 +138,6 @@ class SimCell:
         self._arm_geom = np.zeros(m.ngeom, bool)
         for g in range(m.ngeom):
             self._arm_geom[g] = (mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, int(m.geom_bodyid[g])) or "").startswith("arm_")
-        self.arm_q = np.asarray(cell.view_pose, np.float64).copy()
-        self.arm_qd = np.zeros(4)
-        self._held: Optional[tuple[int, np.ndarray]] = None
-        self._scripted = handover is not None
-        self._sensor = draw_sensor(sample_rng(seed, 1), cfg.sensor)
-        self._frame = 0
-        self._renderer = None
-        self._sync()
-        if settle:
-            self.step(cfg.physics_steps)
 
     # ------------------------------------------------------------------ state
     @property
@@ -371,43 +374,3 @@ class SimCell:
         self.close()
 
 
-def main(argv: Optional[list[str]] = None) -> int:
-    """``python -m rapnet.sim.cell``: render the cell with the arm at its view pose."""
-    ap = argparse.ArgumentParser(prog="python -m rapnet.sim.cell", description=main.__doc__)
-    ap.add_argument("--png", type=Path, help="left camera image (BGR PNG) at the view pose")
-    ap.add_argument("--overview", type=Path, help="overview image of the whole cell")
-    ap.add_argument("--pose-deg", type=float, nargs=4, metavar=("BASE", "REAR", "FORE", "WRIST"),
-                    help="arm joints for the images (default: the cell's view pose)")
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--bricks", type=int, default=None)
-    ap.add_argument("--handover", action="store_true", help="add the scripted handover brick")
-    ap.add_argument("--write-calibration", type=Path, metavar="DIR",
-                    help="write rig.yaml and T_base_cam.yaml of the simulated mount into DIR")
-    args = ap.parse_args(argv)
-    from rapnet.errors import RapnetError
-    from rapnet.io import write_image
-
-    try:
-        with SimCell(seed=args.seed, bricks=args.bricks, handover=HandoverPath() if args.handover else None) as sc:
-            if args.pose_deg is not None:
-                sc.set_arm(np.radians(args.pose_deg))
-            if args.png:
-                write_image(args.png, sc.capture().left)
-                print(f"wrote {args.png}")
-            if args.overview:
-                write_image(args.overview, sc.render_overview())
-                print(f"wrote {args.overview}")
-            if args.write_calibration:
-                for k, v in sc.write_calibration(args.write_calibration).items():
-                    print(f"wrote {k}: {v}")
-            for o in sc.truth():
-                print(f"  #{o.id:<3d} {o.label or o.cls:26s} {o.region:9s} at "
-                      f"({o.position[0] * 1000:6.1f}, {o.position[1] * 1000:6.1f}, {o.position[2] * 1000:5.1f}) mm")
-    except RapnetError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 1
-    return 0
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())

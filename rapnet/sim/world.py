@@ -115,6 +115,8 @@ class World:
 
 def _add_bins(b, cell: Cell, T_world_base: np.ndarray) -> dict:
     """Static sorting bins (floor + four walls, colliding) at the cell's bin centres."""
+    import mujoco
+
     out = {}
     for k, sb in enumerate(cell.bins):
         c = T_world_base[:3, :3] @ sb.centre + T_world_base[:3, 3]
@@ -126,8 +128,6 @@ def _add_bins(b, cell: Cell, T_world_base: np.ndarray) -> dict:
         for s in (-1, 1):
             boxes[f"wx{s:+d}"] = ((t / 2, ly + t, h / 2), (s * (lx + t / 2), 0, h / 2))
             boxes[f"wy{s:+d}"] = ((lx, t / 2, h / 2), (0, s * (ly + t / 2), h / 2))
-        import mujoco
-
         for name, (size, pos) in boxes.items():
             body.add_geom(name=f"sortbin_{sb.name}_{name}", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(size),
                           pos=list(pos), material=mat)

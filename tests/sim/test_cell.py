@@ -150,3 +150,18 @@ def test_full_size_pair_shows_the_bricks_at_the_view_pose():
         ids = [o.id for o in s.truth()]
         visible = np.isin(tv.masks, ids).sum()
         assert visible > 2000 and not tv.arm[_tray_pixels(s)].any()
+
+
+def test_demo_writes_the_views_and_lists_the_truth(tmp_path, capsys):
+    from rapnet.sim.demo import main
+
+    assert main(["--png", str(tmp_path / "l.png"), "--overview", str(tmp_path / "o.png"), "--size", "160x120",
+                 "--bricks", "3", "--handover"]) == 0
+    import cv2
+
+    assert cv2.imread(str(tmp_path / "l.png")).shape == (120, 160, 3)
+    assert cv2.imread(str(tmp_path / "o.png")).shape == (120, 160, 3)
+    out = capsys.readouterr().out
+    assert out.count(" tray ") == 3 and "handover" in out
+    with pytest.raises(SystemExit):
+        main(["--size", "big"])
