@@ -73,10 +73,11 @@ def _add_distractor(b: SceneBuilder, pos, quat) -> None:
     b.add_geom(inst, kind, size, mat, mass=float(np.prod(2 * s) * 800.0))
 
 
-def _tray(b: SceneBuilder, L: float, W: float, H: float, t: float) -> np.ndarray:
-    """Add the tray (inner L x W, walls H high, t thick) on the table; returns its 8 rim corners."""
+def _tray(b: SceneBuilder, L: float, W: float, H: float, t: float, texture_p: float = 0.5) -> np.ndarray:
+    """Add the tray (inner L x W, walls H high, t thick, textured with probability ``texture_p``) on the
+    table; returns its 8 rim corners."""
     rng = b.rng
-    if rng.random() < 0.5:
+    if rng.random() < 1.0 - texture_p:  # one draw either way: the scene's other draws do not move
         mat = b.weak_material(specular=rng.uniform(0, 0.5))
     else:
         mat = b.material(b.texture(cube=False), texrepeat=(rng.uniform(2, 12),) * 2)
@@ -152,7 +153,7 @@ def build_bin(b: SceneBuilder, cfg: BinConfig) -> dict:
     H, t = rng.uniform(*cfg.tray_wall_m), 0.006
     table = b.add_instance("table", (0, 0, 0), colour="random", size_m=(2.0, 2.0, 0.0))
     b.add_geom(table, "plane", (1.0, 1.0, 0.05), b.material(b.texture(cube=False), texrepeat=(rng.uniform(3, 20),) * 2))
-    corners = _tray(b, L, W, H, t)
+    corners = _tray(b, L, W, H, t, cfg.tray_texture_p)
     cam = _camera(b, cfg, t, corners)
     n_bricks = int(rng.integers(cfg.bricks[0], cfg.bricks[1] + 1))
     n_dis = int(rng.integers(cfg.distractors[0], cfg.distractors[1] + 1))

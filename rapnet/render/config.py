@@ -73,6 +73,7 @@ class BinConfig:
     camera_tilt_deg: tuple[float, float] = (0.0, 20.0)
     camera_yaw_deg: tuple[float, float] = (-180.0, 180.0)
     target_jitter_m: float = 0.02
+    tray_texture_p: float = 0.5
     bricks: tuple[int, int] = (5, 40)
     brick_sizes: tuple[str, ...] = BRICK_SIZES
     distractors: tuple[int, int] = (0, 5)
@@ -88,6 +89,8 @@ class BinConfig:
             _range(n, getattr(self, n), 1e-3, 10.0)
         _range("camera_tilt_deg", self.camera_tilt_deg, 0.0, 80.0)
         _range("camera_yaw_deg", self.camera_yaw_deg, -360.0, 360.0)
+        if not 0 <= self.tray_texture_p <= 1:
+            raise ConfigError(f"tray_texture_p: expected a probability in [0, 1], got {self.tray_texture_p}")
         _range("bricks", self.bricks, 0, 200)
         _range("distractors", self.distractors, 0, 50)
         bad = [s for s in self.brick_sizes if s not in BRICK_SIZES]

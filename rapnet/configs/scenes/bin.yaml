@@ -8,6 +8,7 @@ camera_height_m: [0.30, 0.45]    # left camera above the tray floor
 camera_tilt_deg: [0.0, 20.0]     # optical axis from the vertical
 camera_yaw_deg: [-180.0, 180.0]
 target_jitter_m: 0.02            # look-at point around the tray centre
+tray_texture_p: 0.5              # probability of a textured (not plain) tray
 bricks: [5, 40]
 brick_sizes: [1x2, 1x4, 2x2, 2x4, 2x6]
 distractors: [0, 5]

@@ -8,3 +8,4 @@ camera_yaw_deg: [90.0, 90.0]
 target_jitter_m: 0.0
 tray_length_m: [0.24, 0.24]
 tray_width_m: [0.16, 0.16]
+tray_texture_p: 0.0             # a robot's tray is plain (one plastic colour); renders of bin.yaml keep 0.5

@@ -1,0 +1,141 @@
+"""The perception stage's configuration: colour models and thresholds, from YAML.
+
+``rapnet/configs/perception/bricks.yaml`` is the shipped file (written by ``rapnet
+perception fit``). Lengths are millimetres in the file (``*_mm``), metres inside
+(:class:`PerceptionConfig` properties convert); depth ranges are metres.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+
+from rapnet.config_build import build_dataclass
+from rapnet.errors import ConfigError
+from rapnet.io.yamlfile import read_yaml_mapping
+from rapnet.perception.colour import ColourModel
+
+__all__ = ["PerceptionConfig", "BRICK_SIZES", "default_config_path", "load_perception_config",
+           "save_perception_config"]
+
+BRICK_SIZES = ("1x2", "1x4", "2x2", "2x4", "2x6")
+
+
+@dataclass(frozen=True)
+class PerceptionConfig:
+    """Detection and localisation settings.
+
+    Attributes:
+        colours: the colour models (name -> Lab Gaussian).
+        max_colour_distance: Mahalanobis distance beyond which a pixel has no colour.
+        z_range_m: reachable depths (metres); gives the disparity search range d = f*B/z.
+        detection_method: stereo preset of the full-frame disparity used for detection.
+        min_height_mm: pixels at least this far above the tray floor are objects.
+        wall_height_mm: pixels this far above the dominant plane are tray walls.
+        floor_colour_distance: where the tray floor is plain (its Lab spread below
+            ``floor_max_std`` on every axis), candidates must also be at least this many
+            sigma from the floor's colour (weakly textured floors give noisy heights).
+        floor_max_std: see ``floor_colour_distance``.
+        merge_delta_e: neighbouring colour pieces of one blob closer than this (CIE76 Delta E
+            of their median Lab) are one brick.
+        step_mm: height steps larger than this between neighbours split blobs.
+        min_area_px: blobs smaller than this are dropped.
+        open_px: morphological opening radius of each colour's mask.
+        border_margin_px: a blob this close to the image border is ``cut_by_border``.
+        sizes: brick sizes that may be reported.
+        size_tolerance_mm: the largest footprint mismatch of a size decision.
+        min_valid_fraction: fewer valid disparities inside a mask -> ``no_disparity``.
+        min_visible_fraction: a smaller part of the decided brick's top face -> ``occluded``.
+        top_band_mm: points this far below the robust top of a blob belong to its top face.
+    """
+
+    colours: tuple = ()
+    max_colour_distance: float = 5.0
+    z_range_m: tuple = (0.3, 0.5)
+    detection_method: str = "census-sgm"
+    min_height_mm: float = 4.5
+    wall_height_mm: float = 18.0
+    step_mm: float = 4.0
+    merge_delta_e: float = 14.0
+    floor_colour_distance: float = 4.0
+    floor_max_std: float = 8.0
+    min_area_px: int = 60
+    open_px: int = 1
+    border_margin_px: int = 2
+    sizes: tuple = BRICK_SIZES
+    size_tolerance_mm: float = 5.0
+    min_valid_fraction: float = 0.25
+    min_visible_fraction: float = 0.3
+    top_band_mm: float = 3.0
+    notes: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if not all(isinstance(c, ColourModel) for c in self.colours):
+            raise ConfigError("colours: expected ColourModel entries")
+        names = [c.name for c in self.colours]
+        if len(set(names)) != len(names):
+            raise ConfigError(f"colours: duplicate names in {names}")
+        if len(self.z_range_m) != 2 or not 0 < self.z_range_m[0] < self.z_range_m[1]:
+            raise ConfigError(f"z_range_m: expected [z_min, z_max] with 0 < z_min < z_max, got {list(self.z_range_m)}")
+        for k in ("max_colour_distance", "floor_colour_distance", "floor_max_std", "merge_delta_e", "min_height_mm",
+                  "wall_height_mm", "step_mm", "size_tolerance_mm", "top_band_mm"):
+            if not float(getattr(self, k)) > 0:
+                raise ConfigError(f"{k}: expected a positive number, got {getattr(self, k)}")
+            if not 0 <= float(getattr(self, k)) <= 1:
+                raise ConfigError(f"{k}: expected a fraction in [0, 1], got {getattr(self, k)}")
+        for k in ("min_valid_fraction", "min_visible_fraction"):
+            if not 0 <= float(getattr(self, k)) <= 1:
+                raise ConfigError(f"{k}: expected a fraction in [0, 1], got {getattr(self, k)}")
+        for k in ("min_area_px", "open_px", "border_margin_px"):
+            if int(getattr(self, k)) < 0:
+                raise ConfigError(f"{k}: expected a non-negative integer, got {getattr(self, k)}")
+        bad = [s for s in self.sizes if s not in BRICK_SIZES]
+        if bad or not self.sizes:
+            raise ConfigError(f"sizes: expected a non-empty subset of {list(BRICK_SIZES)}, got {list(self.sizes)}")
+
+    @property
+    def colour_names(self) -> list[str]:
+        return [c.name for c in self.colours]
+
+    def mm(self, key: str) -> float:
+        """A ``*_mm`` setting in metres."""
+        return float(getattr(self, key)) / 1000.0
+
+
+def default_config_path() -> Path:
+    return Path(__file__).resolve().parent.parent / "configs" / "perception" / "bricks.yaml"
+
+
+def load_perception_config(path: str | os.PathLike | None = None) -> PerceptionConfig:
+    """The perception config at ``path`` (default: the shipped ``bricks.yaml``).
+
+    Raises:
+        ConfigError: missing file, bad YAML, unknown keys or bad values.
+    """
+    p = Path(path) if path is not None else default_config_path()
+    if not p.is_file():
+        raise ConfigError(f"perception config not found: {p} (write one with `rapnet perception fit`)")
+    raw = dict(read_yaml_mapping(p, ConfigError, "a perception config mapping"))
+    colours = raw.pop("colours", {}) or {}
+    if not isinstance(colours, dict):
+        raise ConfigError(f"{p}: colours: expected a mapping name -> {{lab: [L, a, b], cov: 3x3}}")
+    models = []
+    for name, spec in colours.items():
+        if not isinstance(spec, dict) or set(spec) - {"lab", "cov", "pixels"} or "lab" not in spec or "cov" not in spec:
+            raise ConfigError(f"{p}: colours.{name}: expected {{lab: [L, a, b], cov: [[..], [..], [..]]}}")
+        models.append(ColourModel(str(name), tuple(spec["lab"]), tuple(map(tuple, spec["cov"]))))
+    return build_dataclass(PerceptionConfig, {**raw, "colours": tuple(models)}, str(p))
+
+
+def save_perception_config(path: str | os.PathLike, cfg: PerceptionConfig, header: str = "") -> None:
+    """Write ``cfg`` as YAML (atomically), in the layout :func:`load_perception_config` reads."""
+    from rapnet.io import atomic_write_text
+
+    out = {k: (list(v) if isinstance(v, tuple) else v) for k, v in cfg.__dict__.items() if k != "colours"}
+    out["colours"] = {c.name: {"lab": [round(v, 3) for v in c.mean],
+                               "cov": [[round(v, 4) for v in row] for row in c.cov]} for c in cfg.colours}
+    text = yaml.safe_dump(out, sort_keys=False, default_flow_style=None, width=120)
+    atomic_write_text(path, (header + "\n" if header else "") + text)

@@ -1,0 +1,208 @@
+"""Detection by colour and shape: bricks as blobs of one plastic colour above the tray floor.
+
+1. The tray and its floor come from the disparity (:func:`rapnet.perception.geometry.find_floor`):
+   only pixels inside the tray and at least ``min_height_mm`` above its floor are candidates,
+   so a textured tray or table cannot make bricks.
+2. Each candidate pixel takes its colour by Mahalanobis distance in Lab
+   (:mod:`rapnet.perception.colour`); each colour's pixels are opened and split into
+   connected blobs.
+3. Touching bricks of one colour are cut where the height above the floor steps by more
+   than ``step_mm`` between neighbours (a brick on a brick, or two at different heights),
+   and a blob whose outline is far from a rectangle is cut by a watershed on its distance
+   transform (two bricks side by side).
+4. Blobs mostly without a known colour become ``unknown_colour`` detections.
+
+Without a disparity (no rectified calibration) the whole image is searched by colour
+alone.
+"""
+
+from __future__ import annotations
+
+from typing import Optional, Sequence
+
+import cv2
+import numpy as np
+
+from rapnet.perception.colour import classify_pixels, to_lab
+from rapnet.perception.config import PerceptionConfig
+from rapnet.perception.geometry import Floor
+from rapnet.perception.types import Detection, Status
+from rapnet.roi import Box
+
+__all__ = ["ColourShapeDetector", "blob_box"]
+
+
+def blob_box(mask: np.ndarray) -> Box:
+    ys, xs = np.nonzero(mask)
+    return Box(int(xs.min()), int(ys.min()), int(xs.max() - xs.min() + 1), int(ys.max() - ys.min() + 1))
+
+
+def _components(mask: np.ndarray, min_area: int) -> list[np.ndarray]:
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=4)
+    return [lab == k for k in range(1, n) if stats[k, cv2.CC_STAT_AREA] >= min_area]
+
+
+def _split_steps(blob: np.ndarray, height: Optional[np.ndarray], step_m: float) -> np.ndarray:
+    """``blob`` without its inner pixels at a height step (neighbour difference > step_m)."""
+    if height is None:
+        return blob
+    h = np.where(blob & np.isfinite(height), height, np.nan).astype(np.float32)
+    hf = np.nan_to_num(h, nan=0.0)
+    gx = np.abs(hf[:, 2:] - hf[:, :-2])
+    gy = np.abs(hf[2:, :] - hf[:-2, :])
+    edge = np.zeros(blob.shape, bool)
+    edge[:, 1:-1] |= gx > step_m
+    edge[1:-1, :] |= gy > step_m
+    inner = cv2.erode(blob.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)
+    known = np.isfinite(h)
+    edge &= inner & known
+    edge = cv2.dilate(edge.astype(np.uint8), np.ones((2, 2), np.uint8)).astype(bool)
+    return blob & ~edge
+
+
+def _split_shape(blob: np.ndarray, min_area: int) -> list[np.ndarray]:
+    """A blob that fills its minimum-area rectangle poorly, cut by a distance-transform watershed."""
+    pts = np.argwhere(blob)[:, ::-1].astype(np.float32)
+    (_, (w, h), _) = cv2.minAreaRect(pts)
+    if blob.sum() >= 0.82 * max(w * h, 1.0) or blob.sum() < 2 * min_area:
+        return [blob]
+    dist = cv2.distanceTransform(blob.astype(np.uint8), cv2.DIST_L2, 3)
+    peaks = (dist >= 0.6 * dist.max()).astype(np.uint8)
+    n, markers = cv2.connectedComponents(peaks)
+    if n <= 2:
+        return [blob]
+    markers = markers.astype(np.int32)
+    markers[~blob] = n  # background marker
+    img = cv2.cvtColor((255 * blob).astype(np.uint8), cv2.COLOR_GRAY2BGR)
+    cv2.watershed(img, markers)
+    parts = [(markers == k) & blob for k in range(1, n)]
+    return [p for p in parts if p.sum() >= min_area] or [blob]
+
+
+def _mode_filter(labels: np.ndarray, n: int, size: int) -> np.ndarray:
+    """Each labelled pixel takes the most frequent label of its ``size`` x ``size`` window."""
+    best = np.full(labels.shape, -1, np.int16)
+    top = np.zeros(labels.shape, np.float32)
+    for i in range(n):
+        m = labels == i
+        if not m.any():
+            continue
+        c = cv2.boxFilter(m.astype(np.float32), -1, (size, size), normalize=False)
+        win = (c > top) & (labels >= 0)
+        best[win], top[win] = i, c[win]
+    return best
+
+
+def _colour_pieces(blob: np.ndarray, labels: np.ndarray, lab: np.ndarray, merge_de: float,
+                   min_area: int) -> list[np.ndarray]:
+    """``blob`` cut along colour-label borders; neighbouring pieces of similar mean Lab merged again.
+
+    Shading splits one brick into labels of neighbouring colours (bright red and dark red
+    on a shadowed side); two touching bricks of different plastics differ by more than
+    ``merge_de`` (CIE76 Delta E) in their mean colour.
+    """
+    pieces = []
+    for i in np.unique(labels[blob]):
+        if i < 0:
+            continue
+        pieces += _components(blob & (labels == i), max(8, min_area // 4))
+    if len(pieces) <= 1:
+        return [blob] if not pieces or blob.sum() >= min_area else []
+    means = [np.median(lab[p], axis=0) for p in pieces]
+    parent = list(range(len(pieces)))
+
+    def root(a):
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        return a
+
+    grown = [cv2.dilate(p.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool) for p in pieces]
+    for a in range(len(pieces)):
+        for b in range(a + 1, len(pieces)):
+            small = min(pieces[a].sum(), pieces[b].sum()) < min_area
+            if (grown[a] & pieces[b]).any() and (small or np.linalg.norm(means[a] - means[b]) < merge_de):
+                parent[root(a)] = root(b)
+    groups: dict[int, np.ndarray] = {}
+    for k, p in enumerate(pieces):
+        r = root(k)
+        groups[r] = groups[r] | p if r in groups else p.copy()
+    return [g for g in groups.values() if g.sum() >= min_area]
+
+
+class ColourShapeDetector:
+    """The classical brick detector (satisfies :class:`rapnet.perception.types.Detector`).
+
+    Args:
+        config: colour models and thresholds.
+        floor: the tray floor of this frame (from :func:`find_floor` on the same disparity),
+            or None to search the whole image by colour alone.
+    """
+
+    def __init__(self, config: PerceptionConfig, floor: Optional[Floor] = None):
+        self.config = config
+        self.floor = floor
+
+    def detect(self, image: np.ndarray, disparity: Optional[np.ndarray] = None) -> Sequence[Detection]:
+        cfg = self.config
+        lab = to_lab(image)
+        H, W = lab.shape[:2]
+        height = self.floor.height if self.floor is not None else None
+        if height is not None:
+            cand = self.floor.region & np.isfinite(height) & (height > cfg.mm("min_height_mm"))
+            cand &= ~self._floor_coloured(lab, height)
+        else:
+            cand = np.ones((H, W), bool)
+        k = 2 * cfg.open_px + 1
+        kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))
+        cand = cv2.morphologyEx(cand.astype(np.uint8), cv2.MORPH_OPEN, kernel).astype(bool)
+        labels, _ = classify_pixels(lab, list(cfg.colours), np.inf, cand)
+        labels = _mode_filter(labels, len(cfg.colours), 7)
+        out: list[Detection] = []
+        for blob in _components(cand, cfg.min_area_px):
+            for piece in _colour_pieces(blob, labels, lab, cfg.merge_delta_e, cfg.min_area_px):
+                for sub in _components(_split_steps(piece, height, cfg.mm("step_mm")), cfg.min_area_px):
+                    for part in _split_shape(sub, cfg.min_area_px):
+                        out.append(self._classified(part, lab))
+        return out
+
+    def _classified(self, mask: np.ndarray, lab: np.ndarray) -> Detection:
+        """A detection of ``mask`` with the colour nearest to its median Lab (or unknown)."""
+        cfg = self.config
+        med = np.median(lab[mask], axis=0)
+        d = [float(np.sqrt((med - c.mean) @ c.inv_cov @ (med - c.mean))) for c in cfg.colours]
+        if not d or min(d) > cfg.max_colour_distance:
+            det = self._detection(mask, "unknown", 0.0)
+            if det.status == Status.OK:
+                det.status, det.reason = Status.UNKNOWN_COLOUR, (
+                    f"a {int(mask.sum())} px blob above the floor (median Lab {np.round(med, 1).tolist()}) matches "
+                    f"none of the configured colours within {cfg.max_colour_distance} sigma")
+            return det
+        i = int(np.argmin(d))
+        return self._detection(mask, cfg.colours[i].name, float(np.exp(-0.5 * (d[i] / cfg.max_colour_distance) ** 2)))
+
+    def _floor_coloured(self, lab: np.ndarray, height: np.ndarray) -> np.ndarray:
+        """Pixels of the plain floor's colour (nothing when the floor is textured or unknown)."""
+        cfg = self.config
+        flat = self.floor.region & np.isfinite(height) & (np.abs(height) < 0.002)
+        px = lab[flat][:: max(1, int(flat.sum()) // 20000)].astype(np.float64)
+        if len(px) < 200:
+            return np.zeros(lab.shape[:2], bool)
+        centre = np.median(px, axis=0)
+        near = px[np.all(np.abs(px - centre) < 3 * 1.4826 * np.median(np.abs(px - centre), axis=0) + 2, axis=1)]
+        cov = np.cov(near.T) + np.eye(3)
+        if np.sqrt(np.linalg.eigvalsh(cov).max()) > cfg.floor_max_std:
+            return np.zeros(lab.shape[:2], bool)
+        diff = lab.reshape(-1, 3).astype(np.float64) - centre
+        d2 = np.einsum("ni,ij,nj->n", diff, np.linalg.inv(cov), diff).reshape(lab.shape[:2])
+        return d2 < cfg.floor_colour_distance ** 2
+
+    def _detection(self, mask: np.ndarray, colour: str, score: float) -> Detection:
+        cfg = self.config
+        box = blob_box(mask)
+        H, W = mask.shape
+        b = cfg.border_margin_px
+        det = Detection(box=box, colour=colour, score=score, mask=mask)
+        if box.x < b or box.y < b or box.x + box.w > W - b or box.y + box.h > H - b:
+            det.status, det.reason = Status.CUT_BY_BORDER, "the blob reaches the image border"
+        return det

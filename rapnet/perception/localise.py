@@ -1,0 +1,237 @@
+"""Localisation: a brick's top face in 3D from its mask and a disparity map.
+
+For one mask: the valid disparities inside it are lifted to 3D; the top face is the band
+of points within ``top_band_mm`` below the robust top (80th percentile of height above
+the floor); a plane ``d = a*u + b*v + c`` is fitted to their sub-pixel disparities by
+least squares with two rounds of outlier rejection (3 MAD). The footprint is the set of
+mask pixels on that plane (measured disparity within the band, or none), lifted onto the
+plane by ray intersection; its minimum-area rectangle *in metric plane coordinates*
+gives the top face's centre, long and short side and yaw. The size is the brick whose
+face (two of its dimensions) best fits the footprint and whose third dimension fits the
+measured thickness (top height above the surface around the mask). The uncertainty comes
+from the plane fit's residual spread (disparity), the pixel quantisation of the outline
+and the disparity confidence where the matcher gives one.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Optional
+
+import cv2
+import numpy as np
+
+from rapnet.perception.config import PerceptionConfig
+from rapnet.perception.geometry import Rig, fill_holes, plane_height
+from rapnet.perception.types import Status
+
+__all__ = ["Measurement", "brick_faces", "decide_size", "measure_brick", "yaw_mod", "symmetry_rad"]
+
+PITCH_M, PLAY_M, BRICK_H_M = 0.008, 0.0002, 0.0096
+
+
+def brick_faces(size: str) -> list[tuple[float, float, float]]:
+    """The faces a brick can show on top: (long, short, thickness) in metres, upright first.
+
+    >>> [tuple(round(1000 * v, 1) for v in f) for f in brick_faces("1x2")]
+    [(15.8, 7.8, 9.6), (15.8, 9.6, 7.8), (9.6, 7.8, 15.8)]
+    """
+    a, b = sorted(int(v) for v in size.split("x"))
+    body = (b * PITCH_M - PLAY_M, a * PITCH_M - PLAY_M, BRICK_H_M)
+    faces: list[tuple[float, float, float]] = []
+    for i, j, k in ((0, 1, 2), (0, 2, 1), (1, 2, 0)):
+        f = (max(body[i], body[j]), min(body[i], body[j]), body[k])
+        if not any(np.allclose(f, g) for g in faces):
+            faces.append(f)
+    return faces
+
+
+def symmetry_rad(long_m: float, short_m: float) -> float:
+    """The yaw symmetry of a face: 90 deg for a square one, 180 deg otherwise."""
+    return math.pi / 2 if abs(long_m - short_m) < 1e-3 else math.pi
+
+
+def yaw_mod(yaw: float, period: float) -> float:
+    """``yaw`` wrapped into [-period/2, period/2)."""
+    return (yaw + period / 2) % period - period / 2
+
+
+def decide_size(long_m: float, short_m: float, thickness_m: Optional[float], sizes, tol_m: float):
+    """(size, face (long, short, thickness), footprint error m) of the best-fitting brick face.
+
+    Returns size None when even the best face is off by more than ``tol_m`` (mean of the
+    two sides' errors).
+    """
+    best = (None, None, math.inf, math.inf)
+    for s in sizes:
+        for f in brick_faces(s):
+            foot = 0.5 * (abs(long_m - f[0]) + abs(short_m - f[1]))
+            cost = foot + (0.5 * abs(thickness_m - f[2]) if thickness_m is not None else 0.0)
+            if cost < best[3]:
+                best = (s, f, foot, cost)
+    size, face, foot, _ = best
+    if foot > tol_m:
+        return None, face, foot
+    return size, face, foot
+
+
+@dataclass
+class Measurement:
+    """What :func:`measure_brick` found (positions None unless status is OK)."""
+
+    status: Status
+    reason: str = ""
+    centre_cam_m: Optional[np.ndarray] = None
+    yaw_cam_rad: Optional[float] = None
+    long_axis_cam: Optional[np.ndarray] = None
+    footprint_m: Optional[tuple[float, float]] = None
+    normal_cam: Optional[np.ndarray] = None
+    sigma_m: Optional[np.ndarray] = None
+    size: Optional[str] = None
+    height_above_floor_m: Optional[float] = None
+    thickness_m: Optional[float] = None
+    visible_fraction: float = 1.0
+    corners_px: Optional[np.ndarray] = None
+    valid_pixels: int = 0
+
+
+def _plane_fit(u, v, d, rounds: int = 2):
+    """Least-squares d = a*u + b*v + c with 3-MAD rejection; (coef, inliers, robust std px)."""
+    A = np.stack([u, v, np.ones_like(u)], 1).astype(np.float64)
+    keep = np.ones(len(d), bool)
+    coef = np.zeros(3)
+    for _ in range(rounds + 1):
+        if keep.sum() < 3:
+            break
+        coef = np.linalg.lstsq(A[keep], d[keep], rcond=None)[0]
+        r = d - A @ coef
+        mad = float(np.median(np.abs(r[keep] - np.median(r[keep])))) * 1.4826
+        keep = np.abs(r) <= max(3 * mad, 0.15)
+    r = d - A @ coef
+    mad = float(np.median(np.abs(r[keep]))) * 1.4826 if keep.any() else math.inf
+    return coef, keep, mad
+
+
+def _thickness(mask: np.ndarray, floor_height: Optional[np.ndarray], top_h: float) -> Optional[float]:
+    """Top height minus the median height of a ring around the mask (lower surfaces only)."""
+    if floor_height is None:
+        return None
+    k1, k2 = np.ones((5, 5), np.uint8), np.ones((13, 13), np.uint8)
+    ring = cv2.dilate(mask.astype(np.uint8), k2).astype(bool) & ~cv2.dilate(mask.astype(np.uint8), k1).astype(bool)
+    h = floor_height[ring]
+    h = h[np.isfinite(h) & (h < top_h - 0.004)]
+    if len(h) < 10:
+        return top_h
+    return float(top_h - np.median(h))
+
+
+def measure_brick(mask: np.ndarray, disp: np.ndarray, rig: Rig, floor_plane, cfg: PerceptionConfig,
+                  floor_height: Optional[np.ndarray] = None, confidence: Optional[np.ndarray] = None) -> Measurement:
+    """Locate the top face of the brick under ``mask`` (see the module docstring).
+
+    Args:
+        mask: bool (H, W) of the brick (holes are filled first).
+        disp: float32 (H, W) disparity (NaN invalid); only pixels under the mask are read.
+        rig: focal length, baseline, principal point.
+        floor_plane: (n, c) of the tray floor in the camera frame.
+        cfg: thresholds (top band, size tolerance, valid fraction, border margin, sizes).
+        floor_height: optional (H, W) heights above the floor from the detection disparity
+            (for the brick's thickness above what it lies on).
+        confidence: optional (H, W) disparity confidence in [0, 1].
+    """
+    H, W = mask.shape
+    m = fill_holes(mask)
+    area = int(m.sum())
+    if area == 0:
+        return Measurement(Status.NO_DISPARITY, "empty mask")
+    ys, xs = np.nonzero(m)
+    b = cfg.border_margin_px
+    if xs.min() < b or ys.min() < b or xs.max() >= W - b or ys.max() >= H - b:
+        return Measurement(Status.CUT_BY_BORDER, f"the mask reaches the image border (within {b} px): "
+                           "the footprint is unknown")
+    d = disp[ys, xs]
+    ok = np.isfinite(d) & (d > 0)
+    n_ok = int(ok.sum())
+    if n_ok < max(12, cfg.min_valid_fraction * area):
+        return Measurement(Status.NO_DISPARITY, f"{n_ok} of {area} mask pixels have a disparity "
+                           f"(need {100 * cfg.min_valid_fraction:.0f} % and >= 12)", valid_pixels=n_ok)
+    u, v, dv = xs[ok].astype(np.float64), ys[ok].astype(np.float64), d[ok].astype(np.float64)
+    pts = rig.backproject(u, v, dv)
+    h = plane_height(pts, floor_plane)
+    top = float(np.percentile(h, 80))
+    band = h >= top - cfg.mm("top_band_mm")
+    if band.sum() < 6:
+        band = np.ones_like(band)
+    coef, keep, spread_px = _plane_fit(u[band], v[band], dv[band])
+    return _footprint(m, xs, ys, disp, coef, spread_px, int(keep.sum()), rig, floor_plane, cfg,
+                      floor_height, confidence, n_ok)
+
+
+def _footprint(m, xs, ys, disp, coef, spread_px, n_fit, rig: Rig, floor_plane, cfg, floor_height, confidence,
+               n_ok) -> Measurement:
+    dp = coef[0] * xs + coef[1] * ys + coef[2]  # the plane's disparity at every mask pixel
+    if not np.all(dp > 0):
+        return Measurement(Status.NO_DISPARITY, "the top-face plane leaves the valid disparities", valid_pixels=n_ok)
+    d = disp[ys, xs]
+    band_px = dp * dp / rig.fb * cfg.mm("top_band_mm")  # top_band in disparity at that depth
+    on = ~np.isfinite(d) | (np.abs(d - dp) <= band_px)
+    foot = np.zeros_like(m)
+    foot[ys[on], xs[on]] = True
+    foot = cv2.morphologyEx(foot.astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8)).astype(bool)
+    if foot.sum() < 6:
+        foot = m
+    fy, fx = np.nonzero(foot)
+    P = rig.backproject(fx, fy, coef[0] * fx + coef[1] * fy + coef[2])
+    # the top plane's normal (towards the camera) and an in-plane basis
+    centre0 = P.mean(axis=0)
+    n = np.linalg.svd(P - centre0, full_matrices=False)[2][2] if len(P) >= 3 else np.array([0, 0, -1.0])
+    if n @ centre0 > 0:
+        n = -n
+    e1 = np.array([1.0, 0, 0]) - n[0] * n
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(n, e1)
+    q = np.stack([(P - centre0) @ e1, (P - centre0) @ e2], 1).astype(np.float32)
+    (qc, qs, ang) = cv2.minAreaRect(q * 1000.0)  # mm for float precision
+    z = float(centre0[2])
+    pix = z / rig.focal_px  # one pixel on the plane, metres (outline sits half a pixel inside)
+    w, hgt = qs[0] / 1000.0 + pix, qs[1] / 1000.0 + pix
+    a = math.radians(ang)
+    axis_w = math.cos(a) * e1 + math.sin(a) * e2
+    axis_h = -math.sin(a) * e1 + math.cos(a) * e2
+    long_m, short_m, long_ax = (w, hgt, axis_w) if w >= hgt else (hgt, w, axis_h)
+    centre = centre0 + (qc[0] / 1000.0) * e1 + (qc[1] / 1000.0) * e2
+    top_h = float(plane_height(centre, floor_plane))
+    thick = _thickness(m, floor_height, top_h)
+    size, face, err = decide_size(long_m, short_m, thick, cfg.sizes, cfg.mm("size_tolerance_mm"))
+    period = symmetry_rad(face[0], face[1]) if face else math.pi
+    yaw = yaw_mod(math.atan2(long_ax[1], long_ax[0]), period)
+    vis = float(min(1.0, long_m * short_m / (face[0] * face[1]))) if face else 1.0
+    sigma = _sigma(centre, spread_px, n_fit, rig, confidence, m)
+    corners = np.array([centre + sx * long_m / 2 * long_ax + sy * short_m / 2 * np.cross(n, long_ax)
+                        for sx, sy in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
+    meas = Measurement(Status.OK, "", centre, yaw, long_ax, (long_m, short_m), n, sigma, size, top_h, thick, vis,
+                       rig.project(corners), n_ok)
+    if size is None:
+        meas.status, meas.reason = Status.UNKNOWN_SIZE, (
+            f"footprint {1000 * long_m:.1f} x {1000 * short_m:.1f} mm fits no brick of {list(cfg.sizes)} "
+            f"within {cfg.size_tolerance_mm} mm")
+    elif vis < cfg.min_visible_fraction:
+        meas.status, meas.reason = Status.OCCLUDED, f"only {100 * vis:.0f} % of the top face is visible"
+    return meas
+
+
+def _sigma(centre, spread_px, n_fit, rig: Rig, confidence, m) -> np.ndarray:
+    """One-sigma (x, y, z) of the centre: the plane's disparity error and half a pixel of outline."""
+    conf = 1.0
+    if confidence is not None:
+        c = confidence[m]
+        c = c[np.isfinite(c)]
+        conf = float(np.clip(np.median(c), 0.05, 1.0)) if len(c) else 0.05
+    sd = max(spread_px, 0.1) / math.sqrt(max(n_fit, 1)) * 3.0 / conf + 0.05  # px, floor for model error
+    z = float(centre[2])
+    sz = z * z / rig.fb * sd
+    s_pix = 0.5 * z / rig.focal_px
+    sx = math.hypot(abs(centre[0]) / z * sz, s_pix)
+    sy = math.hypot(abs(centre[1]) / z * sz, s_pix)
+    return np.array([sx, sy, sz])

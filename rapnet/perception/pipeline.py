@@ -1,0 +1,165 @@
+"""The classical perception stage: a rectified stereo pair -> located bricks.
+
+1. A full-frame disparity with the detection preset (``detection_method``, e.g.
+   census-sgm) over the disparities of the reachable depths ``z_range_m`` (d = f*B/z).
+2. The tray floor and heights above it (:func:`~rapnet.perception.geometry.find_floor`), then
+   :class:`~rapnet.perception.detect.ColourShapeDetector`.
+3. For each detection, ROI stereo with the localisation preset: its box (plus a few
+   pixels) over the same disparity range (:func:`rapnet.roi.match_roi_depth`), only the
+   object's pixels.
+4. :func:`~rapnet.perception.localise.measure_brick` on the mask and the ROI disparity;
+   the target's pose in the camera frame and, with ``T_base_cam``, in the base frame.
+
+Bad input never raises here: a rig without rectification gives colour-only detections
+with status ``no_calibration``; an empty tray gives no targets.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+
+from rapnet.errors import CalibrationError, FormatError
+from rapnet.perception.config import PerceptionConfig
+from rapnet.perception.detect import ColourShapeDetector
+from rapnet.perception.geometry import Floor, Rig, find_floor
+from rapnet.perception.localise import measure_brick, symmetry_rad, yaw_mod
+from rapnet.perception.types import Status, Target
+from rapnet.roi import Box, match_roi_depth
+from rapnet.types import StereoCalibration
+
+__all__ = ["BrickLocator", "LocateResult", "load_transform"]
+
+
+def load_transform(path: str | os.PathLike) -> np.ndarray:
+    """A 4x4 rigid transform (``T_base_cam``) from YAML or JSON: a 4x4 list, or a mapping with key ``T_base_cam``.
+
+    Raises:
+        FormatError: missing file, not a 4x4 matrix, or its rotation is not orthonormal.
+    """
+    import json
+
+    import yaml
+
+    p = Path(path)
+    if not p.is_file():
+        raise FormatError(f"transform file not found: {p}")
+    try:
+        data = json.loads(p.read_text()) if p.suffix == ".json" else yaml.safe_load(p.read_text())
+    except (ValueError, yaml.YAMLError) as exc:
+        raise FormatError(f"{p}: not valid JSON/YAML ({exc})") from exc
+    if isinstance(data, dict):
+        data = data.get("T_base_cam", data.get("data"))
+    try:
+        T = np.asarray(data, np.float64).reshape(4, 4)
+    except (TypeError, ValueError):
+        raise FormatError(f"{p}: expected a 4x4 matrix (or a mapping with key T_base_cam)") from None
+    R = T[:3, :3]
+    if not np.all(np.isfinite(T)) or not np.allclose(R @ R.T, np.eye(3), atol=1e-4) or \
+            abs(np.linalg.det(R) - 1) > 1e-4 or not np.allclose(T[3], [0, 0, 0, 1]):
+        raise FormatError(f"{p}: T_base_cam is not a rigid transform (rotation orthonormal, last row 0 0 0 1)")
+    return T
+
+
+@dataclass
+class LocateResult:
+    """Targets of one frame, with what produced them (for drawing and benchmarks)."""
+
+    targets: list
+    detection_disparity: Optional[np.ndarray] = None
+    floor: Optional[Floor] = None
+    timings: dict = field(default_factory=dict)
+    d_range: Optional[tuple[int, int]] = None
+
+
+class BrickLocator:
+    """Detect and locate bricks in rectified stereo pairs of one rig.
+
+    Args:
+        config: perception settings (colour models, thresholds, depth range).
+        calib: the rig; without rectification (P1, P2) every target gets ``no_calibration``.
+        method: stereo preset of the per-target ROI matching (any rapnet preset).
+        T_base_cam: optional 4x4 camera -> robot base transform.
+        roi_pad: pixels added around each detection's box for ROI matching.
+    """
+
+    def __init__(self, config: PerceptionConfig, calib: Optional[StereoCalibration], method: str = "luo-onnx-roi",
+                 T_base_cam: Optional[np.ndarray] = None, roi_pad: int = 4):
+        from rapnet.stereo import StereoMatcher
+
+        self.config, self.calib, self.roi_pad = config, calib, int(roi_pad)
+        self.T_base_cam = None if T_base_cam is None else np.asarray(T_base_cam, np.float64)
+        self.rectified = calib is not None and calib.is_rectified
+        self.matcher = StereoMatcher.from_preset(method)
+        self.det_matcher = (self.matcher if config.detection_method == method
+                            else StereoMatcher.from_preset(config.detection_method))
+
+    def detection_disparity(self, left: np.ndarray, right: np.ndarray) -> tuple[np.ndarray, tuple[int, int]]:
+        """Full-frame disparity of the detection preset over the reachable depths."""
+        from rapnet.roi import disparity_search_range
+
+        z0, z1 = self.config.z_range_m
+        d0, d1 = disparity_search_range(self.calib, z0, z1, width=left.shape[1])
+        return self.det_matcher.compute(left, right, d0, d1).data, (d0, d1)
+
+    def locate(self, left: np.ndarray, right: np.ndarray, detection_disparity: Optional[np.ndarray] = None,
+               floor: Optional[Floor] = None) -> LocateResult:
+        """Targets in ``left``/``right`` (BGR uint8, rectified); ``detection_disparity``/``floor`` reuse earlier ones."""
+        from rapnet.types import check_pair_images
+
+        check_pair_images(left, right)
+        t0 = time.perf_counter()
+        if not self.rectified:
+            dets = ColourShapeDetector(self.config, None).detect(left)
+            reason = ("the rig file has no rectified calibration (P1, P2): no focal length and baseline, "
+                      "so no depth; rectify with `rapnet calibrate`")
+            return LocateResult([Target(i + 1, d, Status.NO_CALIBRATION, reason) for i, d in enumerate(dets)],
+                                timings={"total": time.perf_counter() - t0})
+        rng = None
+        if detection_disparity is None:
+            detection_disparity, rng = self.detection_disparity(left, right)
+        t1 = time.perf_counter()
+        rig = Rig.from_calibration(self.calib)
+        floor = floor or find_floor(detection_disparity, rig, self.config.mm("wall_height_mm"))
+        if floor is None:
+            return LocateResult([], detection_disparity, None, {"detection_disparity": t1 - t0}, rng)
+        dets = ColourShapeDetector(self.config, floor).detect(left, detection_disparity)
+        t2 = time.perf_counter()
+        targets = [self._target(i + 1, det, left, right, rig, floor) for i, det in enumerate(dets)]
+        t3 = time.perf_counter()
+        return LocateResult(targets, detection_disparity, floor,
+                            {"detection_disparity": t1 - t0, "detect": t2 - t1, "localise": t3 - t2,
+                             "total": t3 - t0}, rng)
+
+    def _target(self, tid: int, det, left, right, rig: Rig, floor: Floor) -> Target:
+        if det.status != Status.OK:
+            return Target(tid, det, det.status, det.reason)
+        H, W = left.shape[:2]
+        b, p = det.box, self.roi_pad
+        box = Box(max(0, b.x - p), max(0, b.y - p), min(W, b.x + b.w + p) - max(0, b.x - p),
+                  min(H, b.y + b.h + p) - max(0, b.y - p))
+        z0, z1 = self.config.z_range_m
+        r = match_roi_depth(self.matcher, left, right, box, self.calib, z0, z1)
+        disp = np.where(det.mask, r.disparity.data, np.nan).astype(np.float32)
+        m = measure_brick(det.mask, disp, rig, floor.plane, self.config, floor.height, r.disparity.confidence)
+        det.size = m.size
+        t = Target(tid, det, m.status, m.reason, visible_fraction=m.visible_fraction,
+                   extra={"roi_ms": 1000 * r.timings["total"], "valid_pixels": m.valid_pixels,
+                          "height_above_floor_m": m.height_above_floor_m, "thickness_m": m.thickness_m,
+                          "corners_px": None if m.corners_px is None else m.corners_px.tolist()})
+        if m.status != Status.OK:  # no position unless it is sound (types.Target's contract)
+            return t
+        t.centre_cam_m, t.yaw_cam_rad, t.footprint_m, t.sigma_m = m.centre_cam_m, m.yaw_cam_rad, m.footprint_m, m.sigma_m
+        if self.T_base_cam is not None:
+            R, tr = self.T_base_cam[:3, :3], self.T_base_cam[:3, 3]
+            t.centre_base_m = R @ m.centre_cam_m + tr
+            ax = R @ m.long_axis_cam
+            t.yaw_base_rad = yaw_mod(math.atan2(ax[1], ax[0]), symmetry_rad(*m.footprint_m))
+            t.top_height_m = float(t.centre_base_m[2])
+        return t
