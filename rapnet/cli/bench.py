@@ -20,10 +20,12 @@ def register(subparsers) -> None:
     )
     p.add_argument("--data", action="append", default=[], metavar="DIR",
                    help="dataset folder of scenes, or one scene folder (repeatable)")
-    p.add_argument("--suite", action="append", default=[], choices=["robustness", "speed"],
+    p.add_argument("--suite", action="append", default=[], choices=["robustness", "speed", "localisation"],
                    help="generated suite with exact ground truth (repeatable; combines with --data), or "
                         "'speed': the timing suite of the learned matcher (rapnet.bench.speed; runs alone, "
                         "--method then names network presets, default luo9n,luo9)")
+    p.add_argument("--count", type=int, default=12,
+                   help="scenes of --suite localisation (rendered once into a cache; default 12)")
     p.add_argument("--speed-size", default="640x480", metavar="WxH",
                    help="frame size of --suite speed (default 640x480; its box and ranges scale with it)")
     from rapnet.bench.peers import preset_names
@@ -81,6 +83,8 @@ def run(args: argparse.Namespace) -> int:
 
     if "speed" in args.suite:
         return _run_speed(args)
+    if "localisation" in args.suite:
+        return _run_localisation(args)
     if not args.data and not args.suite:
         raise ConfigError("nothing to benchmark: give --data DIR and/or --suite robustness")
     if not args.method:
@@ -115,3 +119,16 @@ def _run_speed(args: argparse.Namespace) -> int:
     if args.method:
         argv += ["--preset", args.method]
     return speed.main(argv)
+
+
+def _run_localisation(args: argparse.Namespace) -> int:
+    """``--suite localisation``: :func:`rapnet.bench.localisation.main` (runs alone; seed default 2611)."""
+    from rapnet.bench import localisation
+    from rapnet.errors import ConfigError
+
+    if args.data or len(args.suite) > 1:
+        raise ConfigError("--suite localisation runs alone (it renders its own bin scenes): drop --data and other suites")
+    if args.count < 1:
+        raise ConfigError(f"--count must be at least 1, got {args.count}")
+    methods = [m.strip() for m in (args.method or ",".join(localisation.DEFAULT_METHODS)).split(",") if m.strip()]
+    return localisation.main(methods, args.count, args.seed if args.seed else 2611, args.json, args.quiet)

@@ -84,8 +84,6 @@ class PerceptionConfig:
                   "wall_height_mm", "step_mm", "size_tolerance_mm", "top_band_mm"):
             if not float(getattr(self, k)) > 0:
                 raise ConfigError(f"{k}: expected a positive number, got {getattr(self, k)}")
-            if not 0 <= float(getattr(self, k)) <= 1:
-                raise ConfigError(f"{k}: expected a fraction in [0, 1], got {getattr(self, k)}")
         for k in ("min_valid_fraction", "min_visible_fraction"):
             if not 0 <= float(getattr(self, k)) <= 1:
                 raise ConfigError(f"{k}: expected a fraction in [0, 1], got {getattr(self, k)}")

@@ -1,0 +1,168 @@
+"""``rapnet bench --suite localisation``: the perception stage on rendered bin scenes.
+
+Scenes are rendered once (bin_robot mount, their own seed, default 2611: not a training
+seed) into a cache folder (``rapnet.render`` writes atomically and resumes). Each method
+is a stereo preset for the per-brick ROI matching; the detection disparity (the config's
+``detection_method``) is computed once per scene and shared by every method.
+
+Scoring, per method over all scenes:
+
+* a detection *matches* the brick whose instance id covers most of its mask (at least
+  half of it); each brick matches at most one detection (the largest overlap);
+  detections of an unknown colour are not claims of a brick and are not scored;
+* *recall*: matched bricks / bricks whose top face is at least half visible (visible
+  fraction from masks.png and the face polygon, :mod:`rapnet.perception.truth`);
+* *precision*: brick claims that match a brick / brick claims;
+* *class accuracy*: among the counted bricks that matched a located target, the share whose
+  size (objects.json class, e.g. brick_2x4) is right; *colour accuracy* likewise for colour;
+* *position error*: distance from the target's top-face centre to the true one (mm);
+  *yaw error*: modulo the true face's symmetry (180 deg, or 90 for a square face).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["DEFAULT_METHODS", "render_cache", "score_scene", "run_localisation", "summarise", "main"]
+
+DEFAULT_METHODS = ("sad", "census-sgm", "luo-onnx-sgm", "luo-onnx-roi")
+
+
+def render_cache(out: Path, count: int, seed: int) -> list[Path]:
+    """Render (or reuse) ``count`` bin_robot scenes with ``seed`` in ``out``; their folders."""
+    from rapnet.io import load_calibration
+    from rapnet.render.config import default_scene_path, load_scene_config
+    from rapnet.render.rig import RenderRig
+    from rapnet.render.writer import render_dataset, sample_name
+
+    scene = default_scene_path("bin").with_name("bin_robot.yaml")
+    rig_path = Path(__file__).resolve().parent.parent / "configs" / "rigs" / "ar0330_640x480.yaml"
+    rig = RenderRig.from_calibration(load_calibration(rig_path), str(rig_path))
+    render_dataset(rig, "bin", load_scene_config("bin", scene), out, count, seed=seed,
+                   scene_config="bin_robot.yaml", progress=True)
+    return [Path(out) / sample_name(i) for i in range(count)]
+
+
+def score_scene(scene, targets) -> list[dict]:
+    """One row per true brick and per unmatched brick claim (see the module docstring)."""
+    from rapnet.perception.truth import brick_truths
+    from rapnet.perception.types import Status
+
+    truths = {b.id: b for b in brick_truths(scene)}
+    best: dict[int, tuple[int, object]] = {}
+    rows = []
+    for t in targets:
+        if t.status == Status.UNKNOWN_COLOUR or t.detection.mask is None:
+            continue
+        ids, cnt = np.unique(scene.masks[t.detection.mask], return_counts=True)
+        k = int(ids[np.argmax(cnt)])
+        if k in truths and cnt.max() >= 0.5 * cnt.sum():
+            if k not in best or cnt.max() > best[k][0]:
+                if k in best:
+                    rows.append({"kind": "claim", "match": False})
+                best[k] = (int(cnt.max()), t)
+                continue
+        rows.append({"kind": "claim", "match": False})
+    for b in truths.values():
+        row = {"kind": "brick", "counted": b.visible_fraction >= 0.5, "visible": round(b.visible_fraction, 3),
+               "size": b.size, "colour": b.colour, "found": b.id in best}
+        if b.id in best:
+            t = best[b.id][1]
+            rows.append({"kind": "claim", "match": True})
+            row.update(status=t.status.value, size_est=t.detection.size, colour_est=t.detection.colour)
+            if t.ok:
+                row["pos_err_mm"] = 1000 * float(np.linalg.norm(t.centre_cam_m - b.centre_cam_m))
+                p = b.symmetry_rad
+                row["yaw_err_deg"] = math.degrees(abs((t.yaw_cam_rad - b.yaw_cam_rad + p / 2) % p - p / 2))
+        rows.append(row)
+    return rows
+
+
+def summarise(rows: list[dict], seconds: float, frames: int) -> dict:
+    claims = [r for r in rows if r["kind"] == "claim"]
+    counted = [r for r in rows if r["kind"] == "brick" and r["counted"]]
+    located = [r for r in counted if "pos_err_mm" in r]
+    pos = np.array([r["pos_err_mm"] for r in located])
+    yaw = np.array([r["yaw_err_deg"] for r in located])
+
+    def frac(a, b):
+        return round(a / b, 4) if b else None
+
+    return {
+        "bricks_counted": len(counted), "claims": len(claims), "located": len(located),
+        "recall": frac(sum(r["found"] for r in counted), len(counted)),
+        "precision": frac(sum(r["match"] for r in claims), len(claims)),
+        "class_accuracy": frac(sum(r["size_est"] == r["size"] for r in located), len(located)),
+        "colour_accuracy": frac(sum(r["colour_est"] == r["colour"] for r in located), len(located)),
+        "median_position_error_mm": round(float(np.median(pos)), 3) if len(pos) else None,
+        "p90_position_error_mm": round(float(np.percentile(pos, 90)), 3) if len(pos) else None,
+        "median_yaw_error_deg": round(float(np.median(yaw)), 3) if len(yaw) else None,
+        "time_per_frame_s": round(seconds / max(frames, 1), 3),
+    }
+
+
+def run_localisation(methods, count: int = 12, seed: int = 2611, cache: Path | None = None,
+                     progress: bool = True) -> dict:
+    """Every method on ``count`` cached scenes; returns {"summary": {method: ...}, "rows": ...}."""
+    from tqdm import tqdm
+
+    from rapnet.io import load_calibration
+    from rapnet.perception.config import load_perception_config
+    from rapnet.perception.pipeline import BrickLocator
+    from rapnet.perception.truth import load_rendered_scene
+
+    cache = Path(cache or os.environ.get("RAPNET_CACHE", Path.home() / ".cache" / "rapnet")) / f"localisation_bin_robot_{seed}"
+    dirs = render_cache(cache, count, seed)
+    cfg = load_perception_config()
+    calib = load_calibration(cache / "rig.yaml")
+    locators = {m: BrickLocator(cfg, calib, m) for m in methods}
+    rows = {m: [] for m in methods}
+    secs = {m: 0.0 for m in methods}
+    for d in tqdm(dirs, desc="localisation", unit="scene", disable=not progress):
+        sc = load_rendered_scene(d)
+        first = next(iter(locators.values()))
+        t0 = time.perf_counter()
+        disp, _ = first.detection_disparity(sc.left, sc.right)
+        t_det = time.perf_counter() - t0
+        floor = None
+        for m, loc in locators.items():
+            t0 = time.perf_counter()
+            res = loc.locate(sc.left, sc.right, disp, floor)
+            floor = res.floor
+            secs[m] += time.perf_counter() - t0 + t_det
+            rows[m] += [{"scene": d.name, **r} for r in score_scene(sc, res.targets)]
+    summary = {m: summarise(rows[m], secs[m], len(dirs)) for m in methods}
+    return {"suite": "localisation", "seed": seed, "scenes": len(dirs), "cache": str(cache),
+            "z_range_m": list(cfg.z_range_m), "detection_method": cfg.detection_method,
+            "summary": summary, "rows": rows}
+
+
+def table(result: dict) -> str:
+    cols = ("recall", "precision", "class_accuracy", "colour_accuracy", "median_position_error_mm",
+            "p90_position_error_mm", "median_yaw_error_deg", "time_per_frame_s")
+    lines = ["| method | " + " | ".join(cols) + " |", "|---|" + "---:|" * len(cols)]
+    for m, s in result["summary"].items():
+        lines.append(f"| {m} | " + " | ".join("-" if s[c] is None else f"{s[c]:g}" for c in cols) + " |")
+    return "\n".join(lines)
+
+
+def main(methods, count: int, seed: int, out: str, quiet: bool = False) -> int:
+    from rapnet.bench.core import machine_info
+    from rapnet.io import atomic_write_text
+
+    load = os.getloadavg()
+    res = run_localisation(methods, count, seed, progress=not quiet)
+    res["machine"] = machine_info(load)
+    atomic_write_text(out, json.dumps(res, indent=1, default=str))
+    text = (f"localisation suite: {res['scenes']} bin_robot scenes, seed {seed}, detection by "
+            f"{res['detection_method']}, z {res['z_range_m']} m\n\n" + table(res))
+    atomic_write_text(str(Path(out).with_suffix(".md")), text + "\n")
+    if not quiet:
+        print(text)
+    return 0

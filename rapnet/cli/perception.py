@@ -1,0 +1,42 @@
+"""``rapnet perception fit``: fit the brick detector's colour models to labelled images."""
+
+from __future__ import annotations
+
+import argparse
+
+__all__ = ["register", "run_fit"]
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("perception", help="the classical brick detector's configuration",
+                              description="Tools of the perception stage (rapnet.perception).")
+    sub = p.add_subparsers(dest="perception_command", metavar="ACTION")
+    f = sub.add_parser(
+        "fit", help="fit colour models to labelled images",
+        description=("Fit one Lab Gaussian per brick colour to the top faces of labelled bricks "
+                     "(rendered bin samples: masks.png + objects.json), keep every threshold of --base, "
+                     "and write the config YAML atomically."))
+    f.add_argument("--data", action="append", required=True, metavar="DIR",
+                   help="folder of labelled samples, or one sample (repeatable)")
+    f.add_argument("--out", required=True, metavar="bricks.yaml", help="config file to write")
+    f.add_argument("--base", metavar="YAML", help="config whose thresholds to keep (default: the shipped bricks.yaml)")
+    f.add_argument("--per-brick", type=int, default=200, help="pixels sampled per brick (default 200)")
+    f.set_defaults(func=run_fit)
+    p.set_defaults(func=lambda a: (p.print_help(), 2)[1])
+
+
+def run_fit(args: argparse.Namespace) -> int:
+    from rapnet.perception.config import PerceptionConfig, default_config_path, load_perception_config, \
+        save_perception_config
+    from rapnet.perception.fit import fit_config, scene_dirs
+
+    base = load_perception_config(args.base) if args.base else (
+        load_perception_config() if default_config_path().is_file() else PerceptionConfig())
+    dirs = scene_dirs(args.data)
+    cfg = fit_config(dirs, base, args.per_brick)
+    header = (f"# Brick detector config: colour models fitted by `rapnet perception fit` on {len(dirs)} labelled\n"
+              "# samples; lengths in mm, depths in m (see rapnet.perception.config.PerceptionConfig).")
+    save_perception_config(args.out, cfg, header)
+    print(f"fitted {len(cfg.colours)} colours on {len(dirs)} samples: {', '.join(cfg.colour_names)}")
+    print(f"wrote {args.out}")
+    return 0
