@@ -1,0 +1,85 @@
+import math
+
+import numpy as np
+import pytest
+
+from rapnet.perception.config import PerceptionConfig
+from rapnet.perception.localise import brick_faces, decide_size, measure_brick, yaw_mod
+from rapnet.perception.types import Status
+
+from .conftest import Z_FLOOR, synthetic_scene
+
+
+def test_brick_faces_cover_the_three_orientations():
+    faces = brick_faces("2x4")
+    assert np.allclose(faces[0], (0.0318, 0.0158, 0.0096))
+    assert len(faces) == 3 and len(brick_faces("2x2")) == 2
+
+
+@pytest.mark.parametrize("size,face", [("2x4", 0), ("1x2", 1), ("2x6", 0), ("1x4", 1)])
+def test_decide_size_known_faces(size, face):
+    f = brick_faces(size)[face]
+    got, _, err = decide_size(f[0] + 0.0005, f[1] - 0.0005, f[2], PerceptionConfig().sizes, 0.004)
+    assert got == size and err < 0.001
+
+
+def test_decide_size_rejects_a_non_brick():
+    assert decide_size(0.08, 0.05, 0.02, PerceptionConfig().sizes, 0.004)[0] is None
+
+
+@pytest.mark.parametrize("yaw_deg", [0.0, 25.0, -60.0])
+def test_measure_brick_known_answer(rig, floor_plane, yaw_deg):
+    long_m, short_m, h = 0.0318, 0.0158, 0.0096
+    img, disp, masks = synthetic_scene([((0, 0, 200), (0.01, -0.005), long_m, short_m, math.radians(yaw_deg), h)])
+    m = measure_brick(masks == 1, disp, rig, floor_plane, PerceptionConfig(), None)
+    assert m.status == Status.OK, m.reason
+    assert m.size == "2x4"
+    z = Z_FLOOR - h
+    assert np.allclose(m.centre_cam_m, [0.01, -0.005, z], atol=0.0007)
+    assert abs(m.footprint_m[0] - long_m) < 0.0015 and abs(m.footprint_m[1] - short_m) < 0.0015  # 1.5 px
+    assert abs(math.degrees(yaw_mod(m.yaw_cam_rad - math.radians(yaw_deg), math.pi))) < 2.0
+    assert abs(m.height_above_floor_m - h) < 0.0005
+    assert np.all(m.sigma_m > 0) and np.all(m.sigma_m < 0.005)
+
+
+def test_square_brick_yaw_is_mod_90(rig, floor_plane):
+    img, disp, masks = synthetic_scene([((0, 200, 0), (0.0, 0.0), 0.0158, 0.0158, math.radians(70), 0.0096)])
+    m = measure_brick(masks == 1, disp, rig, floor_plane, PerceptionConfig(), None)
+    assert m.size == "2x2"
+    assert -math.pi / 4 <= m.yaw_cam_rad < math.pi / 4
+    assert abs(math.degrees(yaw_mod(m.yaw_cam_rad - math.radians(70), math.pi / 2))) < 3.0
+
+
+def test_outliers_in_the_disparity_are_rejected(rig, floor_plane):
+    img, disp, masks = synthetic_scene([((0, 0, 200), (0.0, 0.0), 0.0318, 0.0158, 0.3, 0.0096)])
+    rng = np.random.default_rng(0)
+    ys, xs = np.nonzero(masks == 1)
+    pick = rng.choice(len(ys), len(ys) // 10, replace=False)
+    disp[ys[pick], xs[pick]] += rng.uniform(-8, 8, len(pick)).astype(np.float32)
+    m = measure_brick(masks == 1, disp, rig, floor_plane, PerceptionConfig(), None)
+    assert m.status == Status.OK and m.size == "2x4"
+    assert abs(m.centre_cam_m[2] - (Z_FLOOR - 0.0096)) < 0.001
+
+
+def test_no_valid_disparity(rig, floor_plane):
+    img, disp, masks = synthetic_scene([((0, 0, 200), (0.0, 0.0), 0.0318, 0.0158, 0.0, 0.0096)])
+    disp[masks == 1] = np.nan
+    m = measure_brick(masks == 1, disp, rig, floor_plane, PerceptionConfig(), None)
+    assert m.status == Status.NO_DISPARITY and m.centre_cam_m is None and "disparity" in m.reason
+
+
+def test_cut_by_border(rig, floor_plane):
+    img, disp, masks = synthetic_scene([((0, 0, 200), (-0.15, 0.0), 0.0318, 0.0158, 0.0, 0.0096)])
+    assert (masks == 1)[:, 0].any()
+    m = measure_brick(masks == 1, disp, rig, floor_plane, PerceptionConfig(), None)
+    assert m.status == Status.CUT_BY_BORDER and m.centre_cam_m is None
+
+
+def test_mask_with_holes_is_filled(rig, floor_plane):
+    img, disp, masks = synthetic_scene([((0, 0, 200), (0.0, 0.0), 0.0318, 0.0158, 0.0, 0.0096)])
+    mask = masks == 1
+    ys, xs = np.nonzero(mask)
+    cy, cx = int(ys.mean()), int(xs.mean())
+    mask[cy - 3:cy + 3, cx - 6:cx + 6] = False  # a hole (studs' glare, a failed pixel)
+    m = measure_brick(mask, disp, rig, floor_plane, PerceptionConfig(), None)
+    assert m.status == Status.OK and m.size == "2x4"
