@@ -53,11 +53,24 @@ def _split_steps(blob: np.ndarray, height: Optional[np.ndarray], step_m: float) 
     edge = np.zeros(blob.shape, bool)
     edge[:, 1:-1] |= gx > step_m
     edge[1:-1, :] |= gy > step_m
-    inner = cv2.erode(blob.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)
+    inner = cv2.erode(blob.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
     known = np.isfinite(h)
     edge &= inner & known
     edge = cv2.dilate(edge.astype(np.uint8), np.ones((2, 2), np.uint8)).astype(bool)
     return blob & ~edge
+
+
+def _regrow(blob: np.ndarray, cut: np.ndarray, min_area: int) -> list[np.ndarray]:
+    """The pieces of ``cut`` (``blob`` minus its step pixels) grown back over the step pixels."""
+    n, lab = cv2.connectedComponents(cut.astype(np.uint8), connectivity=4)
+    if n <= 2:
+        return [blob] if blob.sum() >= min_area else []
+    lab = lab.astype(np.int32)
+    for _ in range(4):  # each step pixel joins a neighbouring piece
+        grown = cv2.dilate(lab.astype(np.float32), np.ones((3, 3), np.uint8)).astype(np.int32)
+        free = blob & (lab == 0)
+        lab[free] = grown[free]
+    return [p for p in (lab == k for k in range(1, n)) if p.sum() >= min_area]
 
 
 def _split_shape(blob: np.ndarray, min_area: int) -> list[np.ndarray]:
@@ -161,7 +174,7 @@ class ColourShapeDetector:
         out: list[Detection] = []
         for blob in _components(cand, cfg.min_area_px):
             for piece in _colour_pieces(blob, labels, lab, cfg.merge_delta_e, cfg.min_area_px):
-                for sub in _components(_split_steps(piece, height, cfg.mm("step_mm")), cfg.min_area_px):
+                for sub in _regrow(piece, _split_steps(piece, height, cfg.mm("step_mm")), cfg.min_area_px):
                     for part in _split_shape(sub, cfg.min_area_px):
                         out.append(self._classified(part, lab))
         return out

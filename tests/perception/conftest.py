@@ -26,7 +26,8 @@ def _inside(poly, H, W):
     """Pixels whose centre lies inside the convex polygon (as a renderer samples them)."""
     yy, xx = np.mgrid[0:H, 0:W].astype(np.float64)
     inside = np.ones((H, W), bool)
-    sign = np.sign(np.cross(poly[1] - poly[0], poly[2] - poly[1]))
+    e1, e2 = poly[1] - poly[0], poly[2] - poly[1]
+    sign = np.sign(e1[0] * e2[1] - e1[1] * e2[0])
     for a, b in zip(poly, np.roll(poly, -1, axis=0)):
         inside &= sign * ((b[0] - a[0]) * (yy - a[1]) - (b[1] - a[1]) * (xx - a[0])) >= 0
     return inside
