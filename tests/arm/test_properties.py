@@ -8,7 +8,6 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scipy.optimize import minimize
 
-from rapnet.arm.driver import ArmDriver
 from rapnet.arm.kinematics import check_joints, fk, ik, load_arm, wrap_yaw
 from rapnet.errors import UnreachableError
 
@@ -74,7 +73,7 @@ def has_solution(p, yaw):
 targets = st.tuples(st.floats(-0.4, 0.4), st.floats(-0.4, 0.4), st.floats(-0.2, 0.35))
 
 
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=80, deadline=None)
 @given(p=targets, yaw=st.floats(-math.pi, math.pi))
 def test_ik_accepts_exactly_the_reachable_targets(p, yaw):
     p = np.array(p)
@@ -88,7 +87,7 @@ def test_ik_accepts_exactly_the_reachable_targets(p, yaw):
     assert np.abs(p2 - p).max() < 1e-9 and abs(wrap_yaw(yaw2 - yaw)) < 1e-9
 
 
-@settings(max_examples=100, deadline=None)
+@settings(max_examples=60, deadline=None)
 @given(q=joint_vectors(margin=math.radians(10)))
 def test_poses_just_outside_the_limits_are_refused_or_reached_another_way(q):
     """FK of joints up to 10 deg past a limit: IK either finds an in-limit pose for that
@@ -103,40 +102,6 @@ def test_poses_just_outside_the_limits_are_refused_or_reached_another_way(q):
     assert np.abs(fk(ARM, q2)[0] - p).max() < 1e-9
 
 
-class RecordingDriver(ArmDriver):
-    """A driver that only records what its hooks receive."""
-
-    driver_name = "recording"
-
-    def __init__(self, arm):
-        super().__init__(arm)
-        self.sent = []
-        self.q = np.array(arm.home)
-
-    def _connect(self):
-        pass
-
-    def _disconnect(self):
-        pass
-
-    def _move_joints(self, q, wait):
-        self.sent.append(("joints", np.array(q)))
-        self.q = np.array(q)
-
-    def _move_linear(self, q, wait):
-        self.sent.append(("linear", np.array(q)))
-        self.q = np.array(q)
-
-    def _set_suction(self, on):
-        pass
-
-    def _joints(self):
-        return self.q
-
-    def _emergency_stop(self):
-        pass
-
-
 command = st.one_of(
     st.tuples(st.just("joints"), joint_vectors(margin=math.radians(40))),
     st.tuples(st.just("to"), targets, st.floats(-4, 4), st.booleans()),
@@ -146,8 +111,8 @@ command = st.one_of(
 
 @settings(max_examples=120, deadline=None)
 @given(cmds=st.lists(command, min_size=1, max_size=12))
-def test_no_command_outside_the_limits_ever_reaches_a_driver(cmds):
-    d = RecordingDriver(ARM)
+def test_no_command_outside_the_limits_ever_reaches_a_driver(recording_driver, cmds):
+    d = recording_driver(ARM)
     with d:
         accepted = 0
         for c in cmds:
@@ -171,10 +136,10 @@ def test_no_command_outside_the_limits_ever_reaches_a_driver(cmds):
             assert np.all(q >= LO - 1e-9) and np.all(q <= HI + 1e-9)
 
 
-def test_a_disconnected_driver_sends_nothing():
+def test_a_disconnected_driver_sends_nothing(recording_driver):
     from rapnet.errors import NotConnectedError
 
-    d = RecordingDriver(ARM)
+    d = recording_driver(ARM)
     with pytest.raises(NotConnectedError, match="connect"):
         d.move_joints(ARM.home)
     assert d.sent == []

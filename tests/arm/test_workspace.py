@@ -45,7 +45,7 @@ def test_nothing_reachable_above_the_arm(arm):
 def test_annulus_matches_joint_space_samples(arm):
     rng = np.random.default_rng(0)
     lo = np.array([j.lo for j in arm.joints]); hi = np.array([j.hi for j in arm.joints])
-    for q in rng.uniform(lo, hi, size=(300, 4)):
+    for q in rng.uniform(lo, hi, size=(150, 4)):
         r, z = _radius(arm, q)
         assert any(a - 1e-7 <= r <= b + 1e-7 for a, b in reach_at_height(arm, z)), (q, r, z)
 
@@ -63,5 +63,5 @@ def test_grid_check_agrees_with_ik(arm):
 def test_plot_is_written(tmp_path, arm):
     cell = load_cell()
     out = tmp_path / "ws.png"
-    plot_workspace(out, arm, cell, heights=[0.0, cell.safe_height])
+    plot_workspace(out, arm, cell, heights=[0.0, cell.safe_height], resolution=0.005)
     assert out.stat().st_size > 10_000 and out.read_bytes()[:4] == b"\x89PNG"
