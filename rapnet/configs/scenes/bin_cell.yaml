@@ -7,6 +7,7 @@ family: bin
 tray_length_m: [0.15, 0.15]      # replaced by cell.yaml tray_inner_mm[0] (along world/base x)
 tray_width_m: [0.22, 0.22]       # replaced by cell.yaml tray_inner_mm[1] (along world/base y)
 tray_wall_m: [0.03, 0.03]
+tray_texture_p: 0.0             # a plain tray, as a robot cell has
 camera_height_m: [0.38, 0.38]
 camera_tilt_deg: [12.0, 12.0]
 camera_yaw_deg: [0.0, 0.0]

@@ -1,0 +1,74 @@
+"""``rapnet pick``: the main job. Sort the bricks of a tray into the bins of their class.
+
+With no arguments: one episode in the simulated cell (``rapnet.sim``), perceived through
+its rendered cameras with the shipped ONNX matcher, driven by the simulated arm; prints a
+table of the picks and writes an image strip of the episode. ``--episodes N --seed S``
+runs N random bins (seeds S, S+1, ...) and reports the fraction of bricks sorted into
+the right bin; ``--method A,B`` runs the same bins with each matcher, side by side.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+__all__ = ["register", "run"]
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("pick", help="sort the bricks of a tray into bins (simulated cell by default)",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--episodes", type=int, default=1, help="random bins to sort (default 1)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the first bin; episode k uses seed + k")
+    p.add_argument("--method", default="luo-onnx-roi",
+                   help="stereo preset(s) of the per-brick ROI matching, comma-separated (default luo-onnx-roi)")
+    p.add_argument("--bricks", type=int, default=None, help="bricks per bin (default: the scene config's)")
+    p.add_argument("--cell", default=None, help="cell config (default: the simulated cell, configs/arm/cell_sim.yaml)")
+    p.add_argument("--perception", default=None, help="perception config (default configs/perception/bricks.yaml)")
+    p.add_argument("--max-picks", type=int, default=40, help="pick attempts per episode at most")
+    p.add_argument("--json", default=None, help="write the summary (and every pick) as JSON")
+    p.add_argument("--strip", default="out/pick.png", help="annotated image strip of the (first) episode")
+    p.add_argument("--video", default=None, help="annotated MP4 of the (first) episode")
+    p.add_argument("--record", default=None, help="Rerun recording (.rrd) of the (first) episode (needs rerun-sdk)")
+    p.add_argument("--handover", action="store_true",
+                   help="handover mode: follow a brick moved in front of the cameras and take it with the gripper")
+    p.add_argument("--quiet", action="store_true", help="no per-pick lines")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from rapnet.errors import ConfigError
+
+    if args.episodes < 1:
+        raise ConfigError(f"--episodes must be >= 1, got {args.episodes}")
+    methods = [m.strip() for m in args.method.split(",") if m.strip()]
+    if not methods:
+        raise ConfigError("--method names no preset")
+    from rapnet.stereo import preset_path
+
+    for m in methods:
+        preset_path(m)  # an unknown preset fails here, before any rendering
+    if args.handover:
+        from rapnet.handover_loop import run_handover_cli
+
+        return run_handover_cli(args, methods[0])
+    from rapnet.bench.pick import format_summary, run_pick_bench
+
+    t0 = time.perf_counter()
+    summary = run_pick_bench(methods, episodes=args.episodes, seed=args.seed, bricks=args.bricks,
+                             cell_path=args.cell, perception_path=args.perception, max_picks=args.max_picks,
+                             strip=args.strip, video=args.video, record=args.record,
+                             log=None if args.quiet else print)
+    summary["wall_s"] = round(time.perf_counter() - t0, 1)
+    print(format_summary(summary))
+    if args.json:
+        from rapnet.io.atomic import atomic_write_text
+
+        atomic_write_text(args.json, json.dumps(summary, indent=1))
+        print(f"wrote {args.json}")
+    for k in ("strip", "video", "record"):
+        if summary.get(k):
+            print(f"wrote {summary[k]}")
+    return 0

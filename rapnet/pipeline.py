@@ -1,0 +1,334 @@
+"""The pick loop: frames -> detect -> ROI stereo -> localise -> plan -> drive, until the tray
+is empty.
+
+One *look* is: move the arm to the cell's view pose (out of the cameras' way), take a
+rectified stereo pair, locate every brick (:class:`rapnet.perception.pipeline.BrickLocator`:
+colour/shape detection on a full-frame disparity, then ROI stereo per brick over the
+disparities of the reachable depths), and plan every located brick
+(:func:`rapnet.arm.planner.plan_picks`: every waypoint checked against the limits before
+any motion). The first planned pick (highest, least covered) is carried out in two halves:
+down, grasp and lift; then, if the vacuum sensor (where the driver has one) says the cup
+holds something, transfer to the bin of the brick's class and release. Then the loop
+looks again, since picking one brick from a pile moves the others.
+
+The loop sees the cell only through its cameras, on the simulated cell exactly as on a
+real one. An optional *scorer* (:class:`SimScorer`) compares what happened with the
+simulator's true poses after each pick and at the end; nothing the loop decides reads it.
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Optional, Protocol
+
+import numpy as np
+
+from rapnet.arm.cell import Cell
+from rapnet.arm.driver import ArmAlarm, ArmDriver
+from rapnet.arm.kinematics import JOINTS, fk
+from rapnet.arm.planner import PickPlan, Plan, execute, from_target, plan_picks
+from rapnet.errors import ConfigError, RapnetError
+from rapnet.perception.report import draw_targets
+from rapnet.types import StereoPair
+
+__all__ = ["Camera", "PickLoopConfig", "PickRecord", "EpisodeResult", "PickLoop", "SimScorer", "T_base_cam_for"]
+
+GRASP_WAYPOINTS = ("over", "approach", "grasp", "lift")
+
+
+class Camera(Protocol):
+    """A source of rectified stereo pairs (the simulated cell, or a rectified camera stream)."""
+
+    def capture(self) -> StereoPair: ...
+
+
+@dataclass(frozen=True)
+class PickLoopConfig:
+    """Args:
+        max_picks: stop after this many pick attempts.
+        max_failures: stop after this many failed attempts in a row (a brick that cannot
+            be grasped, an alarm).
+        annotate: keep an annotated frame of every look (for the strip / video).
+    """
+
+    max_picks: int = 40
+    max_failures: int = 3
+    annotate: bool = True
+
+    def __post_init__(self) -> None:
+        if self.max_picks < 1 or self.max_failures < 1:
+            raise ConfigError(f"max_picks and max_failures must be >= 1, got {self.max_picks}, {self.max_failures}")
+
+
+@dataclass
+class PickRecord:
+    """One pick attempt. Positions in the base frame (metres), joints in radians.
+
+    ``result``: 'placed' (released over its bin), 'missed' (the cup came up empty),
+    'alarm' (the arm stopped on an alarm). A scorer adds ``true_label``, ``outcome``
+    ('sorted', 'wrong_bin', 'dropped', ...) and ``position_error_m``.
+    """
+
+    n: int
+    label: str
+    position: np.ndarray
+    yaw: float
+    grasp_q: np.ndarray
+    bin: str
+    result: str
+    reason: str = ""
+    cycle_s: float = 0.0
+    planned_s: float = 0.0
+    perception_s: float = 0.0
+    true_label: Optional[str] = None
+    outcome: Optional[str] = None
+    position_error_m: Optional[float] = None
+
+
+@dataclass
+class EpisodeResult:
+    picks: list[PickRecord] = field(default_factory=list)
+    looks: int = 0
+    stop_reason: str = ""
+    refused: list[tuple[str, str]] = field(default_factory=list)   # (target, why) of the last look
+    frames: list[np.ndarray] = field(default_factory=list)
+    timings: dict = field(default_factory=lambda: collections.defaultdict(float))
+    score: dict = field(default_factory=dict)                      # filled by a scorer
+
+
+def T_base_cam_for(cell: Cell, q_view: np.ndarray) -> np.ndarray:
+    """The camera pose in the base frame for the cell's mount: the fixed ``T_base_cam``, or
+    ``T_base_tool(q) . T_tool_cam`` for cameras on the arm."""
+    if cell.camera_mount == "fixed":
+        if cell.T_base_cam is None:
+            raise ConfigError(f"{cell.path}: camera_mount 'fixed' needs T_base_cam (run `rapnet arm handeye`)")
+        return cell.T_base_cam
+    if cell.T_tool_cam is None:
+        raise ConfigError(f"{cell.path}: camera_mount 'on_arm' needs T_tool_cam")
+    p, yaw = fk(cell.arm, q_view)
+    T = np.eye(4)
+    c, s = math.cos(yaw), math.sin(yaw)
+    T[:3, :3] = [[c, -s, 0], [s, c, 0], [0, 0, 1]]
+    T[:3, 3] = p
+    return T @ cell.T_tool_cam
+
+
+def _half(pick: PickPlan, grasp: bool, start_q) -> Plan:
+    """The grasp half of a pick (down, grasp, lift) or the rest (transfer, place, retreat)."""
+    wps = [w for w in pick.waypoints if (w.name in GRASP_WAYPOINTS) == grasp]
+    return Plan([PickPlan(pick.target, pick.bin, wps)], [], start_q)
+
+
+class PickLoop:
+    """Runs pick episodes on one cell with one camera, locator and driver.
+
+    Args:
+        cell: the work cell (arm, bins, heights, camera mount).
+        camera: rectified stereo pairs (:class:`Camera`).
+        locator: a :class:`~rapnet.perception.pipeline.BrickLocator` for the camera's rig
+            (its ``T_base_cam`` is set from the cell before each look).
+        driver: a connected :class:`~rapnet.arm.driver.ArmDriver`.
+        config: loop settings.
+        recorder: an optional :class:`~rapnet.io.recording.Recorder`.
+        scorer: optional; called after each pick and at the end (simulation only).
+        log: a callable for progress lines (e.g. print), or None.
+    """
+
+    def __init__(self, cell: Cell, camera: Camera, locator, driver: ArmDriver,
+                 config: PickLoopConfig = PickLoopConfig(), recorder=None, scorer=None,
+                 log: Optional[Callable[[str], None]] = None) -> None:
+        self.cell, self.camera, self.locator, self.driver = cell, camera, locator, driver
+        self.config, self.recorder, self.scorer, self.log = config, recorder, scorer, log or (lambda s: None)
+        self._step = 0
+
+    # -- one look -------------------------------------------------------------------
+    def look(self, result: EpisodeResult):
+        """View pose, a frame, the located bricks and the plan of every located one."""
+        t0 = time.perf_counter()
+        q_view = self.driver.move_joints(self.cell.view_pose)
+        self._wait()
+        T = T_base_cam_for(self.cell, q_view)
+        self.locator.T_base_cam = T
+        t1 = time.perf_counter()
+        pair = self.camera.capture()
+        t2 = time.perf_counter()
+        located = self.locator.locate(pair.left, pair.right)
+        t3 = time.perf_counter()
+        targets = [t for t in located.targets if t.ok and t.centre_base_m is not None]
+        plan = plan_picks(self.cell, [from_target(t) for t in targets], start_q=q_view)
+        t4 = time.perf_counter()
+        result.looks += 1
+        for k, v in (("move_to_view", t1 - t0), ("capture", t2 - t1), ("perception", t3 - t2), ("plan", t4 - t3)):
+            result.timings[k] += v
+        if self.config.annotate:
+            result.frames.append(draw_targets(pair.left, located.targets))
+        self._record_look(pair, located, T)
+        return plan, located, t3 - t2
+
+    def _record_look(self, pair, located, T) -> None:
+        if self.recorder is None:
+            return
+        calib = pair.calibration
+        self.recorder.set_step(self._step, getattr(self.driver, "sim_time", None))
+        self.recorder.log_camera(pair.left, T, calib.focal_px, calib.principal_point,
+                                 located.detection_disparity, calib.baseline_m)
+        ok = [t for t in located.targets if t.ok and t.centre_base_m is not None]
+        if ok:
+            self.recorder.log_targets(np.array([t.centre_base_m for t in ok]), [t.label for t in ok])
+        self._record_arm()
+
+    def _record_arm(self) -> None:
+        if self.recorder is None:
+            return
+        q = self.driver.joints()
+        p, _ = fk(self.cell.arm, q, tool=self.driver.tool)
+        holding = getattr(self.driver, "holding", None)
+        self.recorder.log_arm(q, p, JOINTS, holding=bool(holding and holding() is not None))
+        self._step += 1
+
+    def _wait(self) -> None:
+        wait = getattr(self.driver, "wait", None)
+        if wait is not None:
+            wait()
+
+    # -- one pick -------------------------------------------------------------------
+    def pick(self, pick: PickPlan, n: int, start_q: np.ndarray, perception_s: float) -> PickRecord:
+        t = pick.target
+        grasp_q = next(w.q for w in pick.waypoints if w.name == "grasp")
+        rec = PickRecord(n, t.label, t.centre, t.yaw, grasp_q, pick.bin.name, "placed",
+                         planned_s=pick.time_s, perception_s=perception_s)
+        t_sim0 = getattr(self.driver, "sim_time", None)
+        w0 = time.perf_counter()
+        first = execute(_half(pick, True, start_q), self.driver)
+        self._record_arm()
+        holding = getattr(self.driver, "holding", None)
+        if self.scorer is not None:
+            self.scorer.after_grasp(rec, self.driver)
+        if not first.ok:
+            rec.result, rec.reason = "alarm", first.error
+            self._recover()
+        elif holding is not None and holding() is None:
+            rec.result, rec.reason = "missed", "the vacuum sensor reads nothing held after the lift"
+            self.driver.set_suction(False)
+        else:
+            second = execute(_half(pick, False, grasp_q), self.driver)
+            self._wait()
+            self._record_arm()
+            if not second.ok:
+                rec.result, rec.reason = "alarm", second.error
+                self._recover()
+        t_sim1 = getattr(self.driver, "sim_time", None)
+        rec.cycle_s = (t_sim1 - t_sim0) if t_sim0 is not None else time.perf_counter() - w0
+        return rec
+
+    def _recover(self) -> None:
+        """After an alarm: suction off, alarms cleared, back to the view pose."""
+        try:
+            self.driver.set_suction(False)
+            self.driver.clear_alarms()
+            self.driver.move_joints(self.cell.view_pose)
+            self._wait()
+        except RapnetError as exc:
+            self.log(f"could not recover after the alarm: {exc}")
+            raise
+
+    # -- an episode -----------------------------------------------------------------
+    def run(self) -> EpisodeResult:
+        """Pick until no located brick is left (or the limits of the config); returns what happened."""
+        result = EpisodeResult()
+        failures = 0
+        if self.scorer is not None:
+            self.scorer.start()
+        while len(result.picks) < self.config.max_picks:
+            plan, located, perception_s = self.look(result)
+            result.refused = [(t.name, why) for t, why in plan.refused]
+            if not plan.picks:
+                n_ok = sum(t.ok for t in located.targets)
+                result.stop_reason = ("no brick left to pick" if n_ok == 0 else
+                                      f"{n_ok} located brick(s), none reachable: " +
+                                      "; ".join(w for _, w in result.refused[:3]))
+                break
+            rec = self.pick(plan.picks[0], len(result.picks) + 1, self.driver.joints(), perception_s)
+            result.picks.append(rec)
+            self.log(_pick_line(rec))
+            failures = 0 if rec.result == "placed" else failures + 1
+            if failures >= self.config.max_failures:
+                result.stop_reason = f"{failures} failed picks in a row"
+                break
+        else:
+            result.stop_reason = f"max_picks ({self.config.max_picks}) reached"
+        if self.scorer is not None:
+            result.score = self.scorer.finish(result)
+        return result
+
+
+def _pick_line(r: PickRecord) -> str:
+    x, y, z = (1000 * r.position).round(1)
+    j = np.degrees(r.grasp_q).round(1)
+    s = (f"{r.n:>3} {r.label:<24} ({x:6.1f}, {y:6.1f}, {z:5.1f}) mm  q=({j[0]:6.1f}, {j[1]:5.1f}, {j[2]:5.1f}, "
+         f"{j[3]:6.1f}) deg  -> {r.bin:<7} {r.result}")
+    if r.outcome:
+        s += f" / {r.outcome}"
+    if r.position_error_m is not None:
+        s += f"  err {1000 * r.position_error_m:.1f} mm"
+    return s + (f"  ({r.reason})" if r.reason and r.result != "placed" else "")
+
+
+class SimScorer:
+    """Scores an episode against the simulator's true poses (never seen by the loop).
+
+    After each grasp it notes which true brick the cup holds (the position error is the
+    distance from the perceived top-face centre to that brick's true one); at the end each
+    brick that started in the tray ends as 'sorted' (in the bin its true class belongs to),
+    'wrong_bin', 'in_tray' or 'elsewhere'.
+    """
+
+    def __init__(self, sim, cell: Cell) -> None:
+        self.sim, self.cell = sim, cell
+        self.start_ids: list[int] = []
+
+    def start(self) -> None:
+        self.start_ids = [o.id for o in self.sim.truth() if o.label is not None and o.region == "tray"]
+
+    def after_grasp(self, rec: PickRecord, driver) -> None:
+        held = driver.holding() if hasattr(driver, "holding") else None
+        truth = {o.id: o for o in self.sim.truth()}
+        if held is not None and held in truth:
+            o = truth[held]
+            rec.true_label = o.label
+            rec.position_error_m = float(np.linalg.norm(np.asarray(o.top) - rec.position))
+        else:  # the nearest true brick top, for the error of a missed grasp
+            tops = [(float(np.linalg.norm(np.asarray(o.top) - rec.position)), o) for o in truth.values() if o.label]
+            if tops:
+                d, o = min(tops, key=lambda x: x[0])
+                rec.true_label, rec.position_error_m = o.label, d
+
+    def finish(self, result: EpisodeResult) -> dict:
+        truth = {o.id: o for o in self.sim.truth()}
+        outcomes = collections.Counter()
+        for i in self.start_ids:
+            o = truth[i]
+            right = self.cell.bin_for(o.label).name
+            if o.region == right:
+                outcomes["sorted"] += 1
+            elif o.region in {b.name for b in self.cell.bins}:
+                outcomes["wrong_bin"] += 1
+            elif o.region == "tray":
+                outcomes["in_tray"] += 1
+            else:
+                outcomes["elsewhere"] += 1
+        for rec in result.picks:
+            if rec.true_label is not None:
+                rec.outcome = ("missed" if rec.result == "missed" else rec.result if rec.result != "placed" else
+                               "sorted" if self.cell.bin_for(rec.true_label).name == rec.bin else "wrong_bin")
+        n = len(self.start_ids)
+        errs = [r.position_error_m for r in result.picks if r.position_error_m is not None and r.result != "missed"]
+        return {"bricks": n, "sorted": outcomes["sorted"], "sorted_fraction": outcomes["sorted"] / n if n else 1.0,
+                "outcomes": dict(outcomes),
+                "pick_results": dict(collections.Counter(r.result for r in result.picks)),
+                "median_position_error_mm": float(np.median(errs) * 1000) if errs else None,
+                "cycle_time_per_brick_s": (float(np.mean([r.cycle_s for r in result.picks if r.result == "placed"]))
+                                           if any(r.result == "placed" for r in result.picks) else None)}
