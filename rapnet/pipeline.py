@@ -34,7 +34,8 @@ from rapnet.errors import ConfigError, RapnetError
 from rapnet.perception.report import draw_targets
 from rapnet.types import StereoPair
 
-__all__ = ["Camera", "PickLoopConfig", "PickRecord", "EpisodeResult", "PickLoop", "SimScorer", "T_base_cam_for"]
+__all__ = ["Camera", "PickLoopConfig", "PickRecord", "EpisodeResult", "PickLoop", "SimScorer", "T_base_cam_for",
+           "HandoverResult", "run_handover"]
 
 GRASP_WAYPOINTS = ("over", "approach", "grasp", "lift")
 
@@ -190,9 +191,7 @@ class PickLoop:
         self._step += 1
 
     def _wait(self) -> None:
-        wait = getattr(self.driver, "wait", None)
-        if wait is not None:
-            wait()
+        _wait(self.driver)
 
     # -- one pick -------------------------------------------------------------------
     def pick(self, pick: PickPlan, n: int, start_q: np.ndarray, perception_s: float) -> PickRecord:
@@ -200,6 +199,8 @@ class PickLoop:
         grasp_q = next(w.q for w in pick.waypoints if w.name == "grasp")
         rec = PickRecord(n, t.label, t.centre, t.yaw, grasp_q, pick.bin.name, "placed",
                          planned_s=pick.time_s, perception_s=perception_s)
+        if self.scorer is not None:
+            self.scorer.before_pick()
         t_sim0 = getattr(self.driver, "sim_time", None)
         w0 = time.perf_counter()
         first = execute(_half(pick, True, start_q), self.driver)
@@ -293,9 +294,13 @@ class SimScorer:
     def start(self) -> None:
         self.start_ids = [o.id for o in self.sim.truth() if o.label is not None and o.region == "tray"]
 
+    def before_pick(self) -> None:
+        """The true poses just before a pick (the held brick is scored where it lay)."""
+        self._before = {o.id: o for o in self.sim.truth()}
+
     def after_grasp(self, rec: PickRecord, driver) -> None:
         held = driver.holding() if hasattr(driver, "holding") else None
-        truth = {o.id: o for o in self.sim.truth()}
+        truth = getattr(self, "_before", None) or {o.id: o for o in self.sim.truth()}
         if held is not None and held in truth:
             o = truth[held]
             rec.true_label = o.label
@@ -332,3 +337,127 @@ class SimScorer:
                 "median_position_error_mm": float(np.median(errs) * 1000) if errs else None,
                 "cycle_time_per_brick_s": (float(np.mean([r.cycle_s for r in result.picks if r.result == "placed"]))
                                            if any(r.result == "placed" for r in result.picks) else None)}
+
+
+# -- handover ---------------------------------------------------------------------------
+@dataclass
+class HandoverResult:
+    """What a handover run did: per frame the fix and the decision, and how it ended.
+
+    ``closed_at_frame``: the frame the gripper closed at (None if it never did);
+    ``holding``: the driver's grasp readback after closing (the sim's gripper sensor);
+    ``fix_errors_m``: per frame, the distance of the perceived grasp point from the true
+    object centre (a scorer fills it; simulation only).
+    """
+
+    frames: int = 0
+    closed_at_frame: Optional[int] = None
+    holding: Optional[bool] = None
+    decisions: list[str] = field(default_factory=list)
+    fix_errors_m: list[float] = field(default_factory=list)
+    stage_s: dict = field(default_factory=lambda: collections.defaultdict(float))
+    images: list[np.ndarray] = field(default_factory=list)
+    stop_reason: str = ""
+
+
+def run_handover(camera: Camera, driver: ArmDriver, cell: Cell, method: str = "luo-onnx-roi",
+                 config=None, max_frames: int = 200, frame_period_s: float = 0.1, z_near=(0.12, 0.32),
+                 depth_offset_m: float = 0.005, truth: Optional[Callable[[], np.ndarray]] = None,
+                 annotate_every: int = 10, log: Optional[Callable[[str], None]] = None) -> HandoverResult:
+    """Follow an object held in front of the cameras and take it with the gripper.
+
+    Each frame: capture; track the object (:class:`rapnet.perception.track.MultiTracker`
+    over a :class:`~rapnet.perception.near.NearObjectDetector`: detect once by depth, then
+    CSRT, re-detecting on loss); ROI stereo in its box over the near depths only; its grasp
+    point (the fix, ``depth_offset_m`` further along the viewing ray, in the base frame,
+    led by its velocity over one frame); a :class:`~rapnet.arm.handover.HandoverController`
+    decision; the arm moves (or waits) and the frame period passes. ``truth`` (simulation
+    only) returns the true object centre for scoring the fixes.
+    """
+    import cv2
+
+    from rapnet.arm.handover import Action, HandoverConfig, HandoverController
+    from rapnet.perception.near import NearObjectDetector, locate_near
+    from rapnet.perception.track import MultiTracker, TrackConfig
+    from rapnet.stereo import StereoMatcher
+
+    log = log or (lambda s: None)
+    ctl = HandoverController(cell.arm, config or HandoverConfig(), tool=driver.tool)
+    matcher = StereoMatcher.from_preset(method)
+    res = HandoverResult()
+    tracker = None
+    prev: Optional[tuple[float, np.ndarray]] = None
+    driver.set_gripper(False)
+    q_view = driver.move_joints(cell.view_pose)
+    _wait(driver)
+    T = T_base_cam_for(cell, q_view)
+    for frame in range(max_frames):
+        t0 = time.perf_counter()
+        pair = camera.capture()
+        t_now = getattr(driver, "sim_time", time.perf_counter())
+        if tracker is None:
+            det = NearObjectDetector(pair.calibration, z_near=z_near)
+            tracker = MultiTracker(det, TrackConfig(tracker="csrt", redetect_every=0, match_colour=False))
+        tracker.detector.set_right(pair.right)
+        t1 = time.perf_counter()
+        tf = tracker.update(pair.left)
+        t2 = time.perf_counter()
+        live = [t for t in tf.targets if t.ok]
+        grasp = None
+        if live:
+            fix = locate_near(matcher, pair.left, pair.right, live[0].detection.box, pair.calibration, z_near)
+            if fix is not None:
+                c = fix.centre_cam_m
+                c = c + depth_offset_m * c / np.linalg.norm(c)
+                g = T[:3, :3] @ c + T[:3, 3]
+                lead = g.copy()
+                if prev is not None and t_now > prev[0]:
+                    lead = g + (g - prev[1]) / (t_now - prev[0]) * frame_period_s
+                prev = (t_now, g)
+                grasp = lead
+                if truth is not None:
+                    res.fix_errors_m.append(float(np.linalg.norm(g - truth())))
+        t3 = time.perf_counter()
+        tool, _ = driver.pose()
+        d = ctl.step(grasp, tool)
+        res.decisions.append(d.action.value)
+        if frame % annotate_every == 0 or d.action == Action.CLOSE:
+            img = pair.left.copy()
+            for t in live:
+                b = t.detection.box
+                cv2.rectangle(img, (b.x, b.y), (b.x + b.w - 1, b.y + b.h - 1), (60, 220, 60), 2)
+            cv2.putText(img, f"{frame}: {d.action.value} {d.reason[:40]}", (8, 20), cv2.FONT_HERSHEY_PLAIN, 1.1,
+                        (255, 255, 255), 1, cv2.LINE_AA)
+            res.images.append(img)
+        res.frames = frame + 1
+        if d.action == Action.MOVE:
+            try:
+                driver.move_to(d.position, 0.0, wait=True, yaw_period=math.pi / 2)
+            except RapnetError as exc:
+                res.decisions[-1] = f"refused: {exc}"
+        elif d.action == Action.CLOSE:
+            driver.set_gripper(True)
+            res.closed_at_frame = frame
+            held = getattr(driver, "holding", None)
+            res.holding = None if held is None else held() is not None
+            res.stop_reason = f"gripper closed at frame {frame} ({d.reason})"
+            break
+        elif d.action == Action.GIVE_UP:
+            res.stop_reason = d.reason
+            break
+        t4 = time.perf_counter()
+        for k, v in (("capture", t1 - t0), ("track", t2 - t1), ("roi_stereo", t3 - t2), ("control", t4 - t3)):
+            res.stage_s[k] += v
+        advance = getattr(driver, "advance", None)
+        if advance is not None:
+            advance(frame_period_s)
+    else:
+        res.stop_reason = f"no grasp within {max_frames} frames"
+    log(res.stop_reason)
+    return res
+
+
+def _wait(driver) -> None:
+    wait = getattr(driver, "wait", None)
+    if wait is not None:
+        wait()

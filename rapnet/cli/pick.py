@@ -51,9 +51,7 @@ def run(args: argparse.Namespace) -> int:
     for m in methods:
         preset_path(m)  # an unknown preset fails here, before any rendering
     if args.handover:
-        from rapnet.handover_loop import run_handover_cli
-
-        return run_handover_cli(args, methods[0])
+        return _handover(args, methods[0])
     from rapnet.bench.pick import format_summary, run_pick_bench
 
     t0 = time.perf_counter()
@@ -72,3 +70,34 @@ def run(args: argparse.Namespace) -> int:
         if summary.get(k):
             print(f"wrote {summary[k]}")
     return 0
+
+
+def _handover(args: argparse.Namespace, method: str) -> int:
+    """Handover in the simulated cell: a brick moved on a scripted path over the tray."""
+    import numpy as np
+
+    from rapnet.arm.driver import make_driver
+    from rapnet.io.media import write_strip
+    from rapnet.pipeline import run_handover
+    from rapnet.sim import HandoverPath, SimCell
+
+    with SimCell(cell=args.cell, seed=args.seed, bricks=args.bricks, tool="gripper", handover=HandoverPath()) as sim:
+        driver = make_driver("sim", sim.cell.arm, cell=sim, tool="gripper")
+        driver.connect()
+        hid = sim.handover_id
+
+        def truth():
+            return next(o.position for o in sim.truth() if o.id == hid)
+
+        res = run_handover(sim, driver, sim.cell, method=method, truth=truth, log=print)
+        driver.disconnect()
+    errs = np.array(res.fix_errors_m) * 1000
+    print(f"handover: {res.frames} frames, {res.stop_reason}; holding: {res.holding}")
+    if errs.size:
+        print(f"grasp-point error against the true centre: median {np.median(errs):.1f} mm, "
+              f"p90 {np.percentile(errs, 90):.1f} mm over {errs.size} fixes")
+    per = {k: 1000 * v / max(1, res.frames) for k, v in res.stage_s.items()}
+    print("per frame: " + ", ".join(f"{k} {v:.0f} ms" for k, v in per.items()))
+    if args.strip and res.images:
+        print(f"wrote {write_strip(res.images, args.strip)}")
+    return 0 if res.holding else 1

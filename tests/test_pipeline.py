@@ -1,0 +1,98 @@
+"""The pick loop on the simulated cell.
+
+Most tests drive the loop with a locator built in this file from the simulator's true
+poses: they check the loop's own logic (plan, grasp, vacuum check, place, look again,
+scoring). The slow end-to-end test perceives through the rendered cameras.
+"""
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import math
+
+import numpy as np
+import pytest
+
+from rapnet.arm.cell import load_cell
+from rapnet.arm.driver import make_driver
+from rapnet.errors import ConfigError
+from rapnet.perception.pipeline import LocateResult
+from rapnet.perception.types import Detection, Status, Target
+from rapnet.pipeline import PickLoop, PickLoopConfig, SimScorer, T_base_cam_for
+from rapnet.render.rig import RenderRig
+from rapnet.roi import Box
+from rapnet.sim import SimCell
+
+SMALL = RenderRig(160, 120, 80.0 / math.tan(math.radians(35.0)), 0.06)
+
+
+class TruthLocator:
+    """Targets from the simulator's truth (test double of BrickLocator), optionally shifted."""
+
+    def __init__(self, sim, shift=(0.0, 0.0, 0.0)):
+        self.sim, self.shift, self.T_base_cam, self.calls = sim, np.asarray(shift), None, 0
+
+    def locate(self, left, right):
+        self.calls += 1
+        out = []
+        for k, o in enumerate(o for o in self.sim.truth() if o.label and o.region == "tray"):
+            colour, size = o.label.split("/")
+            det = Detection(Box(0, 0, 4, 4), colour, size)
+            out.append(Target(k + 1, det, Status.OK, centre_base_m=np.asarray(o.top) + self.shift,
+                              yaw_base_rad=o.yaw, top_height_m=float(o.top[2]), centre_cam_m=np.zeros(3),
+                              yaw_cam_rad=0.0))
+        return LocateResult(out)
+
+
+@pytest.fixture
+def sim():
+    with SimCell(seed=4, bricks=4, rig=SMALL) as s:
+        yield s
+
+
+def _loop(sim, locator, **kw):
+    drv = make_driver("sim", sim.cell.arm, cell=sim)
+    drv.connect()
+    drv.home()
+    return PickLoop(sim.cell, sim, locator, drv, PickLoopConfig(**kw), scorer=SimScorer(sim, sim.cell)), drv
+
+
+def test_loop_sorts_every_brick_it_is_shown(sim):
+    loc = TruthLocator(sim)
+    loop, drv = _loop(sim, loc)
+    res = loop.run()
+    assert res.score["bricks"] == 4
+    assert res.score["sorted_fraction"] == 1.0, [(p.label, p.result, p.outcome) for p in res.picks]
+    assert [p.outcome for p in res.picks] == ["sorted"] * 4
+    assert all(p.position_error_m < 1e-6 for p in res.picks)
+    assert res.stop_reason == "no brick left to pick" and loc.calls == 5    # one look per pick, one to see it empty
+    assert all(p.cycle_s > 0 for p in res.picks) and len(res.frames) == 5
+    regions = {o.region for o in sim.truth() if o.label}
+    assert "tray" not in regions and drv.holding() is None
+
+
+def test_missed_grasps_are_reported_and_stop_the_loop(sim):
+    loop, _ = _loop(sim, TruthLocator(sim, shift=(0.0, 0.0, 0.03)), max_failures=2)  # always 3 cm too high
+    res = loop.run()
+    assert [p.result for p in res.picks] == ["missed", "missed"]
+    assert res.stop_reason == "2 failed picks in a row"
+    assert res.score["sorted"] == 0 and res.score["outcomes"] == {"in_tray": 4}
+    assert all(p.position_error_m == pytest.approx(0.03, abs=1e-6) for p in res.picks)
+
+
+def test_camera_mounts(tmp_path):
+    cell = load_cell()
+    with pytest.raises(ConfigError, match="T_base_cam"):
+        T_base_cam_for(cell, cell.view_pose)
+    import dataclasses
+
+    T_tool_cam = np.eye(4)
+    T_tool_cam[:3, 3] = [0.0, 0.0, 0.05]
+    on_arm = dataclasses.replace(cell, camera_mount="on_arm", T_tool_cam=T_tool_cam)
+    from rapnet.arm.kinematics import fk
+
+    p, yaw = fk(cell.arm, cell.view_pose)
+    T = T_base_cam_for(on_arm, cell.view_pose)
+    assert T[:3, 3] == pytest.approx(p + [0, 0, 0.05])
+    assert T[:2, 0] == pytest.approx([math.cos(yaw), math.sin(yaw)])
