@@ -41,7 +41,7 @@ from rapnet.errors import ConfigError, RapnetError, UnreachableError, ValueRange
 from rapnet.io.yamlfile import read_yaml_mapping
 
 __all__ = ["PickTarget", "from_target", "PlannerConfig", "load_planner_config", "Waypoint", "PickPlan", "Plan",
-           "plan_picks", "ExecutionReport", "execute", "format_plan"]
+           "plan_picks", "ExecutionReport", "execute", "format_plan", "targets_from_records"]
 
 _CONFIGS = Path(__file__).resolve().parent.parent / "configs" / "arm"
 
@@ -314,3 +314,41 @@ def format_plan(plan: Plan) -> str:
     for t, why in plan.refused:
         lines.append(f"refused {t.name}: {why}")
     return "\n".join(lines)
+
+
+def targets_from_records(records) -> tuple[list[PickTarget], list[tuple[str, str]]]:
+    """Pick targets from ``rapnet locate --json`` records (a list, or ``{"targets": [...]}``):
+    ``centre_base_m``, ``yaw_base_deg``, ``class``, ``size``, ``visible_fraction``,
+    ``top_height``, ``status``, ``id``. Records that are not ``ok`` or lack a base-frame
+    position come back as (name, reason) pairs.
+
+    Raises:
+        FormatError: not a list of mappings.
+    """
+    from rapnet.errors import FormatError
+
+    if isinstance(records, dict):
+        records = records.get("targets")
+    if not isinstance(records, list) or not all(isinstance(r, dict) for r in records):
+        raise FormatError("expected a list of target records (as `rapnet locate --json` writes)")
+    out, skipped = [], []
+    for k, r in enumerate(records):
+        name = f"#{r.get('id', k)} {r.get('class', '?')}"
+        if r.get("status", "ok") != "ok":
+            skipped.append((name, f"{r.get('status')}: {r.get('reason', '')}".rstrip(": ")))
+            continue
+        if r.get("centre_base_m") is None:
+            skipped.append((name, "no base-frame position (was T_base_cam given to rapnet locate?)"))
+            continue
+        size = str(r.get("size") or "")
+        a, _, b = size.partition("x")
+        try:
+            out.append(PickTarget(centre=np.asarray(r["centre_base_m"], np.float64),
+                                  yaw=math.radians(float(r.get("yaw_base_deg") or 0.0)), label=str(r.get("class", "?")),
+                                  yaw_period=math.pi / 2 if a and a == b else math.pi,
+                                  coverage=min(1.0, max(0.0, 1.0 - float(r.get("visible_fraction", 1.0)))),
+                                  top_height=None if r.get("top_height") is None else float(r["top_height"]),
+                                  id=r.get("id", k)))
+        except (TypeError, ValueError) as exc:
+            raise FormatError(f"target record {k}: {exc}") from None
+    return out, skipped
