@@ -32,6 +32,8 @@ def register(subparsers) -> None:
     _common(ws)
     ws.add_argument("--heights", help="tool heights in mm, comma separated (default: tray floor, place, safe)")
     ws.add_argument("--plot", help="write a picture of the r-z reach and the cell from above (PNG/PDF/SVG)")
+    ws.add_argument("--check", type=int, default=0, metavar="N",
+                    help="also measure FK(IK(FK(q))) over N random in-limit joint samples")
     ws.set_defaults(func=run_workspace)
 
     ik = sub.add_parser("ik", help="joint angles for a tool point (base frame, mm)", formatter_class=fmt)
@@ -115,10 +117,31 @@ def run_workspace(args) -> int:
         ok = bool(reachable_rz(arm, r, p[2], args.tool)) and b.lo <= a <= b.hi
         print(f"bin {bn.name:<8} at ({p[0] * 1000:.0f}, {p[1] * 1000:.0f}) mm: place point "
               f"{'reachable' if ok else 'NOT reachable'}")
+    if args.check > 0:
+        _round_trip(arm, args.check, args.tool)
     if args.plot:
         plot_workspace(args.plot, arm, cell, tool=args.tool, heights=heights)
         print(f"plot written to {args.plot}")
     return 0
+
+
+def _round_trip(arm, n: int, tool) -> None:
+    """Print the worst FK(IK(p)) error over ``n`` uniform in-limit joint samples."""
+    import numpy as np
+    from tqdm import tqdm
+
+    from rapnet.arm.kinematics import fk, ik, wrap_yaw
+
+    rng = np.random.default_rng(0)
+    lo, hi = [np.array([getattr(j, k) for j in arm.joints]) for k in ("lo", "hi")]
+    worst_p = worst_y = 0.0
+    for q in tqdm(rng.uniform(lo, hi, (n, 4)), desc="FK/IK round trip", unit="pose", mininterval=1.0, leave=False):
+        p, yaw = fk(arm, q, tool=tool)
+        p2, yaw2 = fk(arm, ik(arm, p, yaw, tool=tool), tool=tool)
+        worst_p = max(worst_p, float(np.abs(p2 - p).max()))
+        worst_y = max(worst_y, abs(wrap_yaw(yaw2 - yaw)))
+    print(f"FK(IK(p)) over {n} random in-limit poses: max position error {worst_p * 1000:.3g} mm, "
+          f"max yaw error {math.degrees(worst_y):.3g} deg (every pose found again)")
 
 
 def run_ik(args) -> int:

@@ -236,3 +236,47 @@ def test_connect_failures(emu):
     with pytest.raises(DobotTimeout):
         d.connect()
     assert not d.connected
+
+
+# -- end to end: a pick plan on the emulated arm -------------------------------------------------
+def _plan(cell):
+    from rapnet.arm.planner import PickTarget, plan_picks
+
+    return plan_picks(cell, [PickTarget(np.array([0.25, 0.0, 0.02]), 0.3, "bright_red/2x4", id=1),
+                             PickTarget(np.array([0.22, 0.06, 0.01]), -0.4, "lime/2x2", id=2)])
+
+
+def test_a_pick_plan_runs_on_the_emulated_arm(emu, dobot):
+    from rapnet.arm.cell import load_cell
+    from rapnet.arm.planner import execute
+
+    cell = load_cell()
+    plan = _plan(cell)
+    suction_log = []
+    real = dobot._set_suction
+    dobot._set_suction = lambda on: (real(on), suction_log.append(emu.suction[1]))[0]
+    rep = execute(plan, dobot)
+    assert rep.ok and rep.picked == ["#1 bright_red/2x4", "#2 lime/2x2"]
+    assert suction_log == [1, 0, 1, 0]
+    last = plan.picks[-1].waypoints[-1]
+    assert emu.joints == pytest.approx(np.degrees(last.q), abs=1e-3)
+    p, _ = fk(ARM, np.radians(emu.joints))
+    assert np.abs(p - last.position).max() < 1e-5      # the arm ends over the bin, within 0.01 mm
+    modes = [f.params[0] for f in emu.received if f.id == 84]
+    assert modes == [4, 5, 5, 5, 5, 4, 5, 5] * 2      # joint moves MOVJ, straight segments MOVL
+
+
+def test_an_alarm_mid_plan_stops_the_arm_with_suction_off():
+    from rapnet.arm.cell import load_cell
+    from rapnet.arm.planner import execute
+
+    cell = load_cell()
+    plan = _plan(cell)
+    # this arm's base stops at 100 deg: the 'large' bin (110.6 deg) is beyond it
+    with DobotEmulator(ARM, time_scale=0.02, limits_deg=[[-100, 100], [-5, 90], [-15, 90], [-140, 140]]) as emu:
+        with DobotDriver(ARM, port=emu.port, **FAST) as d:
+            rep = execute(plan, d)
+            assert not rep.ok and "limit J1 positive" in rep.error and "after 'up'" in rep.error
+            assert rep.picked == [] and [w for _, w, _ in rep.done][-1] == "up"
+            _stopped(emu)                                  # force stop, queue cleared, suction off
+        assert emu.errors == []

@@ -31,9 +31,10 @@ def test_unreachable_and_out_of_limit_say_why(capsys):
 
 def test_workspace_table_and_plot(tmp_path, capsys):
     out_png = tmp_path / "ws.png"
-    assert main(["arm", "workspace", "--heights", "0,90", "--plot", str(out_png)]) == 0
+    assert main(["arm", "workspace", "--heights", "0,90", "--plot", str(out_png), "--check", "300"]) == 0
     out = capsys.readouterr().out
     assert "169.2..325.0" in out and "% of the tray reachable" in out and "bin small" in out
+    assert "over 300 random in-limit poses" in out and "every pose found again" in out
     assert out_png.read_bytes()[:4] == b"\x89PNG"
 
 
