@@ -194,7 +194,7 @@ class DobotEmulator:
                 self.errors.append(f"{name}: queued read makes no sense (ctrl {f.ctrl})")
             if name in ("ptp", "home", "suction", "gripper", "ptp_joint_params", "ptp_common_params",
                         "end_effector_params", "ptp_coordinate_params", "ptp_jump_params"):
-                if name in P.LAYOUT and name != "home" and self._expect(f, name) is None:
+                if name in P.LAYOUT and self._expect(f, name) is None:
                     self._reply(f)
                     return
                 if len(self.queue) >= self.queue_size:

@@ -195,7 +195,8 @@ def plot_workspace(path: str | os.PathLike, arm: ArmModel, cell=None, tool: Opti
     ax2.set_title("from above: reach per height, tray and bins")
     ax2.set_aspect("equal")
     ax2.grid(True, alpha=0.3)
-    ax2.legend(loc="lower left", fontsize=8)
+    if heights:
+        ax2.legend(loc="lower left", fontsize=8)
     fig.tight_layout()
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format=os.path.splitext(str(path))[1].lstrip(".") or "png", dpi=100)
