@@ -141,3 +141,12 @@ def test_collect_pairs_drives_to_spread_points_and_fits(recording_driver):
     assert len(d.sent) == 10 and len(pairs.base) == 9 and len(pairs.skipped) == 1
     fit = fit_handeye(pairs.base, pairs.cam)
     assert np.abs(fit.T_base_cam - T_TRUE).max() < 1e-9
+
+
+def test_agrees_with_opencvs_umeyama():
+    cv2 = pytest.importorskip("cv2")
+    base, cam = _pairs(n=30, noise=0.0005, seed=4)
+    ours = fit_rigid(base, cam)
+    T, scale = cv2.estimateAffine3D(cam, base, force_rotation=True)   # Umeyama, with a scale
+    angle = math.acos(min(1.0, (np.trace(ours[:3, :3].T @ T[:, :3]) - 1) / 2))
+    assert math.degrees(angle) < 0.05 and abs(scale - 1) < 0.01
