@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import fnmatch
-import json
 import math
 import os
 from dataclasses import dataclass
@@ -12,10 +11,10 @@ from pathlib import Path
 from typing import Optional
 
 import numpy as np
-import yaml
 
 from rapnet.arm.kinematics import ArmModel, load_arm
-from rapnet.errors import ConfigError, FormatError
+from rapnet.errors import ConfigError
+from rapnet.io.transform import load_transform
 from rapnet.io.yamlfile import read_yaml_mapping
 
 __all__ = ["Bin", "Cell", "load_cell", "default_cell_path", "load_transform"]
@@ -62,30 +61,6 @@ class Cell:
 
 def default_cell_path() -> Path:
     return _CONFIGS / "cell.yaml"
-
-
-def load_transform(path: str | os.PathLike) -> np.ndarray:
-    """A 4x4 rigid transform from a YAML or JSON file (a 4x4 list, or a mapping with key
-    ``T`` or ``matrix``)."""
-    p = Path(path)
-    if not p.is_file():
-        raise FormatError(f"transform file {p} not found")
-    try:
-        raw = json.loads(p.read_text()) if p.suffix == ".json" else yaml.safe_load(p.read_text())
-    except (ValueError, yaml.YAMLError, UnicodeDecodeError) as exc:
-        raise FormatError(f"{p}: not valid {'JSON' if p.suffix == '.json' else 'YAML'} ({exc})") from None
-    if isinstance(raw, dict):
-        raw = raw.get("T", raw.get("matrix"))
-    try:
-        T = np.asarray(raw, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise FormatError(f"{p}: expected a 4x4 matrix of numbers") from None
-    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
-        raise FormatError(f"{p}: expected a finite 4x4 matrix, got shape {T.shape}")
-    R = T[:3, :3]
-    if not (np.allclose(R @ R.T, np.eye(3), atol=1e-4) and np.linalg.det(R) > 0 and np.allclose(T[3], [0, 0, 0, 1])):
-        raise FormatError(f"{p}: not a rigid transform (rotation not orthonormal, or last row not 0 0 0 1)")
-    return T
 
 
 def _vec(raw, n: int, where: str) -> np.ndarray:

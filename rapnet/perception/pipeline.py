@@ -17,15 +17,14 @@ with status ``no_calibration``; an empty tray gives no targets.
 from __future__ import annotations
 
 import math
-import os
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Optional
 
 import numpy as np
 
 from rapnet.errors import CalibrationError, FormatError
+from rapnet.io.transform import load_transform
 from rapnet.perception.config import PerceptionConfig
 from rapnet.perception.detect import ColourShapeDetector
 from rapnet.perception.geometry import Floor, Rig, find_floor
@@ -35,36 +34,6 @@ from rapnet.roi import Box, match_roi_depth
 from rapnet.types import StereoCalibration
 
 __all__ = ["BrickLocator", "LocateResult", "load_transform"]
-
-
-def load_transform(path: str | os.PathLike) -> np.ndarray:
-    """A 4x4 rigid transform (``T_base_cam``) from YAML or JSON: a 4x4 list, or a mapping with key ``T_base_cam``.
-
-    Raises:
-        FormatError: missing file, not a 4x4 matrix, or its rotation is not orthonormal.
-    """
-    import json
-
-    import yaml
-
-    p = Path(path)
-    if not p.is_file():
-        raise FormatError(f"transform file not found: {p}")
-    try:
-        data = json.loads(p.read_text()) if p.suffix == ".json" else yaml.safe_load(p.read_text())
-    except (ValueError, yaml.YAMLError) as exc:
-        raise FormatError(f"{p}: not valid JSON/YAML ({exc})") from exc
-    if isinstance(data, dict):
-        data = data.get("T_base_cam", data.get("data"))
-    try:
-        T = np.asarray(data, np.float64).reshape(4, 4)
-    except (TypeError, ValueError):
-        raise FormatError(f"{p}: expected a 4x4 matrix (or a mapping with key T_base_cam)") from None
-    R = T[:3, :3]
-    if not np.all(np.isfinite(T)) or not np.allclose(R @ R.T, np.eye(3), atol=1e-4) or \
-            abs(np.linalg.det(R) - 1) > 1e-4 or not np.allclose(T[3], [0, 0, 0, 1]):
-        raise FormatError(f"{p}: T_base_cam is not a rigid transform (rotation orthonormal, last row 0 0 0 1)")
-    return T
 
 
 @dataclass
