@@ -24,6 +24,7 @@ from typing import Optional, Sequence
 import cv2
 import numpy as np
 
+from rapnet._cv import per_channel
 from rapnet.calib.corners import Board
 from rapnet.errors import FormatError, ShapeError, ValueRangeError
 from rapnet.io.atomic import atomic_write_text
@@ -141,7 +142,7 @@ def sample_square_centres(img: np.ndarray, corners: np.ndarray, board: Board) ->
     centres = (g[:-1, :-1] + g[1:, :-1] + g[:-1, 1:] + g[1:, 1:]).reshape(-1, 2) / 4.0
     spacing = float(np.median(np.linalg.norm(np.diff(g, axis=1), axis=2)))
     k = max(1, int(spacing / 4)) * 2 + 1  # odd box well inside the square
-    box = cv2.blur(img.astype(np.float32), (k, k))
+    box = per_channel(cv2.blur, img.astype(np.float32), (k, k))
     if box.ndim == 2:
         box = box[:, :, None]
     xi = np.clip(np.round(centres[:, 0]).astype(int), 0, img.shape[1] - 1)

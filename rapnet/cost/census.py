@@ -165,10 +165,7 @@ def _aggregate(vol: np.ndarray, agg: tuple[int, int]) -> np.ndarray:
     """Box-sum each disparity plane of an (H, W, D) volume; inf samples stay inf."""
     inf = np.isinf(vol)
     finite = np.where(inf, np.float32(0), vol)
-    out = np.empty_like(vol)
-    for start in range(0, vol.shape[2], 512):  # OpenCV filters at most 512 channels at once
-        out[:, :, start:start + 512] = box_sum(finite[:, :, start:start + 512], agg).reshape(
-            vol.shape[0], vol.shape[1], -1)
+    out = box_sum(finite, agg).reshape(vol.shape)  # any disparity count: box_sum slices channels
     out[inf] = np.inf
     return out
 

@@ -13,6 +13,7 @@ from typing import Callable, Sequence
 import cv2
 import numpy as np
 
+from rapnet._cv import per_channel
 from rapnet.errors import ValueRangeError
 from rapnet.types import CostVolume
 
@@ -45,12 +46,16 @@ def parse_window(window: int | Sequence[int], name: str = "window") -> tuple[int
 
 
 def box_sum(img: np.ndarray, window: tuple[int, int]) -> np.ndarray:
-    """Sum over a (h, w) window centred on each pixel, edges replicated; float32, O(1) per pixel."""
+    """Sum over a (h, w) window centred on each pixel, edges replicated; float32, O(1) per pixel.
+
+    ``img`` is (H, W) or (H, W, C) with any C (a cost volume's disparities included: OpenCV's
+    channel limit is handled by :func:`rapnet._cv.per_channel`).
+    """
     h, w = window
     if h == 1 and w == 1:
         return np.asarray(img, np.float32)
-    return cv2.boxFilter(np.asarray(img, np.float32), cv2.CV_32F, (w, h), normalize=False,
-                         borderType=cv2.BORDER_REPLICATE)
+    return per_channel(cv2.boxFilter, np.asarray(img, np.float32), cv2.CV_32F, (w, h), normalize=False,
+                       borderType=cv2.BORDER_REPLICATE)
 
 
 def box_mean(img: np.ndarray, window: tuple[int, int]) -> np.ndarray:

@@ -16,6 +16,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from rapnet._cv import per_channel
+
 __all__ = ["depth_to_disparity_inf", "nonoccluded", "warp_right_to_left", "warp_check"]
 
 
@@ -63,8 +65,8 @@ def warp_right_to_left(right: np.ndarray, disp: np.ndarray) -> tuple[np.ndarray,
     valid = np.isfinite(xs) & (xs >= 0) & (xs <= w - 1)
     map_x = np.where(valid, xs, -10.0).astype(np.float32)
     map_y = np.broadcast_to(np.arange(h, dtype=np.float32)[:, None], (h, w)).copy()
-    warped = cv2.remap(np.asarray(right, np.float32), map_x, map_y, cv2.INTER_LINEAR,
-                       borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+    warped = per_channel(cv2.remap, np.asarray(right, np.float32), map_x, map_y, cv2.INTER_LINEAR,
+                         borderMode=cv2.BORDER_CONSTANT, borderValue=0)
     return warped, valid
 
 

@@ -159,3 +159,19 @@ def test_census_transform_matches_a_plain_reference(window):
                     k += 1
             words = [int(w) for w in got[y, x]]
             assert sum(w << (64 * i) for i, w in enumerate(words)) == bits
+
+
+@pytest.mark.parametrize("ndisp", [160, 256])
+def test_census_aggregation_over_more_disparities_than_one_opencv_call(ndisp):
+    # OpenCV 5 filters at most 128 channels at once: the aggregated volume must still equal
+    # the per-plane box sums of the raw Hamming volume (inf where x - d leaves the image)
+    rng = np.random.default_rng(ndisp)
+    left, right = rng.integers(0, 256, (2, 9, ndisp + 12), dtype=np.uint8)
+    raw = compute_cost("census", left, right, 0, ndisp, window=3).cost
+    agg = compute_cost("census", left, right, 0, ndisp, window=3, aggregate=3).cost
+    assert agg.shape == raw.shape == (9, ndisp + 12, ndisp)
+    finite = np.where(np.isinf(raw), 0, raw)
+    padded = np.pad(finite, ((1, 1), (1, 1), (0, 0)), mode="edge")
+    want = sum(padded[dy:dy + 9, dx:dx + ndisp + 12] for dy in range(3) for dx in range(3))
+    want[np.isinf(raw)] = np.inf
+    np.testing.assert_array_equal(agg, want)
