@@ -81,7 +81,10 @@ def load_config(name_or_path: str | os.PathLike, **overrides) -> StereoConfig:
     path = preset_path(name_or_path)
     raw = read_yaml_mapping(path, ConfigError, "a stereo preset mapping")
     raw.setdefault("name", path.stem)
-    return StereoConfig.from_dict(_merge(raw, overrides))
+    try:
+        return StereoConfig.from_dict(_merge(raw, overrides))
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from None
 
 
 class StereoMatcher:

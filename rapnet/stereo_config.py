@@ -19,13 +19,14 @@ YAML layout of a preset (every key optional except ``cost``)::
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any, Mapping
 
 from rapnet.cost import cost_parameters, list_costs
 from rapnet.cost.window import parse_window
-from rapnet.config_build import build_dataclass
+from rapnet.config_build import build_dataclass, show_value
 from rapnet.errors import ConfigError, RapnetError
 from rapnet.optim.graphcut import SMOOTHNESS
 from rapnet.optim.refine import SUBPIXEL_METHODS
@@ -37,19 +38,19 @@ MAP_STEPS = ("median", "fill_holes", "border_fill")  # rewrite the map; the volu
 
 
 def _num(v: Any, name: str, lo: float | None = None, hi: float | None = None, integer: bool = False) -> Any:
-    ok = isinstance(v, (int, float)) and not isinstance(v, bool)
+    ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
     if ok and integer:
         ok = float(v).is_integer()
     if not ok or (lo is not None and v < lo) or (hi is not None and v > hi):
         kind = "an integer" if integer else "a number"
         bounds = f" in [{lo}, {hi}]" if hi is not None else (f" >= {lo}" if lo is not None else "")
-        raise ConfigError(f"{name} must be {kind}{bounds}, got {v!r}")
+        raise ConfigError(f"{name} must be {kind}{bounds}, got {show_value(v)}")
     return int(v) if integer else float(v)
 
 
 def _choice(v: Any, name: str, options) -> str:
-    if v not in options:
-        raise ConfigError(f"{name} must be one of {', '.join(map(str, options))}, got {v!r}")
+    if not isinstance(v, (str, int)) or isinstance(v, bool) or v not in options:
+        raise ConfigError(f"{name} must be one of {', '.join(map(str, options))}, got {show_value(v)}")
     return v
 
 
@@ -61,11 +62,11 @@ class CostConfig:
     params: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        if self.name not in list_costs():
-            raise ConfigError(f"unknown cost {self.name!r}; known costs: {', '.join(list_costs())}")
+        if not isinstance(self.name, str) or self.name not in list_costs():
+            raise ConfigError(f"unknown cost {show_value(self.name)}; known costs: {', '.join(list_costs())}")
         params = dict(self.params)
         allowed = cost_parameters(self.name)
-        unknown = sorted(set(params) - set(allowed))
+        unknown = sorted(str(k)[:40] for k in set(params) - set(allowed))
         if unknown:
             raise ConfigError(
                 f"cost {self.name!r}: unknown parameter(s) {', '.join(unknown)}; allowed: {', '.join(allowed) or 'none'}"
@@ -83,7 +84,8 @@ class CostConfig:
     @classmethod
     def from_dict(cls, raw: Any) -> "CostConfig":
         if not isinstance(raw, dict) or "name" not in raw:
-            raise ConfigError(f"cost: expected a mapping with a 'name' (one of {', '.join(list_costs())}), got {raw!r}")
+            raise ConfigError(f"cost: expected a mapping with a 'name' (one of {', '.join(list_costs())}), "
+                              f"got {show_value(raw)}")
         raw = dict(raw)
         return cls(raw.pop("name"), raw)
 
@@ -167,10 +169,10 @@ class StepConfig:
     params: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        if self.name not in _STEP_PARAMS:
-            raise ConfigError(f"unknown refinement step {self.name!r}; known: {', '.join(_STEP_PARAMS)}")
+        if not isinstance(self.name, str) or self.name not in _STEP_PARAMS:
+            raise ConfigError(f"unknown refinement step {show_value(self.name)}; known: {', '.join(_STEP_PARAMS)}")
         defaults = _STEP_PARAMS[self.name]
-        unknown = sorted(set(self.params) - set(defaults))
+        unknown = sorted(str(k)[:40] for k in set(self.params) - set(defaults))
         if unknown:
             raise ConfigError(f"refine step {self.name!r}: unknown key(s) {', '.join(unknown)}; allowed: {', '.join(defaults)}")
         p = {**defaults, **self.params}
@@ -180,7 +182,7 @@ class StepConfig:
         elif n == "lr_check":
             p["max_diff"] = _num(p["max_diff"], "lr_check max_diff", 0)
             if not isinstance(p["roi_margin"], bool):
-                raise ConfigError(f"lr_check roi_margin must be true or false, got {p['roi_margin']!r}")
+                raise ConfigError(f"lr_check roi_margin must be true or false, got {show_value(p['roi_margin'])}")
         elif n == "uniqueness":
             p["ratio"] = _num(p["ratio"], "uniqueness ratio", 0, 0.99)
         elif n == "median":
@@ -202,7 +204,7 @@ class StepConfig:
         if isinstance(raw, str):
             raw = {"name": raw}
         if not isinstance(raw, dict) or "name" not in raw:
-            raise ConfigError(f"refine: each step is a name or a mapping with 'name', got {raw!r}")
+            raise ConfigError(f"refine: each step is a name or a mapping with 'name', got {show_value(raw)}")
         raw = dict(raw)
         return cls(raw.pop("name"), raw)
 
@@ -222,7 +224,10 @@ class StereoConfig:
     def __post_init__(self) -> None:
         object.__setattr__(self, "ndisp", _num(self.ndisp, "ndisp", 1, integer=True))
         if not isinstance(self.color, bool):
-            raise ConfigError(f"color must be true or false, got {self.color!r}")
+            raise ConfigError(f"color must be true or false, got {show_value(self.color)}")
+        for key in ("name", "description"):
+            if not isinstance(getattr(self, key), str):
+                raise ConfigError(f"{key} must be text, got {show_value(getattr(self, key))}")
         object.__setattr__(self, "refine", tuple(self.refine))
         self._check_order()
 
@@ -265,7 +270,7 @@ class StereoConfig:
             raise ConfigError(f"stereo config: expected a mapping, got {type(raw).__name__}")
         raw = dict(raw)
         allowed = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(raw) - allowed)
+        unknown = sorted(str(k)[:40] for k in set(raw) - allowed)
         if unknown:
             raise ConfigError(f"stereo config: unknown key(s) {', '.join(unknown)}; allowed: {', '.join(sorted(allowed))}")
         if "cost" not in raw:
@@ -274,9 +279,9 @@ class StereoConfig:
         opt = raw.get("optimise", {"name": "wta"})
         if isinstance(opt, str):
             opt = {"name": opt}
-        if not isinstance(opt, dict) or opt.get("name") not in _OPTIMISERS:
+        if not isinstance(opt, dict) or not isinstance(opt.get("name"), str) or opt["name"] not in _OPTIMISERS:
             got = opt.get("name") if isinstance(opt, dict) else opt
-            raise ConfigError(f"optimise: name must be one of {', '.join(_OPTIMISERS)}, got {got!r}")
+            raise ConfigError(f"optimise: name must be one of {', '.join(_OPTIMISERS)}, got {show_value(got)}")
         raw["optimise"] = build_dataclass(_OPTIMISERS[opt["name"]], opt, f"optimise ({opt['name']})", tuples=False)
         steps = raw.get("refine") or []
         if not isinstance(steps, (list, tuple)):

@@ -68,6 +68,9 @@ def check_pair_images(left: np.ndarray, right: np.ndarray) -> None:
         )
 
 
+_DISTORTION_SIZES = (0, 4, 5, 8, 12, 14)  # the coefficient counts OpenCV's camera models take
+
+
 def _mat(value, shape, name) -> np.ndarray:
     arr = np.asarray(value, dtype=np.float64)
     if arr.size != int(np.prod(shape)):
@@ -121,8 +124,14 @@ class StereoCalibration:
         if w <= 0 or h <= 0:
             raise CalibrationError(f"image_size must be positive (width, height), got {self.image_size}")
         self.image_size = (w, h)
-        if not np.all(np.isfinite(self.K1)) or not np.all(np.isfinite(self.K2)):
-            raise CalibrationError("camera matrices contain NaN or inf")
+        for name in ("K1", "K2", "D1", "D2", "R", "T", "R1", "R2", "P1", "P2", "Q"):
+            value = getattr(self, name)
+            if value is not None and not np.all(np.isfinite(value)):
+                raise CalibrationError(f"{name} contains NaN or inf")
+        for name in ("D1", "D2"):
+            if getattr(self, name).size not in _DISTORTION_SIZES:
+                raise CalibrationError(f"{name} has {getattr(self, name).size} distortion coefficients; OpenCV uses "
+                                       f"{', '.join(map(str, _DISTORTION_SIZES[1:]))} (or none)")
         if self.K1[0, 0] <= 0 or self.K2[0, 0] <= 0:
             raise CalibrationError(
                 f"focal lengths must be positive, got fx={self.K1[0, 0]} and {self.K2[0, 0]}"

@@ -236,4 +236,4 @@ def test_roi_command(tmp_path, pair):
     full = StereoMatcher.from_preset("sad").compute(left, right, 2, 14).data
     assert np.array_equal(d[10:30, 40:70], full[10:30, 40:70]) and np.isnan(d[:10]).all()
     assert main(["roi", str(tmp_path / "l.png"), str(tmp_path / "r.png"), "--box", "40,10,0,20",
-                 "--method", "sad"]) == 1  # BoxError -> exit 1 with a message
+                 "--method", "sad"]) == 2  # BoxError -> exit 2 with a message

@@ -2,7 +2,9 @@
 
 Each subcommand lives in its own module of this package and exposes
 ``register(subparsers)``, which adds its parser and sets ``func`` to a function taking
-the parsed arguments and returning an exit code. Modules import heavy libraries (torch,
+the parsed arguments and returning an exit code. A :class:`~rapnet.errors.RapnetError`
+from any subcommand ends in one line ``rapnet CMD: error: ...`` on stderr and exit
+status 2. Modules import heavy libraries (torch,
 mujoco) inside their run functions, so ``rapnet --help`` stays fast.
 """
 
@@ -15,7 +17,10 @@ import sys
 
 from rapnet.errors import RapnetError
 
-__all__ = ["main", "build_parser"]
+__all__ = ["main", "build_parser", "EXIT_BAD_INPUT"]
+
+EXIT_BAD_INPUT = 2
+"""Exit status of a subcommand stopped by a :class:`~rapnet.errors.RapnetError` (as argparse's usage errors)."""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -45,9 +50,10 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         return int(args.func(args) or 0)
-    except RapnetError as exc:
-        print(f"rapnet {args.command}: error: {exc}", file=sys.stderr)
-        return 1
+    except RapnetError as exc:  # bad input: one line saying what was wrong, no traceback
+        message = " ".join(str(exc).split()) or type(exc).__name__
+        print(f"rapnet {args.command}: error: {message}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print(f"rapnet {args.command}: interrupted", file=sys.stderr)
         return 130

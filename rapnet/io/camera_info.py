@@ -31,6 +31,7 @@ _KEYS = {"image_width", "image_height", "camera_name", "camera_matrix", "distort
          "distortion_coefficients", "rectification_matrix", "projection_matrix", "binning_x",
          "binning_y", "roi"}
 _MODELS = {5: "plumb_bob", 8: "rational_polynomial"}
+_MAX_VALUES = 64  # the largest camera_info matrix is P (12 values)
 
 
 def _mat(a: np.ndarray) -> dict:
@@ -76,10 +77,16 @@ def _read_mat(data: dict, key: str, shape: tuple[int, int], p: Path) -> np.ndarr
     node = data.get(key)
     if not isinstance(node, dict) or "data" not in node:
         raise CalibrationError(f"{p}: {key!r} is missing or not a {{rows, cols, data}} matrix")
+    values = node["data"]
+    if (not isinstance(values, list) or len(values) > _MAX_VALUES
+            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)):
+        raise CalibrationError(f"{p}: {key!r} data is not a list of at most {_MAX_VALUES} numbers")
     try:
-        arr = np.asarray(node["data"], np.float64)
-    except (TypeError, ValueError) as exc:
-        raise CalibrationError(f"{p}: {key!r} data is not a list of numbers") from exc
+        arr = np.array(values, np.float64)
+    except OverflowError:
+        raise CalibrationError(f"{p}: {key!r} holds a number too large for a float") from None
+    if not np.isfinite(arr).all():
+        raise CalibrationError(f"{p}: {key!r} holds NaN or inf")
     if shape[1] < 0:
         return arr.ravel()
     if arr.size != shape[0] * shape[1]:
@@ -107,20 +114,23 @@ def load_camera_info(path: str | os.PathLike, image_size: Optional[tuple[int, in
     data = read_yaml_mapping(p, FormatError, "a camera_info mapping")
     unknown = set(data) - _KEYS
     if unknown:
-        raise CalibrationError(f"{p}: unknown keys {sorted(unknown)}; a camera_info file has {sorted(_KEYS)}")
-    try:
-        size = (int(data["image_width"]), int(data["image_height"]))
-    except (KeyError, TypeError, ValueError) as exc:
-        raise CalibrationError(f"{p}: image_width and image_height are required integers") from exc
+        raise CalibrationError(f"{p}: unknown keys {sorted(map(str, unknown))}; a camera_info file has {sorted(_KEYS)}")
+    size = tuple(data.get(k) for k in ("image_width", "image_height"))
+    if not all(isinstance(v, int) and not isinstance(v, bool) and 0 < v <= 1_000_000 for v in size):
+        raise CalibrationError(f"{p}: image_width and image_height are required positive integers, "
+                               f"got {str(size)[:60]}")
     if image_size is not None and tuple(image_size) != size:
         raise CalibrationError(
             f"{p} is for {size[0]}x{size[1]} images, expected {image_size[0]}x{image_size[1]}; "
             f"use the camera_info of this resolution or recalibrate")
+    name = data.get("camera_name", p.stem)
+    if not isinstance(name, str):
+        raise CalibrationError(f"{p}: camera_name must be text, got {type(name).__name__}")
     return {"K": _read_mat(data, "camera_matrix", (3, 3), p),
             "D": _read_mat(data, "distortion_coefficients", (1, -1), p),
             "R": _read_mat(data, "rectification_matrix", (3, 3), p),
             "P": _read_mat(data, "projection_matrix", (3, 4), p),
-            "image_size": size, "name": str(data.get("camera_name", p.stem))}
+            "image_size": size, "name": name}
 
 
 def save_stereo_camera_info(left_path: str | os.PathLike, right_path: str | os.PathLike,
@@ -134,9 +144,10 @@ def load_stereo_camera_info(left_path: str | os.PathLike, right_path: str | os.P
                             image_size: Optional[tuple[int, int]] = None) -> StereoCalibration:
     """Rebuild a rectified rig from the two camera_info files (R, T, Q recovered)."""
     a = load_camera_info(left_path, image_size)
-    b = load_camera_info(right_path, image_size or a["image_size"])
+    b = load_camera_info(right_path, image_size)
     if a["image_size"] != b["image_size"]:
-        raise CalibrationError(f"{left_path} is {a['image_size']}, {right_path} is {b['image_size']}")
+        raise CalibrationError(f"{left_path} is for {a['image_size']} images, {right_path} for "
+                               f"{b['image_size']}; a pair has one size")
     P1, P2 = a["P"], b["P"]
     fx, fy = P2[0, 0], P2[1, 1]
     if fx <= 0 or fy <= 0:
@@ -149,5 +160,8 @@ def load_stereo_camera_info(left_path: str | os.PathLike, right_path: str | os.P
     tx = t_rect[0]
     cx1, cy1, cx2, f = P1[0, 2], P1[1, 2], P2[0, 2], P1[0, 0]
     Q = np.array([[1, 0, 0, -cx1], [0, 1, 0, -cy1], [0, 0, 0, f], [0, 0, -1.0 / tx, (cx1 - cx2) / tx]])
-    return StereoCalibration(a["K"], a["D"], b["K"], b["D"], R, T, a["image_size"],
-                             R1=a["R"], R2=b["R"], P1=P1, P2=P2, Q=Q)
+    try:
+        return StereoCalibration(a["K"], a["D"], b["K"], b["D"], R, T, a["image_size"],
+                                 R1=a["R"], R2=b["R"], P1=P1, P2=P2, Q=Q)
+    except CalibrationError as exc:
+        raise CalibrationError(f"{left_path} + {right_path}: {exc}") from None

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import struct
 from pathlib import Path
 
 import cv2
@@ -25,12 +26,50 @@ __all__ = [
 ]
 
 
+_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+_PNG_CHANNELS = {0: 1, 2: 3, 3: 1, 4: 2, 6: 4}  # colour type -> samples per pixel
+_DEFLATE_MAX_RATIO = 1032  # deflate never expands a stream by more than this
+MAX_IMAGE_PIXELS = 1 << 30
+"""Largest image read (OpenCV's own default limit, CV_IO_MAX_IMAGE_PIXELS)."""
+
+
+def _check_png_header(raw: bytes, p: Path) -> None:
+    """Refuse a PNG whose header is broken or promises more pixels than its bytes can hold.
+
+    Checked before OpenCV sees the file, which would otherwise allocate the full image
+    the header declares (gigabytes for a forged 40-byte file) before finding it truncated.
+    """
+    if len(raw) < 33 or raw[12:16] != b"IHDR":
+        raise FormatError(f"cannot decode image {p}: truncated PNG (no image header)")
+    w, h = struct.unpack(">II", raw[16:24])
+    depth, colour = raw[24], raw[25]
+    channels = _PNG_CHANNELS.get(colour)
+    if channels is None or depth not in (1, 2, 4, 8, 16) or w == 0 or h == 0:
+        raise FormatError(f"cannot decode image {p}: bad PNG header ({w}x{h}, bit depth {depth}, "
+                          f"colour type {colour})")
+    if w * h > MAX_IMAGE_PIXELS:
+        raise FormatError(f"cannot decode image {p}: PNG header says {w}x{h} pixels, more than the "
+                          f"{MAX_IMAGE_PIXELS} read")
+    if h * ((w * channels * depth + 7) // 8 + 1) > _DEFLATE_MAX_RATIO * len(raw):
+        raise FormatError(f"cannot decode image {p}: PNG header says {w}x{h} pixels, more than a "
+                          f"{len(raw)}-byte file can hold (truncated or corrupt)")
+
+
 def read_image(path: str | os.PathLike, gray: bool = False) -> np.ndarray:
     """Read an image as OpenCV holds it (uint8 BGR or grey). Raises FormatError if unreadable."""
     p = Path(path)
     if not p.is_file():
         raise FormatError(f"image not found: {p}")
-    img = cv2.imread(str(p), cv2.IMREAD_GRAYSCALE if gray else cv2.IMREAD_UNCHANGED)
+    try:
+        raw = p.read_bytes()
+    except OSError as exc:
+        raise FormatError(f"cannot read image {p}: {exc.strerror or exc}") from exc
+    if raw.startswith(_PNG_SIGNATURE):
+        _check_png_header(raw, p)
+    try:
+        img = cv2.imdecode(np.frombuffer(raw, np.uint8), cv2.IMREAD_GRAYSCALE if gray else cv2.IMREAD_UNCHANGED)
+    except cv2.error as exc:
+        raise FormatError(f"cannot decode image {p}: {str(exc).strip().splitlines()[-1]}") from exc
     if img is None:
         raise FormatError(f"cannot decode image {p} (truncated or not an image)")
     if img.ndim == 3 and img.shape[2] == 4:

@@ -23,35 +23,42 @@ def read_pfm(path: str | os.PathLike) -> np.ndarray:
     """Read a PFM file into a float32 array, rows top to bottom.
 
     Returns (H, W) for ``Pf`` and (H, W, 3) for ``PF``. Values are returned as stored
-    (+inf stays +inf). Raises :class:`FormatError` for a bad header or a truncated file.
+    (+inf stays +inf). Raises :class:`FormatError` naming the file for a bad header, a
+    file shorter than its header promises, or one that cannot be read. The header's
+    size is checked against the file's before any pixel is read.
     """
     try:
         with open(path, "rb") as fh:
-            raw = fh.read()
+            head = fh.read(256)
+            m = _HEADER.match(head)
+            if m is None:
+                raise FormatError(f"{path}: not a PFM file (expected header 'Pf'/'PF', width, height, scale)")
+            kind, w, h, scale_s = m.group(1), int(m.group(2)), int(m.group(3)), m.group(4)
+            try:
+                scale = float(scale_s)
+            except ValueError as exc:
+                raise FormatError(f"{path}: bad PFM scale {scale_s!r}") from exc
+            if scale == 0 or not np.isfinite(scale):
+                raise FormatError(f"{path}: PFM scale is {scale_s.decode()!r} (a finite non-zero number "
+                                  f"whose sign gives the byte order)")
+            if w == 0 or h == 0:
+                raise FormatError(f"{path}: PFM header says {w}x{h}: an empty image")
+            channels = 3 if kind == b"PF" else 1
+            count = w * h * channels
+            need, have = count * 4, os.fstat(fh.fileno()).st_size - m.end()
+            if have < need:
+                raise FormatError(
+                    f"{path}: truncated PFM: header says {w}x{h}x{channels} floats ({need} bytes), "
+                    f"file holds {have} bytes of data"
+                )
+            fh.seek(m.end())
+            body = fh.read(need)
     except OSError as exc:
-        raise FormatError(f"cannot read PFM file {path}: {exc.strerror}") from exc
-    m = _HEADER.match(raw[:256])
-    if m is None:
-        raise FormatError(f"{path}: not a PFM file (expected header 'Pf'/'PF', width, height, scale)")
-    kind, w, h, scale_s = m.group(1), int(m.group(2)), int(m.group(3)), m.group(4)
-    try:
-        scale = float(scale_s)
-    except ValueError as exc:
-        raise FormatError(f"{path}: bad PFM scale {scale_s!r}") from exc
-    if scale == 0:
-        raise FormatError(f"{path}: PFM scale is 0 (its sign must give the byte order)")
-    channels = 3 if kind == b"PF" else 1
-    count = w * h * channels
-    start = m.end()
-    need = count * 4
-    have = len(raw) - start
-    if have < need:
-        raise FormatError(
-            f"{path}: truncated PFM: header says {w}x{h}x{channels} floats ({need} bytes), "
-            f"file holds {have} bytes of data"
-        )
+        raise FormatError(f"cannot read PFM file {path}: {exc.strerror or exc}") from exc
+    if len(body) < need:  # the file shrank while being read
+        raise FormatError(f"{path}: truncated PFM: {len(body)} of {need} data bytes")
     dtype = "<f4" if scale < 0 else ">f4"
-    data = np.frombuffer(raw, dtype=dtype, count=count, offset=start).astype(np.float32)
+    data = np.frombuffer(body, dtype=dtype, count=count).astype(np.float32)
     shape = (h, w, 3) if channels == 3 else (h, w)
     return np.ascontiguousarray(np.flipud(data.reshape(shape)))
 

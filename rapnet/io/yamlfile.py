@@ -10,7 +10,10 @@ import yaml
 
 from rapnet.errors import RapnetError
 
-__all__ = ["read_yaml_mapping"]
+__all__ = ["read_yaml_mapping", "MAX_YAML_BYTES"]
+
+MAX_YAML_BYTES = 1 << 20
+"""Largest YAML file read (configs and camera files are a few kB)."""
 
 
 def read_yaml_mapping(path: str | os.PathLike, error: Type[RapnetError], what: str = "a mapping",
@@ -25,13 +28,25 @@ def read_yaml_mapping(path: str | os.PathLike, error: Type[RapnetError], what: s
         empty_ok: an empty file reads as ``{}`` instead of an error.
 
     Raises:
-        error: not valid YAML, or not a mapping at the top level.
+        error: unreadable, not UTF-8, larger than :data:`MAX_YAML_BYTES`, not valid YAML,
+            or not a mapping at the top level.
     """
     p = Path(path)
     try:
-        data = yaml.safe_load(p.read_text())
-    except yaml.YAMLError as exc:
-        raise error(f"{p}: not valid YAML ({exc})") from exc
+        size = p.stat().st_size
+        if size > MAX_YAML_BYTES:
+            raise error(f"{p}: {size} bytes is too large for a YAML settings file (limit {MAX_YAML_BYTES})")
+        text = p.read_bytes().decode("utf-8-sig")
+    except OSError as exc:
+        raise error(f"cannot read {p}: {exc.strerror or exc}") from exc
+    except UnicodeDecodeError as exc:
+        raise error(f"{p}: not a text file (byte {exc.start} is not UTF-8); expected YAML") from exc
+    try:
+        data = yaml.safe_load(text)
+    except (yaml.YAMLError, ValueError, TypeError, RecursionError) as exc:
+        # ValueError: e.g. an impossible date (2001-13-01); RecursionError: absurd nesting
+        what = str(exc).replace("\n", " ")
+        raise error(f"{p}: not valid YAML ({what})") from exc
     if data is None and empty_ok:
         return {}
     if not isinstance(data, dict):

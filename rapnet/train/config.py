@@ -260,4 +260,7 @@ def load_config(path: str | os.PathLike, overrides: Optional[dict] = None) -> Tr
             d[k] = {**d[k], **v}
         else:
             d[k] = v
-    return config_from_dict(d)
+    try:
+        return config_from_dict(d)
+    except ConfigError as exc:
+        raise ConfigError(f"{p}: {exc}") from None

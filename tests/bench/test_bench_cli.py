@@ -107,18 +107,18 @@ def test_unknown_method_fails_before_any_work(tmp_path, tiny_dataset, capsys):
     out = tmp_path / "x.json"
     rc = main(["bench", "--data", str(tiny_dataset), "--method", "opencv-bm,nonsense",
                "--json", str(out), "--quiet"])
-    assert rc == 1 and not out.exists()
+    assert rc == 2 and not out.exists()
     assert "unknown method 'nonsense'" in capsys.readouterr().err
 
 
 def test_nothing_to_bench(tmp_path):
-    assert main(["bench", "--method", "opencv-bm", "--json", str(tmp_path / "x.json")]) == 1
+    assert main(["bench", "--method", "opencv-bm", "--json", str(tmp_path / "x.json")]) == 2
 
 
 def test_missing_folder(tmp_path, capsys):
     rc = main(["bench", "--data", str(tmp_path / "none"), "--method", "opencv-bm",
                "--json", str(tmp_path / "x.json"), "--quiet"])
-    assert rc == 1 and "not found" in capsys.readouterr().err
+    assert rc == 2 and "not found" in capsys.readouterr().err
 
 
 def test_methods_interleave_and_rotate():

@@ -42,13 +42,13 @@ def test_calibrate_bad_input(view_dirs, tmp_path, capsys):
     base = ["calibrate", "--square", "0.02", "--out", str(tmp_path / "x.yaml")]
     rc = main(base + ["--left", str(view_dirs / "L" / "*.png"), "--right", str(view_dirs / "R" / "0[0-8].png"),
                       "--board", "9x6"])
-    assert rc == 1 and "10 left views but 9 right views" in capsys.readouterr().err
+    assert rc == 2 and "10 left views but 9 right views" in capsys.readouterr().err
     rc = main(base + ["--left", str(view_dirs / "L" / "*.jpg"), "--right", str(view_dirs / "R" / "*.png"),
                       "--board", "9x6"])
-    assert rc == 1 and "no files match" in capsys.readouterr().err
+    assert rc == 2 and "no files match" in capsys.readouterr().err
     rc = main(base + ["--left", str(view_dirs / "L" / "0[0-2].png"), "--right", str(view_dirs / "R" / "0[0-2].png"),
                       "--board", "10x7"])
-    assert rc == 1 and "use --board 9x6" in capsys.readouterr().err
+    assert rc == 2 and "use --board 9x6" in capsys.readouterr().err
     assert not (tmp_path / "x.yaml").exists()
 
 
@@ -59,4 +59,4 @@ def test_rig_plan_command(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "focal 457.0 px" in text and text.count("\n") >= 8
     assert (tmp_path / "plan.png").is_file()
-    assert main(["rig", "plan", "--hfov", "70", "--width", "640", "--z", "0.6", "--baseline", "0.1"]) == 1
+    assert main(["rig", "plan", "--hfov", "70", "--width", "640", "--z", "0.6", "--baseline", "0.1"]) == 2

@@ -42,7 +42,19 @@ def test_pair_beside_tsukuba_prints_bad2(capsys, shared_stereo):
     assert "384x288, disparities [0, 16)" in out and "bad-2" in out and "depth with" not in out
 
 
-def test_errors_exit_1(capsys):
-    assert main(["disparity", "--method", "nope"]) == 1
+def test_errors_exit_2(capsys):
+    assert main(["disparity", "--method", "nope"]) == 2
     assert "known presets" in capsys.readouterr().err
-    assert main(["disparity", "only-left.png"]) == 1
+    assert main(["disparity", "only-left.png"]) == 2
+
+
+def test_bad_input_is_one_line_and_exit_2_for_every_kind_of_file(tmp_path, capsys):
+    # a RapnetError from any subcommand: "rapnet CMD: error: ..." on one line, no traceback
+    (tmp_path / "rig.yaml").write_text("%YAML:1.0\nimage_width: 64\nK1: !!opencv-matrix\n   rows: 3\n   cols[: 3\n")
+    (tmp_path / "l.png").write_bytes(b"\x89PNG\r\n\x1a\n" + b"\x00" * 40)
+    for argv in (["disparity", str(tmp_path / "l.png"), str(tmp_path / "l.png"), "--method", "sad"],
+                 ["roi", str(tmp_path / "l.png"), str(tmp_path / "l.png"), "--box", "1,1,4,4"],
+                 ["disparity", "--method", str(tmp_path / "rig.yaml")]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and err.startswith(f"rapnet {argv[0]}: error: ") and "Traceback" not in err

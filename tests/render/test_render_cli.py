@@ -26,10 +26,10 @@ def test_render_command_writes_a_readable_set(tmp_path, capsys):
 
 
 def test_render_command_errors(tmp_path, capsys):
-    assert main(["render", "--count", "0", "--out", str(tmp_path / "a")]) == 1
+    assert main(["render", "--count", "0", "--out", str(tmp_path / "a")]) == 2
     assert "count must be at least 1" in capsys.readouterr().err
     (tmp_path / "rig.yaml").write_text("%YAML:1.0\nimage_width: 64\n")
-    assert main(["render", "--count", "1", "--rig", str(tmp_path / "rig.yaml"), "--out", str(tmp_path / "b")]) == 1
+    assert main(["render", "--count", "1", "--rig", str(tmp_path / "rig.yaml"), "--out", str(tmp_path / "b")]) == 2
     assert "missing" in capsys.readouterr().err
-    assert main(["render", "--count", "1", "--size", "64x64", "--out", str(tmp_path / "c")]) == 1
+    assert main(["render", "--count", "1", "--size", "64x64", "--out", str(tmp_path / "c")]) == 2
     assert "aspect ratio" in capsys.readouterr().err
