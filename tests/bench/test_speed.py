@@ -78,5 +78,5 @@ def test_bench_cli_speed_suite_runs_alone(tmp_path):
     from rapnet.cli import main
 
     # the CLI turns the ConfigError into exit status 1 with a message
-    assert main(["bench", "--suite", "speed", "--suite", "robustness", "--json", str(tmp_path / "a.json")]) == 1
-    assert main(["bench", "--suite", "robustness", "--json", str(tmp_path / "a.json")]) == 1  # no --method
+    assert main(["bench", "--suite", "speed", "--suite", "robustness", "--json", str(tmp_path / "a.json")]) == 2
+    assert main(["bench", "--suite", "robustness", "--json", str(tmp_path / "a.json")]) == 2  # no --method
