@@ -11,7 +11,9 @@ ones, valid YAML with wrong types, NaN/inf and missing keys.
 
 from __future__ import annotations
 
+import atexit
 import os
+import shutil
 import struct
 import tempfile
 import zlib
@@ -35,7 +37,8 @@ from rapnet.types import StereoCalibration
 EXAMPLES = int(os.environ.get("RAPNET_FUZZ_EXAMPLES", "150"))
 FUZZ = settings(max_examples=EXAMPLES, deadline=None, database=None,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
-_DIR = Path(tempfile.mkdtemp(prefix="rapnet-fuzz-"))
+_DIR = Path(tempfile.mkdtemp(prefix="rapnet-fuzz-"))  # one folder for all examples (no per-example fixture)
+atexit.register(shutil.rmtree, _DIR, ignore_errors=True)
 TRAIN_CONFIG = Path(__file__).resolve().parents[2] / "rapnet" / "configs" / "train" / "luo9n-cpu.yaml"
 
 
