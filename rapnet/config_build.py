@@ -55,14 +55,18 @@ def _check_value(v: Any, hint: Any, where: str) -> Any:
         if isinstance(v, float) and math.isfinite(v) and v.is_integer():
             v, ok = int(v), True
     elif hint is float:
+        if isinstance(v, str):  # YAML 1.1 reads 1e-3 (no dot) as text; a number is meant
+            try:
+                v = float(v)
+            except ValueError:
+                pass
         ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
     elif hint is str:
         ok = isinstance(v, str)
     else:
         return v
     if not ok:
-        hint_1e = " (YAML reads 1e-3 as text: write 0.001)" if hint is float and isinstance(v, str) else ""
-        raise ConfigError(f"{where} must be {_kind(hint)}, got {show_value(v)}{hint_1e}")
+        raise ConfigError(f"{where} must be {_kind(hint)}, got {show_value(v)}")
     return v
 
 

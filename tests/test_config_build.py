@@ -42,3 +42,20 @@ def test_builds_nested_sections_and_tuples():
 def test_bad_mappings_say_where_and_what(raw, match):
     with pytest.raises(ConfigError, match=match):
         build_dataclass(Outer, raw, "f.yaml", {"inner": Inner})
+
+
+@dataclass(frozen=True)
+class Rate:
+    lr: float = 0.1
+
+
+def test_float_written_without_a_dot_is_a_number():
+    import yaml
+
+    raw = yaml.safe_load("lr: 1e-3\n")
+    assert raw["lr"] == "1e-3"                     # what YAML 1.1 makes of it
+    assert build_dataclass(Rate, raw, "r.yaml").lr == pytest.approx(0.001)
+    with pytest.raises(ConfigError, match="lr must be a number"):
+        build_dataclass(Rate, {"lr": "fast"}, "r.yaml")
+    with pytest.raises(ConfigError, match="lr"):
+        build_dataclass(Rate, {"lr": "nan"}, "r.yaml")

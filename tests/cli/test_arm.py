@@ -23,9 +23,9 @@ def test_ik_prints_joints_and_fk_agrees(capsys):
 
 
 def test_unreachable_and_out_of_limit_say_why(capsys):
-    assert main(["arm", "ik", "500", "0", "0"]) == 1
+    assert main(["arm", "ik", "500", "0", "0"]) == 2
     assert "reaches" in capsys.readouterr().err
-    assert main(["arm", "fk", "10", "95", "40", "0"]) == 1
+    assert main(["arm", "fk", "10", "95", "40", "0"]) == 1   # FK is printed, but the pose breaks a limit
     assert "rear_arm would need 95.00 deg" in capsys.readouterr().err
 
 
@@ -67,9 +67,9 @@ def test_plan_from_locate_json(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "1 pick(s) planned" in out and "-> bin large" in out
     assert "refused #1 lime/2x2" in out and "not located #2 tan/?: cut_by_border" in out
-    assert main(["arm", "plan", "--targets", str(tmp_path / "t.json"), "--strict"]) == 1
+    assert main(["arm", "plan", "--targets", str(tmp_path / "t.json"), "--strict"]) == 2
     (tmp_path / "bad.json").write_text("{")
-    assert main(["arm", "plan", "--targets", str(tmp_path / "bad.json")]) == 1
+    assert main(["arm", "plan", "--targets", str(tmp_path / "bad.json")]) == 2
     assert "not valid JSON" in capsys.readouterr().err
 
 

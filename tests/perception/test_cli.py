@@ -26,7 +26,7 @@ def test_locate_bundled_scene_json_and_png(tmp_path):
 
 
 def test_locate_needs_both_images(capsys):
-    assert main(["locate", "only_left.png"]) == 1
+    assert main(["locate", "only_left.png"]) == 2
     assert "both" in capsys.readouterr().err
 
 
