@@ -31,7 +31,7 @@ import numpy as np
 from rapnet.errors import ConfigError, UnreachableError
 from rapnet.io.yamlfile import read_yaml_mapping
 
-__all__ = ["JOINTS", "Tool", "Joint", "ArmModel", "load_arm", "default_arm_path", "fk", "ik",
+__all__ = ["JOINTS", "Tool", "Joint", "ArmModel", "load_arm", "default_arm_path", "fk", "fk_marker", "ik",
            "check_joints", "wrap_yaw", "joint_time"]
 
 JOINTS = ("base", "rear_arm", "forearm", "wrist")
@@ -40,10 +40,26 @@ _CONFIGS = Path(__file__).resolve().parent.parent / "configs" / "arm"
 
 @dataclass(frozen=True)
 class Tool:
-    """A tool point relative to the forearm's end: radial ``forward`` and ``down``, metres."""
+    """A tool point relative to the forearm's end: radial ``forward`` and ``down``, metres.
+
+    ``marker`` is the centre of a calibration sphere fixed to the tool (hand-eye, see
+    :mod:`rapnet.arm.handeye`) in the tool frame (x radial at zero wrist, z up), metres,
+    and ``marker_radius`` its radius; None when the tool carries no marker.
+    """
 
     forward: float
     down: float = 0.0
+    marker: Optional[tuple[float, float, float]] = None
+    marker_radius: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.marker is not None:
+            m = tuple(float(v) for v in self.marker)
+            if len(m) != 3 or not all(math.isfinite(v) for v in m):
+                raise ConfigError(f"tool marker: expected 3 finite offsets, got {self.marker!r}")
+            object.__setattr__(self, "marker", m)
+            if not (math.isfinite(self.marker_radius) and 0.0 < self.marker_radius < 0.05):
+                raise ConfigError(f"tool marker: diameter must be 0..100 mm, got {2000 * self.marker_radius:.1f} mm")
 
 
 @dataclass(frozen=True)
@@ -136,9 +152,18 @@ def load_arm(path: str | os.PathLike | None = None) -> ArmModel:
             joints.append(Joint(n, math.radians(lo), math.radians(hi), math.radians(float(j["speed"]))))
         tools = {}
         for n, t in dict(raw["tools"]).items():
-            if not isinstance(t, Mapping) or not set(t) <= {"forward_mm", "down_mm"} or "forward_mm" not in t:
-                raise ConfigError(f"{p}: tools.{n} needs forward_mm (and optionally down_mm)")
-            tools[str(n)] = Tool(float(t["forward_mm"]) / 1000.0, float(t.get("down_mm", 0.0)) / 1000.0)
+            keys = {"forward_mm", "down_mm", "marker_mm", "marker_diameter_mm"}
+            if not isinstance(t, Mapping) or not set(t) <= keys or "forward_mm" not in t:
+                raise ConfigError(f"{p}: tools.{n} needs forward_mm (and optionally down_mm, "
+                                  "marker_mm with marker_diameter_mm)")
+            marker = t.get("marker_mm")
+            if marker is not None:
+                if not (isinstance(marker, list) and len(marker) == 3) or "marker_diameter_mm" not in t:
+                    raise ConfigError(f"{p}: tools.{n}.marker_mm needs 3 numbers [x, y, z] (tool frame, mm) "
+                                      "and marker_diameter_mm beside it")
+                marker = tuple(float(v) / 1000.0 for v in marker)
+            tools[str(n)] = Tool(float(t["forward_mm"]) / 1000.0, float(t.get("down_mm", 0.0)) / 1000.0,
+                                 marker, float(t.get("marker_diameter_mm", 0.0)) / 2000.0)
         coupled = raw.get("forearm_minus_rear_arm")
         if coupled is not None:
             coupled = tuple(math.radians(v) for v in _pair(coupled, f"{p}: forearm_minus_rear_arm"))
@@ -193,6 +218,22 @@ def fk(arm: ArmModel, q, tool: Optional[str] = None) -> tuple[np.ndarray, float]
     r = arm.rear_arm * math.sin(rear) + arm.forearm * math.cos(fore) + t.forward
     z = arm.shoulder_height + arm.rear_arm * math.cos(rear) - arm.forearm * math.sin(fore) - t.down
     return np.array([r * math.cos(b), r * math.sin(b), z]), wrap_yaw(b + wrist)
+
+
+def fk_marker(arm: ArmModel, q, tool: Optional[str] = None) -> np.ndarray:
+    """Centre (3,) of the tool's calibration marker in the base frame, metres, at joints ``q``.
+
+    Raises:
+        ConfigError: the tool has no marker (``marker_mm`` in its arm config entry).
+    """
+    t = arm.tool(tool)
+    if t.marker is None:
+        raise ConfigError(f"arm {arm.name}: tool {tool or arm.default_tool!r} has no marker; give it "
+                          "marker_mm and marker_diameter_mm in the arm config")
+    p, yaw = fk(arm, q, tool=tool)
+    c, s = math.cos(yaw), math.sin(yaw)
+    m = t.marker
+    return p + np.array([c * m[0] - s * m[1], s * m[0] + c * m[1], m[2]])
 
 
 def wrap_yaw(a: float) -> float:

@@ -14,7 +14,8 @@ Chain (body names ``arm_*``; every body hangs off the one before):
   ``tool.forward`` out and ``tool.down`` down;
 - ``arm_cup``: hinge ``arm_j_wrist`` about the vertical at the tool point (angle = wrist),
   the suction cup; site ``arm_tool`` is the tool point, its frame the tool frame
-  (x radial at zero wrist, z up).
+  (x radial at zero wrist, z up). When the tool has a marker (``Tool.marker``), a matt
+  magenta sphere ``arm_g_marker`` sits there (the hand-eye target; visual only).
 
 The arm is driven kinematically (qpos written every step, gravity compensated, no
 velocity), and none of its geoms collide: contacts are detected geometrically by the
@@ -27,13 +28,15 @@ import numpy as np
 
 from rapnet.arm.kinematics import ArmModel, Tool
 
-__all__ = ["ARM_JOINTS", "CUP_FACE_RADIUS_M", "add_arm", "arm_qpos"]
+__all__ = ["ARM_JOINTS", "CUP_FACE_RADIUS_M", "MARKER_RGB", "add_arm", "arm_qpos"]
 
 #: MuJoCo hinge names in chain order.
 ARM_JOINTS = ("arm_j_base", "arm_j_rear", "arm_j_fore", "arm_j_flange", "arm_j_wrist")
 #: Radius of the suction cup's face (its lip), metres.
 CUP_FACE_RADIUS_M = 0.006
 _FACE_HALF_M = 0.0015
+#: Colour of the hand-eye marker (0..1 RGB): a saturated magenta no Lego brick of the palette has.
+MARKER_RGB = (0.85, 0.05, 0.75)
 
 
 def arm_qpos(q) -> np.ndarray:
@@ -103,5 +106,11 @@ def add_arm(b, arm: ArmModel, tool: Tool, T_world_base: np.ndarray) -> dict:
     _link(cup, "arm_g_stem", (0.0035, col / 2), (0, 0, 2 * _FACE_HALF_M + col / 2), light, "cylinder")
     _link(cup, "arm_g_cup", (CUP_FACE_RADIUS_M, _FACE_HALF_M), (0, 0, _FACE_HALF_M), rubber, "cylinder")
     cup.add_site(name="arm_tool", pos=[0, 0, 0], size=[0.002, 0, 0])
+    if tool.marker is not None:
+        paint = b.weak_material(MARKER_RGB, specular=0.05, shininess=0.1)
+        b.spec.material(paint).emission = 0.25       # a little self-lit: bright in any scene light
+        _link(cup, "arm_g_marker", (tool.marker_radius,), tool.marker, paint, "sphere")
     return {"links_m": {"shoulder_height": H, "rear_arm": L1, "forearm": L2},
-            "tool_m": {"forward": f, "down": d}, "base_in_world": T[:3, 3].round(6).tolist()}
+            "tool_m": {"forward": f, "down": d},
+            "marker_m": None if tool.marker is None else {"offset": list(tool.marker), "radius": tool.marker_radius},
+            "base_in_world": T[:3, 3].round(6).tolist()}

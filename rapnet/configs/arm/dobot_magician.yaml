@@ -21,8 +21,12 @@ joints:                          # [min, max] degrees, speed degrees per second
 forearm_minus_rear_arm: null
 # Tool points: forward = radial offset of the tool point from the forearm's end (Dobot's
 # demos set 59.7 mm for the suction cup), down = how far the tool point hangs below it.
+# marker_mm: centre of the hand-eye marker (a matt magenta sphere of marker_diameter_mm, seen
+# by the cameras from above; `rapnet arm handeye --sim`) in the tool frame: x radial at zero
+# wrist, z up, from the tool point. Here it sits on top of the wrist servo, on the wrist axis,
+# so the wrist angle does not move it. Measure both on your tool.
 tools:
-  suction: {forward_mm: 59.7, down_mm: 70.0}   # cup tip below the flange: measure yours
-  gripper: {forward_mm: 59.7, down_mm: 70.0}
+  suction: {forward_mm: 59.7, down_mm: 70.0, marker_mm: [0.0, 0.0, 74.5], marker_diameter_mm: 9.0}
+  gripper: {forward_mm: 59.7, down_mm: 70.0, marker_mm: [0.0, 0.0, 74.5], marker_diameter_mm: 9.0}
 default_tool: suction
 home_deg: [0.0, 30.0, 30.0, 0.0]   # base, rear arm, forearm, wrist
