@@ -37,7 +37,7 @@ from rapnet.io.atomic import atomic_write_text
 
 __all__ = ["HandEyeFit", "PairSet", "fit_rigid", "check_spread", "fit_handeye", "write_transform",
            "read_pairs_csv", "write_pairs_csv", "T_base_tool", "T_base_cam_on_arm", "spread_points",
-           "collect_pairs", "CSV_COLUMNS"]
+           "collect_pairs", "transform_error", "CSV_COLUMNS"]
 
 CSV_COLUMNS = ("x_base", "y_base", "z_base", "x_cam", "y_cam", "z_cam")
 
@@ -166,6 +166,14 @@ def fit_handeye(base, cam, ransac_threshold: Optional[float] = None, iterations:
     return HandEyeFit(T, res, inl, float(np.sqrt(np.mean(res[inl] ** 2))), float(res[inl].max()))
 
 
+def transform_error(T, T_ref) -> tuple[float, float]:
+    """How far the rigid ``T`` (4, 4) lies from ``T_ref``: (rotation angle in degrees,
+    translation distance in metres)."""
+    T, T_ref = np.asarray(T, np.float64), np.asarray(T_ref, np.float64)
+    c = (np.trace(T[:3, :3].T @ T_ref[:3, :3]) - 1.0) / 2.0
+    return math.degrees(math.acos(max(-1.0, min(1.0, c)))), float(np.linalg.norm(T[:3, 3] - T_ref[:3, 3]))
+
+
 def write_transform(path: str | os.PathLike, fit: HandEyeFit | np.ndarray, note: str = "") -> None:
     """Write ``T_base_cam`` as YAML (key ``T``, plus the fit's figures), atomically; read it
     back with :func:`rapnet.arm.cell.load_transform`."""
@@ -265,7 +273,7 @@ class PairSet:
 
 def collect_pairs(driver, locate: Callable[[Any], Optional[Sequence[float]]], points,
                   grab: Callable[[], Any] = lambda: None, yaw: float = 0.0,
-                  progress: bool = False) -> PairSet:
+                  progress: bool = False, marker=None) -> PairSet:
     """Drive the tool to each point, grab images, locate the tool in the camera frame.
 
     Args:
@@ -274,9 +282,11 @@ def collect_pairs(driver, locate: Callable[[Any], Optional[Sequence[float]]], po
             or None (or a RapnetError) when it is not found; that point is skipped.
         points: (N, 3) base-frame targets, e.g. from :func:`spread_points`.
         grab: returns the images ``locate`` reads (called once the arm has arrived).
+        marker: (3,) the located point in the tool frame (metres, e.g. ``Tool.marker``);
+            None: the tool point itself. ``points`` are tool-point targets either way.
 
-    The base-frame point of each pair is FK of the joints the arm reports after the move,
-    not the commanded target. Any driver error stops the arm and propagates.
+    The base-frame point of each pair is FK of the joints the arm reports after the move
+    (plus the marker's offset turned by the tool yaw), not the commanded target. Any driver error stops the arm and propagates.
     """
     pts = _points(points, "points")
     base, cam, skipped = [], [], []
@@ -294,7 +304,11 @@ def collect_pairs(driver, locate: Callable[[Any], Optional[Sequence[float]]], po
         except BaseException:
             driver.emergency_stop()
             raise
-        pb, _ = driver.pose()
+        pb, tool_yaw = driver.pose()
+        if marker is not None:
+            c, s = math.cos(tool_yaw), math.sin(tool_yaw)
+            m = np.asarray(marker, np.float64).reshape(3)
+            pb = np.asarray(pb, np.float64) + [c * m[0] - s * m[1], s * m[0] + c * m[1], m[2]]
         try:
             pc = locate(grab())
         except RapnetError as exc:

@@ -53,16 +53,19 @@ class MarkerConfig:
         z_range_m: (near, far) depths searched, metres.
         size_tolerance: the blob's radius may differ from ``f * radius / z`` by this
             fraction.
+        max_area_ratio: largest ratio of the two blobs' areas (a sphere partly hidden
+            from one camera shows less of itself there).
     """
 
     hue_deg: tuple[float, float] = (285.0, 325.0)
     min_saturation: float = 0.55
     min_value: float = 0.3
     min_area_px: int = 12
-    min_fill: float = 0.6
+    min_fill: float = 0.72
     max_row_diff_px: float = 1.5
     z_range_m: tuple[float, float] = (0.1, 0.6)
     size_tolerance: float = 0.4
+    max_area_ratio: float = 1.25
 
     def __post_init__(self) -> None:
         h = tuple(float(v) for v in self.hue_deg)
@@ -74,6 +77,8 @@ class MarkerConfig:
         for k in ("min_saturation", "min_value", "min_fill"):
             if not 0.0 <= float(getattr(self, k)) <= 1.0:
                 raise ConfigError(f"marker {k}: expected 0..1, got {getattr(self, k)}")
+        if not self.max_area_ratio > 1:
+            raise ConfigError(f"marker max_area_ratio: expected > 1, got {self.max_area_ratio}")
         if self.min_area_px < 1 or not self.max_row_diff_px > 0 or not 0 < self.size_tolerance < 1:
             raise ConfigError("marker: min_area_px >= 1, max_row_diff_px > 0 and size_tolerance in (0, 1) needed")
         object.__setattr__(self, "hue_deg", h)
@@ -230,6 +235,10 @@ def _pair_up(bl: MarkerBlob, right_w: np.ndarray, calib: StereoCalibration, radi
                              f"one at depths {cfg.z_range_m[0]:.2f}..{cfg.z_range_m[1]:.2f} m (hidden from it?)")
     if br.fill < cfg.min_fill:
         raise MarkerNotFound(f"the marker blob in the right image is not round (fill {br.fill:.2f}): partly hidden")
+    ratio = max(bl.area, br.area) / min(bl.area, br.area)
+    if ratio > cfg.max_area_ratio:
+        raise MarkerNotFound(f"the marker shows {bl.area} px in the left image and {br.area} px in the right "
+                             f"(ratio {ratio:.2f} > {cfg.max_area_ratio}): partly hidden from one camera")
     if abs(bl.v - br.v) > cfg.max_row_diff_px:
         raise MarkerNotFound(f"the marker blobs lie on rows {bl.v:.2f} (left) and {br.v:.2f} (right), more than "
                              f"{cfg.max_row_diff_px} px apart: not the same object, or the pair is not rectified")

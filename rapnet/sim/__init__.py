@@ -18,9 +18,11 @@ API::
         # cell: Cell or cell config path (default configs/arm/cell_sim.yaml); scene: bin scene
         # config (default configs/scenes/bin_cell.yaml; tray size from the cell); rig:
         # RenderRig (default the bundled 640x480 rig; RenderRig.resized for small tests).
-    sim.cell            # Cell with T_base_cam of the simulated mount (what a pick loop uses)
+    sim.cell            # Cell the pick loop uses: the cell config's T_base_cam (e.g. calibrated by
+                        #   `rapnet arm handeye --sim`), else the simulated mount's true one
     sim.rig             # RenderRig; sim.rig.calibration() is the rectified StereoCalibration
-    sim.T_base_cam      # (4, 4) left camera in the base frame
+    sim.T_base_cam      # (4, 4) TRUE left camera in the base frame (scoring)
+    sim.calibration_error()  # (deg, m): sim.cell.T_base_cam against the true mount
     sim.capture()       # StereoPair: left/right BGR uint8 (H, W, 3), rectified, calibration set
     sim.render_overview()  # BGR uint8 (H, W, 3) from a free camera beside the cell
     sim.sim_time        # simulated seconds

@@ -67,7 +67,9 @@ class SimCell:
 
     Args:
         cell: a :class:`~rapnet.arm.cell.Cell` or a path to a cell config (default
-            ``configs/arm/cell_sim.yaml``); its ``T_base_cam`` is replaced by the simulated mount's.
+            ``configs/arm/cell_sim.yaml``). ``sim.cell`` (what a pick loop uses) keeps the
+            cell's own fixed ``T_base_cam`` (e.g. one from ``rapnet arm handeye --sim``) and
+            takes the simulated mount's true one only where the cell has none.
         scene: a bin scene config file (default ``configs/scenes/bin_cell.yaml``) or a
             :class:`~rapnet.render.config.BinConfig`; the tray size always comes from the cell.
         rig: the :class:`~rapnet.render.rig.RenderRig` (default: the bundled 640x480 rig).
@@ -103,8 +105,11 @@ class SimCell:
         self.T_world_base = w.T_world_base
         self.T_base_world = np.linalg.inv(w.T_world_base)
         self.T_world_cam = w.T_world_cam
-        #: the cell, with T_base_cam of the simulated fixed mount
-        self.cell = dataclasses.replace(cell, camera_mount="fixed", T_base_cam=self.T_base_world @ w.T_world_cam)
+        self._T_base_cam_true = self.T_base_world @ w.T_world_cam
+        given = cell.T_base_cam if cell.camera_mount == "fixed" else None
+        #: the cell as the pick loop sees it: its own T_base_cam, else the simulated mount's
+        self.cell = dataclasses.replace(cell, camera_mount="fixed",
+                                        T_base_cam=self._T_base_cam_true.copy() if given is None else given.copy())
         self.handover = handover
         self._index()
         self.arm_q = np.asarray(cell.view_pose, np.float64).copy()
@@ -151,8 +156,16 @@ class SimCell:
 
     @property
     def T_base_cam(self) -> np.ndarray:
-        """4x4 pose of the left rectified camera (OpenCV) in the base frame."""
-        return self.cell.T_base_cam.copy()
+        """4x4 TRUE pose of the left rectified camera (OpenCV) in the base frame: for
+        scoring a calibration; a pick loop uses ``sim.cell.T_base_cam``."""
+        return self._T_base_cam_true.copy()
+
+    def calibration_error(self) -> tuple[float, float]:
+        """How far ``sim.cell.T_base_cam`` (what the pick loop believes) lies from the true
+        mount: (rotation degrees, translation metres)."""
+        from rapnet.arm.handeye import transform_error
+
+        return transform_error(self.cell.T_base_cam, self._T_base_cam_true)
 
     @property
     def handover_id(self) -> Optional[int]:
