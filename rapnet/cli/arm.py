@@ -6,6 +6,7 @@ Millimetres and degrees at this edge; metres and radians inside. Examples::
     rapnet arm ik 250 40 20 --yaw 30
     rapnet arm fk 10 45 40 0
     rapnet arm handeye --pairs pairs.csv --out T_base_cam.yaml --ransac 3
+    rapnet arm handeye --sim --points 12 --seed 0 --out T_base_cam.yaml --check
     rapnet arm plan --targets targets.json
     rapnet arm emulate
 """
@@ -50,11 +51,35 @@ def register(subparsers) -> None:
         fk.add_argument(j, type=float, help=f"{j}, degrees")
     fk.set_defaults(func=run_fk)
 
-    he = sub.add_parser("handeye", help="fit T_base_cam from point pairs (CSV, mm)", formatter_class=fmt)
-    he.add_argument("--pairs", required=True, help="CSV with x_base,y_base,z_base,x_cam,y_cam,z_cam (mm)")
+    he = sub.add_parser(
+        "handeye", help="fit T_base_cam from point pairs (CSV, mm) or by the simulated cell's marker",
+        formatter_class=argparse.RawDescriptionHelpFormatter, description=(
+            "Fit where the fixed camera stands in the base frame (T_base_cam).\n\n"
+            "--pairs: from a CSV of base/camera point pairs (mm).\n"
+            "--sim: the simulated cell calibrates itself: the arm drives its tool marker (marker_mm in the\n"
+            "  arm config) to N spread points over the tray, the cameras locate it, the fit is scored\n"
+            "  against the simulated mount.\n\n"
+            "Use the written file: set `T_base_cam: <file>` in a cell config (a copy of\n"
+            "configs/arm/cell_sim.yaml), then `rapnet pick --cell <that config>` or SimCell(cell=...)\n"
+            "picks with the calibrated mount instead of the true one."))
+    src = he.add_mutually_exclusive_group(required=True)
+    src.add_argument("--pairs", help="CSV with x_base,y_base,z_base,x_cam,y_cam,z_cam (mm)")
+    src.add_argument("--sim", action="store_true", help="calibrate the simulated cell from its arm's marker")
     he.add_argument("--out", required=True, help="T_base_cam YAML to write (the cell's T_base_cam key reads it)")
-    he.add_argument("--ransac", type=float, metavar="MM", help="reject pairs whose residual exceeds this (mm)")
-    he.add_argument("--min-thickness", type=float, default=10.0, help="refuse point sets flatter than this, mm RMS")
+    he.add_argument("--ransac", type=float, metavar="MM",
+                    help="reject pairs whose residual exceeds this (mm); --sim default 2")
+    he.add_argument("--min-thickness", type=float, default=10.0, help="refuse point sets flatter than this, mm RMS (default 10)")
+    he.add_argument("--points", type=int, default=12, metavar="N", help="--sim: points to drive to, >= 6 (default 12)")
+    he.add_argument("--seed", type=int, default=0, help="--sim: scene seed (also shifts the points) (default 0)")
+    he.add_argument("--size", default="640x480", metavar="WxH", help="--sim: image size of the cameras (default 640x480)")
+    he.add_argument("--cell", help="--sim: cell config (default: configs/arm/cell_sim.yaml)")
+    he.add_argument("--save-pairs", metavar="CSV", help="--sim: also write the located pairs (mm) for --pairs")
+    he.add_argument("--write-cell", metavar="YAML",
+                    help="--sim: also write a cell config (a copy of --cell) whose T_base_cam is --out")
+    he.add_argument("--check", action="store_true",
+                    help="--sim: exit 1 unless the fit is within --max-deg and --max-mm of the true mount")
+    he.add_argument("--max-deg", type=float, default=0.5, help="--check: largest rotation error, degrees (default 0.5)")
+    he.add_argument("--max-mm", type=float, default=3.0, help="--check: largest translation error, mm (default 3)")
     he.set_defaults(func=run_handeye)
 
     pl = sub.add_parser("plan", help="pick table (waypoints, joints, cycle time) for located targets",
@@ -177,18 +202,95 @@ def run_fk(args) -> int:
     return 0
 
 
-def run_handeye(args) -> int:
-    from rapnet.arm.handeye import fit_handeye, read_pairs_csv, write_transform
-
-    base, cam = read_pairs_csv(args.pairs)
-    fit = fit_handeye(base, cam, ransac_threshold=None if args.ransac is None else args.ransac / 1000,
-                      min_thickness=args.min_thickness / 1000)
+def _print_fit(base, fit) -> None:
     print(f"{'pair':>4} {'x_base':>8} {'y_base':>8} {'z_base':>8} {'residual (mm)':>14}")
     for k, (b, r, ok) in enumerate(zip(base * 1000, fit.residuals * 1000, fit.inliers)):
         print(f"{k:4d} {b[0]:8.1f} {b[1]:8.1f} {b[2]:8.1f} {r:14.3f}{'' if ok else '  rejected'}")
     print(fit.summary())
+
+
+def run_handeye(args) -> int:
+    from rapnet.arm.handeye import fit_handeye, read_pairs_csv, write_transform
+
+    if args.sim:
+        return _run_handeye_sim(args)
+    base, cam = read_pairs_csv(args.pairs)
+    fit = fit_handeye(base, cam, ransac_threshold=None if args.ransac is None else args.ransac / 1000,
+                      min_thickness=args.min_thickness / 1000)
+    _print_fit(base, fit)
     write_transform(args.out, fit, note=f"fitted by rapnet arm handeye from {args.pairs}")
     print(f"T_base_cam written to {args.out}")
+    return 0
+
+
+def _sim_rig(size: str):
+    from rapnet.errors import ValueRangeError
+    from rapnet.render.rig import default_rig_path, load_rig
+
+    try:
+        w, h = (int(v) for v in size.lower().split("x"))
+    except ValueError:
+        raise ValueRangeError(f"--size needs WxH in pixels, e.g. 640x480, got {size!r}") from None
+    rig = load_rig(default_rig_path())
+    if (w, h) == (rig.width, rig.height):
+        return rig
+    if w * rig.height != h * rig.width or w < 64:
+        raise ValueRangeError(f"--size {size}: keep the rig's aspect {rig.width}x{rig.height} (and >= 64 px wide)")
+    return rig.resized(w, h)
+
+
+def _write_cell(src, dst, transform) -> None:
+    """Copy the cell config ``src`` to ``dst`` (comments kept), its ``arm`` and ``T_base_cam``
+    made absolute paths, ``T_base_cam`` naming ``transform``."""
+    import re
+    from pathlib import Path
+
+    from rapnet.arm.cell import load_cell
+    from rapnet.io.atomic import atomic_write_text
+    from rapnet.sim import default_sim_cell_path
+
+    src = Path(src) if src else default_sim_cell_path()
+    arm = re.search(r"^arm:\s*(\S+)", src.read_text(), re.M)
+    arm_path = Path(arm.group(1)) if arm else Path("dobot_magician.yaml")
+    arm_path = arm_path if arm_path.is_absolute() else (src.parent / arm_path).resolve()
+    text = re.sub(r"^arm:.*$", f"arm: {arm_path}", src.read_text(), count=1, flags=re.M)
+    text = re.sub(r"^camera_mount:.*$", "camera_mount: fixed", text, count=1, flags=re.M)
+    text = re.sub(r"^T_base_cam:.*$", f"T_base_cam: {Path(transform).resolve()}   # by rapnet arm handeye --sim",
+                  text, count=1, flags=re.M)
+    atomic_write_text(dst, text)
+    load_cell(dst)   # it must read back
+
+
+def _run_handeye_sim(args) -> int:
+    import sys
+
+    from rapnet.arm.handeye import write_pairs_csv, write_transform
+    from rapnet.arm.marker_handeye import sim_handeye
+    from rapnet.errors import CalibrationError
+
+    if args.points < 6:
+        raise CalibrationError(f"--points: hand-eye needs at least 6 points, got {args.points}")
+    ransac = 2.0 if args.ransac is None else args.ransac
+    r = sim_handeye(n=args.points, seed=args.seed, rig=_sim_rig(args.size), cell=args.cell,
+                    ransac_threshold=ransac / 1000, progress=True)
+    for p, why in r.pairs.skipped:
+        print(f"skipped ({p[0] * 1000:.0f}, {p[1] * 1000:.0f}, {p[2] * 1000:.0f}) mm: {why}")
+    _print_fit(r.pairs.base, r.fit)
+    print(f"against the simulated mount: rotation {r.rot_err_deg:.3f} deg, translation {r.trans_err_m * 1000:.2f} mm")
+    write_transform(args.out, r.fit, note=f"rapnet arm handeye --sim --points {args.points} --seed {args.seed} "
+                    f"--size {args.size}: error against the simulated mount {r.rot_err_deg:.3f} deg, "
+                    f"{r.trans_err_m * 1000:.2f} mm")
+    print(f"T_base_cam written to {args.out}")
+    if args.write_cell:
+        _write_cell(args.cell, args.write_cell, args.out)
+        print(f"cell config written to {args.write_cell}: rapnet pick --cell {args.write_cell} uses the fit")
+    if args.save_pairs:
+        write_pairs_csv(args.save_pairs, r.pairs.base, r.pairs.cam)
+        print(f"pairs written to {args.save_pairs}")
+    if args.check and (r.rot_err_deg > args.max_deg or r.trans_err_m * 1000 > args.max_mm):
+        print(f"rapnet arm handeye: check failed: {r.rot_err_deg:.3f} deg / {r.trans_err_m * 1000:.2f} mm exceeds "
+              f"{args.max_deg} deg / {args.max_mm} mm", file=sys.stderr)
+        return 1
     return 0
 
 
