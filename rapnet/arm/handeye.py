@@ -15,6 +15,17 @@ height, cannot be recovered). Point pairs need no tool rotation at all.
 For a camera on the arm, ``T_base_cam(q) = T_base_tool(q) . T_tool_cam``
 (:func:`T_base_tool`, :func:`T_base_cam_on_arm`).
 
+With a marker on the tool (``marker_mm`` in the arm config), the cell calibrates itself:
+:mod:`rapnet.arm.marker_handeye` drives, locates (:mod:`rapnet.perception.marker`) and fits.
+In simulation::
+
+    rapnet arm handeye --sim --points 12 --seed 0 --out T_base_cam.yaml --check --write-cell cell.yaml
+    rapnet pick --cell cell.yaml          # the pick loop now uses the fitted mount
+
+``--write-cell`` copies ``configs/arm/cell_sim.yaml`` with ``T_base_cam:`` naming the fit
+(absolute paths); ``SimCell(cell="cell.yaml")`` then hands the fit to the pick loop as
+``sim.cell.T_base_cam`` and keeps the truth in ``sim.T_base_cam`` (``sim.calibration_error()``).
+
 Metres inside; the pairs CSV speaks millimetres (columns
 ``x_base,y_base,z_base,x_cam,y_cam,z_cam``).
 """

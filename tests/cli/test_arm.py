@@ -55,6 +55,25 @@ def test_handeye_from_csv(tmp_path, capsys):
     assert np.abs(load_transform(tmp_path / "T.yaml") - T).max() < 1e-6
 
 
+def test_handeye_sim_writes_a_fit_the_cell_reads(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("MUJOCO_GL", "egl")
+    from rapnet.arm.cell import load_cell
+
+    out, cell = tmp_path / "T.yaml", tmp_path / "cell.yaml"
+    rc = main(["arm", "handeye", "--sim", "--points", "8", "--size", "320x240", "--out", str(out),
+               "--write-cell", str(cell), "--save-pairs", str(tmp_path / "pairs.csv"), "--check", "--max-mm", "4"])
+    text = capsys.readouterr().out
+    assert rc == 0, text
+    assert "against the simulated mount: rotation" in text and "pairs used, RMS" in text
+    assert np.allclose(load_cell(cell).T_base_cam, load_transform(out))
+    # the saved pairs refit to the same transform through --pairs
+    assert main(["arm", "handeye", "--pairs", str(tmp_path / "pairs.csv"), "--out", str(tmp_path / "T2.yaml"),
+                 "--ransac", "2"]) == 0
+    assert np.abs(load_transform(tmp_path / "T2.yaml") - load_transform(out)).max() < 1e-4
+    assert main(["arm", "handeye", "--sim", "--points", "5", "--out", str(out)]) != 0
+    assert "at least 6" in capsys.readouterr().err
+
+
 def test_plan_from_locate_json(tmp_path, capsys):
     recs = [{"id": 0, "class": "bright_red/2x4", "size": "2x4", "status": "ok", "reason": "",
              "centre_base_m": [0.25, 0.0, 0.02], "yaw_base_deg": 30.0, "top_height": 0.02, "visible_fraction": 1.0},
