@@ -30,7 +30,7 @@ def test_loss_at_border_and_masked_disparities():
 def test_loss_gradient_and_no_pixels():
     scores = torch.randn(2, 3, 4, 9, requires_grad=True)
     loss, n = luo_loss(scores, torch.full((2, 3, 4), -1))
-    assert n == 0 and float(loss) == 0.0
+    assert n == 0 and float(loss.detach()) == 0.0
     loss.backward()
     assert torch.equal(scores.grad, torch.zeros_like(scores))
 
