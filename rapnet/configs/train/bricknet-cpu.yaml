@@ -9,7 +9,7 @@ width: 24
 crop: [256, 256]
 scale: [0.8, 1.25]
 batch_size: 8
-steps: 3500
+steps: 2000
 lr: 0.002
 warmup_steps: 100
 seed: 0
