@@ -19,3 +19,26 @@ def test_tracker_cost_follows_the_shift():
     r = tracker_cost(img, [(40, 40, 24, 20), (90, 60, 20, 20)], "kcf", frames=5)
     assert r["boxes"] == 2 and r["success"] == 1.0 and r["ms_per_box_median"] > 0
     assert r["max_err_px"] <= 3.0
+
+
+class _RedSquares:
+    def detect(self, image, disparity=None):
+        import cv2
+
+        from rapnet.perception.types import Detection
+        from rapnet.roi import Box
+
+        m = ((image[..., 2] > 200) & (image[..., 0] < 50)).astype(np.uint8)
+        _, _, st, _ = cv2.connectedComponentsWithStats(m)
+        return [Detection(Box(*map(int, s[:4])), "red") for s in st[1:]]
+
+
+def test_tracking_cost_with_a_detector():
+    from rapnet.bench.tracking import tracking_cost
+
+    rng = np.random.default_rng(0)
+    img = np.repeat(rng.integers(0, 150, (120, 160, 1), np.uint8), 3, axis=2)
+    img[30:46, 30:50] = (0, 0, 255)
+    img[70:90, 100:116] = (0, 0, 255)
+    r = tracking_cost(img, _RedSquares(), "kcf", frames=6, redetect_every=3)
+    assert r["targets_first"] == 2 and r["ids_kept_ok"] == 2 and r["new_ids"] == 0 and r["redetects"] == 2
