@@ -29,6 +29,9 @@ with ``scores: logits``). A row's class is its best score (times the objectness)
 ``channel_order`` (``rgb`` or ``bgr``), ``input_scale``, ``mean``, ``std`` (JSON lists
 of 3), ``pad_value``, ``stride``, ``scores``, ``objectness``.
 
+``score_threshold``, ``nms_iou``, ``class_agnostic_nms``: the post-processing the model
+recommends (used unless the caller gives its own).
+
 Post-processing (this module, numpy): score threshold, class-aware NMS, at most
 ``max_detections``, boxes mapped back to the image and clipped; a box touching the image
 border gets ``Status.CUT_BY_BORDER``.
@@ -59,10 +62,16 @@ __all__ = ["OnnxDetectorConfig", "ModelIO", "OnnxDetector", "nms", "letterbox"]
 
 @dataclass(frozen=True)
 class OnnxDetectorConfig:
-    """Post-processing and runtime settings (the model's I/O is in :class:`ModelIO`)."""
+    """Post-processing and runtime settings (the model's I/O is in :class:`ModelIO`).
+
+    ``class_agnostic_nms``: boxes of different classes suppress each other too (one object
+    per place, whatever its class). A model may recommend ``score_threshold``, ``nms_iou``
+    and ``class_agnostic_nms`` in its metadata; they replace these defaults unless given.
+    """
 
     score_threshold: float = 0.3
     nms_iou: float = 0.5
+    class_agnostic_nms: bool = False
     max_detections: int = 100
     mask_threshold: float = 0.5
     threads: int = 1
@@ -129,6 +138,20 @@ class ModelIO:
         return cls(**kw)
 
 
+def _recommended(meta: dict[str, str], path: Path) -> OnnxDetectorConfig:
+    """The defaults with the post-processing a model's metadata recommends."""
+    kw: dict = {}
+    try:
+        for k in ("score_threshold", "nms_iou"):
+            if k in meta:
+                kw[k] = float(meta[k])
+        if "class_agnostic_nms" in meta:
+            kw["class_agnostic_nms"] = meta["class_agnostic_nms"].strip().lower() in ("1", "true", "yes")
+        return OnnxDetectorConfig(**kw)
+    except (ValueError, ConfigError) as exc:
+        raise ModelError(f"{path}: recommended post-processing in the metadata is malformed ({exc})") from exc
+
+
 def letterbox(image: np.ndarray, size: tuple[int, int], pad_value: float) -> tuple[np.ndarray, float, int, int]:
     """Scale ``image`` to fit ``size`` (H, W) keeping its aspect, centred on ``pad_value``.
 
@@ -189,10 +212,16 @@ class OnnxDetector:
             input/outputs do not have the contract's shapes.
     """
 
-    def __init__(self, path: str | os.PathLike, config: Optional[OnnxDetectorConfig] = None, **io) -> None:
+    def __init__(self, path: str | os.PathLike, config: Optional[OnnxDetectorConfig] = None, **params) -> None:
         import onnxruntime as ort
 
-        self.path, self.config = Path(path), config or OnnxDetectorConfig()
+        cfg_keys, io_keys = set(OnnxDetectorConfig.__dataclass_fields__), set(ModelIO.__dataclass_fields__)
+        unknown = sorted(set(params) - cfg_keys - io_keys)
+        if unknown:
+            raise ConfigError(f"onnx detector: unknown parameter(s) {unknown}; allowed: {sorted(cfg_keys | io_keys)}")
+        given = {k: v for k, v in params.items() if k in cfg_keys and v is not None}
+        io = {k: v for k, v in params.items() if k in io_keys}
+        self.path, self.config = Path(path), replace(config or OnnxDetectorConfig(), **given)
         if not self.path.is_file():
             raise ModelError(f"detector model not found: {self.path}")
         opts = ort.SessionOptions()
@@ -205,6 +234,8 @@ class OnnxDetector:
             raise ModelError(f"{self.path}: onnxruntime cannot load it, the file is truncated or corrupt "
                              f"({type(exc).__name__}: {str(exc).splitlines()[0][:200]})") from exc
         self.metadata = dict(self.session.get_modelmeta().custom_metadata_map)
+        if config is None:
+            self.config = replace(_recommended(self.metadata, self.path), **given)
         self.io = ModelIO.from_metadata(self.metadata, **io)
         if not self.io.classes:
             raise ModelError(f"{self.path}: the model names no classes (metadata 'classes' or 'names'); "
@@ -285,7 +316,7 @@ class OnnxDetector:
         if io.box_format == "cxcywh":
             b = np.stack([b[:, 0] - b[:, 2] / 2, b[:, 1] - b[:, 3] / 2, b[:, 0] + b[:, 2] / 2, b[:, 1] + b[:, 3] / 2], 1)
         ok = np.flatnonzero((scores >= cfg.score_threshold) & np.isfinite(b).all(1) & (b[:, 2] > b[:, 0]) & (b[:, 3] > b[:, 1]))
-        keep = ok[nms(b[ok], scores[ok], cfg.nms_iou, labels[ok])][: cfg.max_detections]
+        keep = ok[nms(b[ok], scores[ok], cfg.nms_iou, None if cfg.class_agnostic_nms else labels[ok])][: cfg.max_detections]
         return b[keep], scores[keep], labels[keep], keep
 
     def _full_res(self, m: np.ndarray, shape: tuple[int, ...], r: float, dx: int, dy: int, nearest: bool) -> np.ndarray:

@@ -4,7 +4,7 @@ A name maps to a factory ``factory(**params) -> Detector``. ``onnx:NAME`` is bui
 ``NAME`` is a model shipped in ``rapnet/weights/NAME.onnx`` (``onnx:bricks``, the BrickNet
 trained on rendered bins) or a path to any ``.onnx`` file that follows the contract of
 :mod:`rapnet.perception.onnx_detector`; its params are :class:`OnnxDetectorConfig`
-fields and :class:`ModelIO` overrides. Other detectors register themselves with
+fields (defaults: what the model's metadata recommends) and :class:`ModelIO` overrides. Other detectors register themselves with
 :func:`register_detector` when their module is imported; modules named in
 :data:`LAZY` are imported the first time their name is asked for.
 
@@ -79,17 +79,11 @@ def build_detector(name: str, **params):
     if not isinstance(name, str) or not name.strip():
         raise ConfigError(f"detector name must be a non-empty string, got {name!r}")
     if name.startswith("onnx:"):
-        from rapnet.perception.onnx_detector import ModelIO, OnnxDetector, OnnxDetectorConfig
+        from rapnet.perception.onnx_detector import OnnxDetector
 
         ref = name[len("onnx:"):]
         path = Path(ref) if (ref.endswith(".onnx") or "/" in ref) else shipped_detector_model(ref)
-        cfg_keys = set(OnnxDetectorConfig.__dataclass_fields__)
-        io_keys = set(ModelIO.__dataclass_fields__)
-        unknown = sorted(set(params) - cfg_keys - io_keys)
-        if unknown:
-            raise ConfigError(f"detector {name!r}: unknown parameter(s) {unknown}; allowed: {sorted(cfg_keys | io_keys)}")
-        cfg = OnnxDetectorConfig(**{k: v for k, v in params.items() if k in cfg_keys})
-        return OnnxDetector(path, cfg, **{k: v for k, v in params.items() if k in io_keys})
+        return OnnxDetector(path, **params)
     if name not in _REGISTRY and name in LAZY:
         try:
             importlib.import_module(LAZY[name])

@@ -192,3 +192,20 @@ def test_nms_and_letterbox_units():
     assert nms(b, np.array([0.5, 0.9, 0.1]), 0.5, np.array([0, 1, 0])).tolist() == [1, 0, 2]
     out, r, dx, dy = letterbox(np.zeros((10, 40, 3), np.float32), (20, 20), 7.0)
     assert (r, dx, dy) == (0.5, 0, 7) and out[0, 0, 0] == 7.0 and out[7, 0, 0] == 0.0
+
+
+def test_class_agnostic_nms_and_recommended_settings(tmp_path):
+    rows = [[20, 20, 10, 10, 0.9, 0.0, 0.0], [21, 21, 10, 10, 0.0, 0.7, 0.0], [50, 30, 6, 6, 0.0, 0.0, 0.6]]
+    path = _const_model(tmp_path, rows, meta={"score_threshold": "0.65", "class_agnostic_nms": "true"})
+    det = OnnxDetector(path)
+    assert det.config.score_threshold == 0.65 and det.config.class_agnostic_nms
+    assert [d.colour for d in det.detect(np.zeros((48, 64, 3), np.uint8))] == ["red"]
+    low = OnnxDetector(path, score_threshold=0.1)             # the caller's value wins
+    assert [d.colour for d in low.detect(np.zeros((48, 64, 3), np.uint8))] == ["red", "blue"]
+    aware = OnnxDetector(path, OnnxDetectorConfig(score_threshold=0.1))   # an explicit config ignores the metadata
+    assert [d.colour for d in aware.detect(np.zeros((48, 64, 3), np.uint8))] == ["red", "green", "blue"]
+    with pytest.raises(ConfigError, match="unknown parameter"):
+        OnnxDetector(path, thresh=0.2)
+    bad = _const_model(tmp_path, rows, meta={"nms_iou": "2"}, name="bad.onnx")
+    with pytest.raises(ModelError, match="recommended post-processing"):
+        OnnxDetector(bad)
