@@ -2,12 +2,13 @@
 """Export a trained brick detector (BrickNet) to ONNX, checked against torch.
 
     python export/export_detector.py --checkpoint runs/bricknet-cpu/last.pt \
-        --out rapnet/weights/bricks.onnx [--eval /work/data/detnet_test ...] [--json report.json]
+        --out rapnet/weights/bricks.onnx [--val /work/data/detnet_val] [--eval /work/data/detnet_test ...] [--json report.json]
 
 Writes one self-contained .onnx in the contract of rapnet.perception.onnx_detector
 (detector name ``onnx:bricks`` when saved as rapnet/weights/bricks.onnx), verifies its
 outputs against torch on random images and the bundled bin scene (exits non-zero beyond
---tol), and with --eval measures precision/recall of the exported model through
+--tol), with --val chooses the score threshold of best F1 on those renders and records it
+in the model's metadata (with class-agnostic NMS: one brick per place), and with --eval measures precision/recall of the exported model through
 OnnxDetector on held-out rendered bins. The logic lives in rapnet.perception.bricknet_export.
 """
 
@@ -28,7 +29,8 @@ def main(argv=None) -> int:
     p.add_argument("--out", default=str(ROOT / "rapnet" / "weights" / "bricks.onnx"), help="output .onnx (default %(default)s)")
     p.add_argument("--tol", type=float, default=1e-3, help="max abs output difference allowed (default 1e-3)")
     p.add_argument("--eval", action="append", default=[], metavar="DIR", help="held-out rendered bins (repeatable)")
-    p.add_argument("--score", type=float, default=0.3, help="score threshold for --eval (default 0.3)")
+    p.add_argument("--val", action="append", default=[], metavar="DIR",
+                   help="renders (neither training nor --eval) to choose the score threshold on (repeatable)")
     p.add_argument("--json", help="write the report as JSON here")
     args = p.parse_args(argv)
 
@@ -38,9 +40,9 @@ def main(argv=None) -> int:
     from rapnet.errors import RapnetError
     from rapnet.io import atomic_write_text
     from rapnet.io.images import read_image
-    from rapnet.perception.bricknet_export import export_bricknet, verify_bricknet
+    from rapnet.perception.bricknet_export import choose_threshold, export_bricknet, set_metadata, verify_bricknet
     from rapnet.perception.evaluate import evaluate_detector
-    from rapnet.perception.onnx_detector import OnnxDetector, OnnxDetectorConfig
+    from rapnet.perception.onnx_detector import OnnxDetector
     from rapnet.train.detector import load_bricknet
     from rapnet.train.detector_data import find_bin_samples
 
@@ -54,8 +56,14 @@ def main(argv=None) -> int:
                   ("bundled bin scene 640x480", np.ascontiguousarray(scene.transpose(2, 0, 1)[None] / 255.0, np.float32))]
         ver = verify_bricknet(net, path, images, args.tol)
         rep = {"model": str(path), "bytes": path.stat().st_size, "info": info, "verify": ver}
+        if args.val:
+            th, sweep = choose_threshold(OnnxDetector(path, class_agnostic_nms=True), find_bin_samples(args.val))
+            set_metadata(path, score_threshold=th, class_agnostic_nms="true")
+            rep["threshold"] = {"chosen": th, "on": args.val, "sweep": sweep}
+        det = OnnxDetector(path)
+        rep["post_processing"] = {"score_threshold": det.config.score_threshold, "nms_iou": det.config.nms_iou,
+                                  "class_agnostic_nms": det.config.class_agnostic_nms}
         if args.eval:
-            det = OnnxDetector(path, OnnxDetectorConfig(score_threshold=args.score))
             rep["eval"] = {d: evaluate_detector(det, find_bin_samples([d])) for d in args.eval}
     except RapnetError as exc:
         print(f"export failed: {type(exc).__name__}: {exc}", file=sys.stderr)
@@ -63,6 +71,10 @@ def main(argv=None) -> int:
     print(f"wrote {path} ({rep['bytes'] / 1e6:.2f} MB, {info.get('steps', '?')} steps)")
     for r in ver:
         print(f"  verify {r['name']:28s} peaks {r['peaks']:3d}  max|diff| {r['max_abs_diff']:.2e}")
+    if "threshold" in rep:
+        print("  score threshold on " + ", ".join(args.val) + ": " + ", ".join(
+            f"{s['threshold']:.2f}: P {s['precision']:.3f} R {s['recall']:.3f} F1 {s['f1']:.3f}" for s in rep["threshold"]["sweep"]))
+    print(f"  post-processing: {rep['post_processing']}")
     for d, e in rep.get("eval", {}).items():
         b, c = e["boxes"], e["colour"]
         print(f"  {d}: {e['images']} images, IoU>={e['iou']}, bricks >= {e['min_pixels']} px: boxes P {b['precision']:.3f} "

@@ -26,7 +26,7 @@ from rapnet.io.atomic import atomic_path
 from rapnet.perception.bricknet import STRIDE_IN, BrickNet, BrickNetExport
 from rapnet.perception.types import class_name
 
-__all__ = ["FORMAT", "detector_metadata", "export_bricknet", "verify_bricknet"]
+__all__ = ["FORMAT", "detector_metadata", "export_bricknet", "verify_bricknet", "set_metadata", "choose_threshold"]
 
 FORMAT = "rapnet-detector/1"
 
@@ -110,3 +110,36 @@ def verify_bricknet(net: BrickNet, path: str | os.PathLike, images: Iterable[tup
         if not diff <= tol:
             raise ModelError(f"{path}: on {name} the ONNX outputs differ from torch by {diff:.3g} (> {tol})")
     return report
+
+
+def set_metadata(path: str | os.PathLike, **values) -> None:
+    """Add or replace ``metadata_props`` of an ONNX file (rewritten atomically)."""
+    import onnx
+
+    model = onnx.load(str(path))
+    meta = {p.key: p.value for p in model.metadata_props}
+    meta.update({k: str(v) for k, v in values.items()})
+    del model.metadata_props[:]
+    for key, v in meta.items():
+        p = model.metadata_props.add()
+        p.key, p.value = key, v
+    with atomic_path(path) as tmp:
+        onnx.save_model(model, str(tmp), save_as_external_data=False)
+
+
+def choose_threshold(detector, samples, thresholds=(0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.5)) -> tuple[float, list[dict]]:
+    """The score threshold of best F1 (class-agnostic boxes) on ``samples``, and the sweep.
+
+    ``detector`` is an :class:`~rapnet.perception.onnx_detector.OnnxDetector`; use
+    samples that are neither training nor test data.
+    """
+    from rapnet.perception.evaluate import evaluate_detector
+
+    sweep = []
+    for th in thresholds:
+        e = evaluate_detector(detector.with_config(score_threshold=float(th)), samples)["boxes"]
+        p, r = e["precision"], e["recall"]
+        f1 = 2 * p * r / (p + r) if p + r > 0 else 0.0
+        sweep.append({"threshold": float(th), "precision": p, "recall": r, "f1": f1})
+    best = max(sweep, key=lambda s: s["f1"])
+    return best["threshold"], sweep

@@ -66,6 +66,12 @@ def test_export_matches_torch_and_runs_through_the_detector(tmp_path):
     assert 0 < len(found) <= 20 and all(d.colour in ("red", "blue") and d.mask is not None for d in found)
     assert all(d.box.x + d.box.w <= 70 and d.box.y + d.box.h <= 50 for d in found)
     assert [d.score for d in found] == sorted((d.score for d in found), reverse=True)
+    from rapnet.perception.bricknet_export import set_metadata
+
+    set_metadata(path, score_threshold=0.42, class_agnostic_nms="true")
+    again = OnnxDetector(path)
+    assert again.config.score_threshold == 0.42 and again.config.class_agnostic_nms
+    assert again.metadata["rapnet_format"] == "rapnet-detector/1" and again.io.classes == det.io.classes
     (tmp_path / "t.onnx").write_bytes(path.read_bytes()[:1000])
     with pytest.raises(ModelError):
         OnnxDetector(tmp_path / "t.onnx")
