@@ -140,7 +140,11 @@ def test_per_detection_masks(tmp_path):
 def test_semantic_masks(tmp_path):
     sem = np.zeros((1, 4, 12, 16), np.float32)
     sem[0, 0] = 1.0                                      # background everywhere ...
-    sem[0, 2, 3:5, 3:6] = 2.0                            # ... but a green patch: rows 12..20, cols 12..24
+    sem[0, 0, 3:5, 3:6] = 0.4                            # ... but a green patch: rows 12..20, cols 12..24
+    sem[0, 2, 3:5, 3:6] = 0.35                           # (background is the best channel, yet below 0.5)
+    sem[0, 1, 3:5, 3:6] = 0.25
+    sem[0, 0, 5, 3:6] = 0.3
+    sem[0, 1, 5, 3:6] = 0.6                              # a red row below it: not the detection's colour
     rows = [[18, 16, 16, 16, 0, 0.9, 0]]
     det = OnnxDetector(_const_model(tmp_path, rows, extra=("semantic", sem), meta={"stride": "16"}))
     d = det.detect(np.zeros((48, 64, 3), np.uint8))
