@@ -13,8 +13,10 @@ target and keeps each target's id across frames. It runs the detector (any
 A re-detection is associated with the targets by IoU (Hungarian assignment, optionally
 only between detections and targets of one colour): matched targets take the detected
 box and restart their tracker, new detections become new targets, and targets the
-detector no longer finds become ``LOST``. A lost target keeps its id and last box for
-``max_lost_frames`` frames, so a brick that reappears where it was gets its id back.
+detector no longer finds become ``LOST``. A lost target keeps its id for
+``max_lost_frames`` frames; its tracker, while it still reports success, keeps moving
+its box, so a brick the detector missed once, or that reappears where it was, gets its
+id back at the next re-detection that finds it.
 
 Every frame returns a :class:`TrackFrame`: the targets (positions unset: localisation
 fills them) and :class:`StageTimings` (seconds spent detecting, tracking, re-detecting).
@@ -186,17 +188,18 @@ class MultiTracker:
         H, W = image.shape[:2]
         cfg, reason = self.config, ""
         for t in self._tracks:
-            if t.status != Status.OK:
+            if t.tracker is None:
                 continue
             ok, r = t.tracker.update(image)
             box = _clip_box(*r, W, H) if ok else None
             if box is None:
+                was_ok, t.tracker = t.status == Status.OK, None
                 t.status, t.reason = Status.LOST, "the tracker lost it" if not ok else "it left the image"
-                reason = reason or "lost"
+                reason = reason or ("lost" if was_ok else "")
                 continue
             ratio = (box.w * box.h) / float(t.box.w * t.box.h)
             shift = np.hypot(box.x + box.w / 2 - t.box.x - t.box.w / 2, box.y + box.h / 2 - t.box.y - t.box.h / 2)
-            if abs(np.log(ratio)) > np.log1p(cfg.max_scale_change) or shift > cfg.max_shift_px:
+            if (abs(np.log(ratio)) > np.log1p(cfg.max_scale_change) or shift > cfg.max_shift_px) and t.status == Status.OK:
                 reason = reason or "drift"
             t.box, t.source = box, "track"
             t.detection = dataclasses.replace(t.detection, box=box, mask=None)
@@ -217,6 +220,8 @@ class MultiTracker:
             self._start(t, image)
         for i, t in enumerate(alive):
             if i not in matched_t and t.status == Status.OK:
+                # its tracker (if alive) keeps following it: a detector that misses a brick
+                # once does not cost the brick its id
                 t.status, t.reason = Status.LOST, "the detector no longer finds it"
         for j, d in enumerate(dets):
             if j not in matched_d:

@@ -145,3 +145,24 @@ def test_bad_input():
     mt = MultiTracker(ThresholdDetector())
     with pytest.raises(ShapeError, match="uint8"):
         mt.update(np.zeros((10, 10), np.float32))
+
+
+class FlakyDetector(ThresholdDetector):
+    """Misses the green rectangle on its second call, as a weak detector does now and then."""
+
+    def detect(self, image, disparity=None):
+        out = super().detect(image)
+        return [d for d in out if d.colour != "green"] if self.calls == 2 else out
+
+
+def test_a_brick_missed_once_keeps_its_id_and_is_followed_meanwhile():
+    mt = MultiTracker(FlakyDetector(), TrackConfig(tracker="kcf", redetect_every=4))
+    green = next(t.id for t in mt.update(scene(truth(0))).targets if t.detection.colour == "green")
+    seen = {}
+    for k in range(1, 9):
+        f = mt.update(scene(truth(k)))
+        seen[k] = next(t for t in f.targets if t.id == green)
+    assert seen[4].status == Status.LOST and "no longer finds" in seen[4].reason
+    x, y, _, _ = truth(6)["green"]
+    assert abs(seen[6].detection.box.x - x) <= 3 and abs(seen[6].detection.box.y - y) <= 3   # still followed
+    assert seen[8].status == Status.OK and len(f.targets) == 3                               # confirmed again
