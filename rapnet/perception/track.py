@@ -20,8 +20,12 @@ id back at the next re-detection that finds it.
 
 Every frame returns a :class:`TrackFrame`: the targets (positions unset: localisation
 fills them) and :class:`StageTimings` (seconds spent detecting, tracking, re-detecting).
-Measured cost of one tracker update at 640x480 (``python -m rapnet.bench.tracking``):
-see that module.
+Measured with ``python -m rapnet.bench.tracking --detector onnx:bricks`` (the bundled
+640x480 bin shifted 1 px a frame, 27 brick boxes, one OpenCV thread, 2 shared cores at
+load 5.7-6.3, two runs): KCF 1.8-3.5 ms per box and frame (corner error 1.5 px mean,
+2.2 max: it reports one frame late), CSRT 51-68 ms (0.75 px mean, 5 px max). With the
+detector's 34 detections and re-detection every 10 frames a KCF frame cost 44-84 ms,
+a CSRT frame 1.5-1.7 s: track with KCF, re-detect to correct it.
 """
 
 from __future__ import annotations
