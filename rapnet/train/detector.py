@@ -199,6 +199,12 @@ class DetectorTrainer:
         self.step += 1
         return {"loss": float(loss.detach()), **parts}
 
+    def _log_row(self, acc: list[dict]) -> dict:
+        row = {"step": self.step, **{k: float(np.mean([a[k] for a in acc])) for k in acc[0]},
+               "lr": self.opt.param_groups[0]["lr"], "time_s": round(self.elapsed, 1)}
+        self.log.append(row)
+        return row
+
     def run(self, stop_after: Optional[int] = None) -> dict:
         """Train to ``cfg.steps`` (or ``stop_after`` more steps, or ``max_minutes``); returns the last row."""
         from tqdm import tqdm
@@ -216,12 +222,9 @@ class DetectorTrainer:
                 self.elapsed, t0 = self.elapsed + now - t0, now
                 bar.update(1)
                 bar.set_postfix(loss=f"{m['loss']:.3f}")
-                if self.step % cfg.log_every == 0:
-                    last = {"step": self.step, **{k: float(np.mean([a[k] for a in acc])) for k in acc[0]},
-                            "lr": self.opt.param_groups[0]["lr"], "time_s": round(self.elapsed, 1)}
-                    acc = []
-                    self.log.append(last)
                 timed_out = cfg.max_minutes and (now - t_start) > cfg.max_minutes * 60
+                if self.step % cfg.log_every == 0 or timed_out or self.step == end:
+                    last, acc = self._log_row(acc), []
                 if self.step % cfg.checkpoint_every == 0 or timed_out:
                     self.checkpoint()
                 if timed_out:
