@@ -14,7 +14,8 @@ def register(subparsers) -> None:
         description=(
             "Run a detector (--detector, e.g. onnx:bricks or onnx:/path/model.onnx) on the first "
             "left image, follow each brick with its own OpenCV tracker keeping its id, and "
-            "re-detect on tracker loss, drift, every --redetect-every frames. Writes one JSON "
+            "re-detect on tracker loss, drift and every --redetect-every frames (settings: "
+            "rapnet/configs/track/default.yaml). Writes one JSON "
             "line per frame (targets with id, box, colour, status; seconds per stage) and, with "
             "--overlay, the frames with their boxes (a video for .mp4/.avi, else PNGs in a folder)."
         ),
@@ -23,8 +24,10 @@ def register(subparsers) -> None:
     src.add_argument("--images", nargs="+", metavar="IMG", help="left images in order (or one quoted glob)")
     src.add_argument("--video", metavar="FILE", help="a video of the left camera")
     p.add_argument("--detector", default="onnx:bricks", help="detector name (default onnx:bricks)")
-    p.add_argument("--tracker", default="kcf", choices=["kcf", "csrt"], help="tracker (default kcf)")
-    p.add_argument("--redetect-every", type=int, default=10, help="frames between re-detections (0: on loss/drift only)")
+    p.add_argument("--config", default="default", metavar="NAME|FILE.yaml",
+                   help="tracking config in rapnet/configs/track/ or a YAML file (default: default)")
+    p.add_argument("--tracker", choices=["kcf", "csrt"], help="override the config's tracker")
+    p.add_argument("--redetect-every", type=int, help="override: frames between re-detections (0: on loss/drift only)")
     p.add_argument("--max-frames", type=int, default=0, help="stop after this many frames (0: all)")
     p.add_argument("--out", required=True, metavar="TRACKS.jsonl", help="per-frame results, JSON lines")
     p.add_argument("--overlay", metavar="OUT.mp4|DIR", help="frames with boxes and ids drawn")
@@ -105,11 +108,12 @@ def run(args: argparse.Namespace) -> int:
     from rapnet.errors import ConfigError
     from rapnet.io.atomic import atomic_path
     from rapnet.perception.registry import build_detector
-    from rapnet.perception.track import MultiTracker, TrackConfig
+    from rapnet.perception.track import MultiTracker, load_track_config
 
-    if args.redetect_every < 0 or args.max_frames < 0:
-        raise ConfigError("--redetect-every and --max-frames must be >= 0")
-    mt = MultiTracker(build_detector(args.detector), TrackConfig(tracker=args.tracker, redetect_every=args.redetect_every))
+    if args.max_frames < 0:
+        raise ConfigError("--max-frames must be >= 0")
+    cfg = load_track_config(args.config, tracker=args.tracker, redetect_every=args.redetect_every)
+    mt = MultiTracker(build_detector(args.detector), cfg)
     overlay, writer = (Path(args.overlay) if args.overlay else None), None
     video_out = overlay is not None and overlay.suffix.lower() in (".mp4", ".avi")
     n = 0

@@ -31,8 +31,10 @@ a CSRT frame 1.5-1.7 s: track with KCF, re-detect to correct it.
 from __future__ import annotations
 
 import dataclasses
+import os
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Optional, Sequence
 
 import numpy as np
@@ -42,9 +44,11 @@ from rapnet.perception.evaluate import iou_matrix
 from rapnet.perception.types import Detection, Detector, Status, Target
 from rapnet.roi import Box
 
-__all__ = ["TrackConfig", "StageTimings", "TrackFrame", "MultiTracker", "create_tracker", "associate"]
+__all__ = ["TrackConfig", "load_track_config", "StageTimings", "TrackFrame", "MultiTracker", "create_tracker",
+           "associate", "TRACK_CONFIG_DIR"]
 
 _FACTORIES = {"csrt": "TrackerCSRT_create", "kcf": "TrackerKCF_create"}
+TRACK_CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs" / "track"
 
 
 @dataclass(frozen=True)
@@ -78,6 +82,23 @@ class TrackConfig:
         if not 0.0 < self.match_iou <= 1.0 or not self.max_scale_change > 0 or not self.max_shift_px > 0:
             raise ConfigError(f"track: need 0 < match_iou <= 1, max_scale_change > 0, max_shift_px > 0, got "
                               f"{self.match_iou}, {self.max_scale_change}, {self.max_shift_px}")
+
+
+def load_track_config(name_or_path: str | os.PathLike = "default", **overrides) -> TrackConfig:
+    """A :class:`TrackConfig` from ``rapnet/configs/track/<name>.yaml`` or a YAML file;
+    ``overrides`` (not None) replace its keys. ConfigError for unknown keys or bad values."""
+    from rapnet.config_build import build_dataclass
+    from rapnet.io.yamlfile import read_yaml_mapping
+
+    p = Path(name_or_path)
+    if not p.suffix:
+        p = TRACK_CONFIG_DIR / f"{name_or_path}.yaml"
+    if not p.is_file():
+        known = ", ".join(sorted(q.stem for q in TRACK_CONFIG_DIR.glob("*.yaml")))
+        raise ConfigError(f"tracking config {str(name_or_path)!r} not found (known: {known}, or a YAML path)")
+    raw = read_yaml_mapping(p, ConfigError, "a tracking config", empty_ok=True)
+    raw.update({k: v for k, v in overrides.items() if v is not None})
+    return build_dataclass(TrackConfig, raw, str(p))
 
 
 def create_tracker(kind: str):

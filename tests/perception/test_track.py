@@ -166,3 +166,19 @@ def test_a_brick_missed_once_keeps_its_id_and_is_followed_meanwhile():
     x, y, _, _ = truth(6)["green"]
     assert abs(seen[6].detection.box.x - x) <= 3 and abs(seen[6].detection.box.y - y) <= 3   # still followed
     assert seen[8].status == Status.OK and len(f.targets) == 3                               # confirmed again
+
+
+def test_load_track_config(tmp_path):
+    from rapnet.perception.track import load_track_config
+
+    cfg = load_track_config()
+    assert cfg == TrackConfig(redetect_every=10)       # the shipped defaults file
+    assert load_track_config("default", tracker="csrt", redetect_every=None).tracker == "csrt"
+    p = tmp_path / "t.yaml"
+    p.write_text("tracker: csrt\nmax_lost_frames: 5\n")
+    assert load_track_config(p).max_lost_frames == 5
+    p.write_text("trcker: csrt\n")
+    with pytest.raises(ConfigError, match="trcker"):
+        load_track_config(p)
+    with pytest.raises(ConfigError, match="not found"):
+        load_track_config("nope")
