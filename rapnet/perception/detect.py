@@ -219,3 +219,20 @@ class ColourShapeDetector:
         if box.x < b or box.y < b or box.x + box.w > W - b or box.y + box.h > H - b:
             det.status, det.reason = Status.CUT_BY_BORDER, "the blob reaches the image border"
         return det
+
+
+def _colour_detector(config=None) -> ColourShapeDetector:
+    """``build_detector("colour", config=PATH)``: the colour/shape detector on the image alone
+    (no floor: the whole image is searched by colour)."""
+    from rapnet.perception.config import load_perception_config
+
+    return ColourShapeDetector(load_perception_config(config), None)
+
+
+def _register() -> None:
+    from rapnet.perception.registry import register_detector
+
+    register_detector("colour", _colour_detector)
+
+
+_register()

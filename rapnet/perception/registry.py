@@ -25,7 +25,7 @@ __all__ = ["register_detector", "build_detector", "list_detectors", "shipped_det
 WEIGHTS_DIR = Path(__file__).resolve().parent.parent / "weights"
 
 #: detector name -> module that registers it on import (kept light: nothing loads until asked)
-LAZY: dict[str, str] = {"colour": "rapnet.perception.colour"}
+LAZY: dict[str, str] = {"colour": "rapnet.perception.detect"}
 
 _REGISTRY: dict[str, Callable] = {}
 

@@ -62,3 +62,17 @@ def test_onnx_by_path_and_errors(tmp_path):
         build_detector(f"onnx:{tmp_path / 'none.onnx'}")
     with pytest.raises(ConfigError, match="no shipped detector model 'nothing'"):
         build_detector("onnx:nothing")
+
+
+def test_colour_detector_is_built_by_name():
+    import numpy as np
+
+    from rapnet.perception.detect import ColourShapeDetector
+    from rapnet.perception.registry import build_detector
+
+    det = build_detector("colour")
+    assert isinstance(det, ColourShapeDetector)
+    img = np.zeros((60, 80, 3), np.uint8)
+    img[20:30, 20:50] = (9, 26, 201)   # a bright red bar (BGR)
+    found = det.detect(img)
+    assert any(d.colour == "bright_red" for d in found)
