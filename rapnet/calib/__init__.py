@@ -7,9 +7,9 @@
 * :mod:`~rapnet.calib.photometric`: gain/offset or histogram matching between the cameras.
 * :mod:`~rapnet.calib.planner`: baseline vs depth resolution.
 * :mod:`~rapnet.calib.synthetic`: rendered checkerboard views of a known rig (tests).
-* :mod:`~rapnet.calib.bench`: ``python -m rapnet.calib.bench``, rectification timings.
 
-torch and kornia are imported only when a :class:`KorniaRectifier` is built.
+torch and kornia are imported only when a :class:`KorniaRectifier` is built. The two
+rectifiers are timed by ``python -m rapnet.bench.rectify``.
 """
 
 from rapnet.calib.calibrate import (CalibrationOptions, StereoResult, ViewDetections, calibrate_mono,

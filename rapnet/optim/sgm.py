@@ -5,7 +5,7 @@ d_min; +inf kept where the input was +inf), ready for WTA, subpixel and LR check
 +inf input costs are replaced by the largest finite cost before aggregation so that
 paths run through image borders without overflowing.
 
-Backend choice, by measurement (``python -m rapnet.optim.bench_sgm``: a census 5x5 volume of a
+Backend choice, by measurement (``python -m rapnet.bench.sgm``: a census 5x5 volume of a
 640x480 textured pair, 128 disparities, P1=8, P2=32, after JIT warm-up, interleaved
 runs, minimum of 3; 2 shared cores, AVX2, load average ~9 from other jobs, so absolute
 times are inflated and noisy):
@@ -23,7 +23,7 @@ stays available where the package is installed (8 paths, constant penalties).
 Census + SGM fused (:func:`census_sgm_winners`, :mod:`rapnet.optim._census_sgm`), the
 path StereoMatcher takes for the census-sgm presets: Hamming costs, paths, winners,
 subpixel fit and LR check row by row, bit-equal to census_int16 + sgm_winners_int16.
-Art (463x370, 80 disparities; ``python -m rapnet.optim.bench_census_sgm --data
+Art (463x370, 80 disparities; ``python -m rapnet.bench.census_sgm --data
 .../middlebury2005_third``), CPU ms, min of 9, load ~5: census transforms 5.6, Hamming
 cost rows 6.2 per image and sweep, one 8-path sweep (4 directions incl. costs) 18.5, a
 4-path sweep 13.7, the other sweep's sums + winners + LR check 10.0, the 3-path sweep

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rapnet.optim.bench_census_sgm import stage_times, whole_runs
+from rapnet.bench.census_sgm import stage_times, whole_runs
 
 
 def test_stage_times_and_whole_runs_on_a_tiny_pair(rng):

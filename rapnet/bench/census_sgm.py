@@ -1,6 +1,6 @@
 """Per-stage timing of the fused census SGM on one pair, and whole runs beside OpenCV SGBM.
 
-Run: ``python -m rapnet.optim.bench_census_sgm --data DIR --scene Art [--reps 9]``.
+Run: ``python -m rapnet.bench.census_sgm --data DIR --scene Art [--reps 9]``.
 Stages are single-threaded kernel calls timed in CPU time (``time.process_time``, so other
 jobs on a shared machine disturb them less); whole runs of the census-sgm presets and
 SGBM are interleaved and timed in wall and CPU time. Minimum (and median) of ``reps``

@@ -1,4 +1,4 @@
-from rapnet.calib.bench import bench_rectification, main
+from rapnet.bench.rectify import bench_rectification, main
 
 
 def test_bench_small(capsys):

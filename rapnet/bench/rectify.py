@@ -2,7 +2,7 @@
 
 Run::
 
-    python -m rapnet.calib.bench --size 640x480 --repeat 30 [--threads 2] [--batch 4] [--device cuda] [--json out.json]
+    python -m rapnet.bench.rectify --size 640x480 --repeat 30 [--threads 2] [--batch 4] [--device cuda] [--json out.json]
 
 The rig is the synthetic one of :mod:`rapnet.calib.synthetic` scaled to the size asked
 (distorted, toed-in cameras, so the maps are not trivial). Times are per *pair* (both
@@ -105,7 +105,7 @@ def bench_rectification(width: int = 640, height: int = 480, channels: int = 3, 
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m rapnet.calib.bench", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m rapnet.bench.rectify", description=__doc__.splitlines()[0])
     ap.add_argument("--size", default="640x480", help="WIDTHxHEIGHT")
     ap.add_argument("--channels", type=int, default=3, choices=[1, 3])
     ap.add_argument("--repeat", type=int, default=20)

@@ -1,6 +1,6 @@
 """Time SGM alone on a 640x480x128 census volume: libsgm vs the numba kernels, SGBM beside.
 
-Run: ``python -m rapnet.optim.bench_sgm [--reps 3]``. Prints the minimum and median of
+Run: ``python -m rapnet.bench.sgm [--reps 3]``. Prints the minimum and median of
 interleaved runs (so a change of machine load hits every entry alike) after a warm-up
 call of each (numba compilation excluded).
 """
