@@ -3,7 +3,8 @@
 A cost is a function ``fn(left, right, d_min, d_max, **params) -> CostVolume`` over the
 integer disparities ``[d_min, d_max)``. Classical costs register themselves when
 :mod:`rapnet.cost` is imported; others (the learned cost of :mod:`rapnet.nets`) call
-:func:`register_cost` with their own name:
+:func:`register_cost` with their own name, or are registered by the place of their
+function (``"module:function"``), imported on first use:
 
 >>> import numpy as np
 >>> from rapnet.cost import register_cost, compute_cost, list_costs
@@ -16,6 +17,7 @@ True
 
 from __future__ import annotations
 
+import importlib
 import inspect
 from typing import Callable, Protocol
 
@@ -30,6 +32,7 @@ __all__ = [
     "get_cost",
     "list_costs",
     "compute_cost",
+    "call_cost",
     "check_disparity_range",
     "cost_parameters",
 ]
@@ -40,41 +43,58 @@ class CostFunction(Protocol):
         ...
 
 
-_REGISTRY: dict[str, Callable[..., CostVolume]] = {}
+_REGISTRY: dict[str, Callable[..., CostVolume] | str] = {}
 
 
-def register_cost(name: str, fn: Callable[..., CostVolume], *, overwrite: bool = False) -> None:
+def register_cost(name: str, fn: Callable[..., CostVolume] | str, *, overwrite: bool = False) -> None:
     """Make ``fn`` available under ``name`` (for :func:`compute_cost` and the presets).
 
     Args:
         name: lower-case identifier used in configs (e.g. ``"luo"``).
         fn: ``fn(left, right, d_min, d_max, **params) -> CostVolume``; its keyword
-            parameters (with defaults) are the keys a preset may set.
+            parameters (with defaults) are the keys a preset may set. Or its place as
+            ``"package.module:function"``: the module is imported when the cost is first
+            looked up (:func:`get_cost`), so registering it imports nothing.
         overwrite: replace an existing entry instead of raising.
 
     Raises:
-        ConfigError: the name is taken (and ``overwrite`` is False) or not an identifier.
+        ConfigError: the name is taken (and ``overwrite`` is False) or not an identifier,
+        or ``fn`` is neither callable nor a ``module:function`` string.
     """
     if not isinstance(name, str) or not name or name != name.strip().lower():
         raise ConfigError(f"cost name must be a non-empty lower-case string, got {name!r}")
-    if not callable(fn):
+    if isinstance(fn, str):
+        if fn.count(":") != 1 or not all(fn.split(":")):
+            raise ConfigError(f"cost {name!r}: a lazy cost is 'package.module:function', got {fn!r}")
+    elif not callable(fn):
         raise ConfigError(f"cost {name!r}: expected a callable, got {type(fn).__name__}")
-    if name in _REGISTRY and not overwrite and _REGISTRY[name] is not fn:
+    if name in _REGISTRY and not overwrite and _REGISTRY[name] is not fn and _REGISTRY[name] != fn:
         raise ConfigError(f"cost {name!r} is already registered; pass overwrite=True to replace it")
     _REGISTRY[name] = fn
 
 
 def list_costs() -> list[str]:
-    """Names of the registered costs, sorted."""
+    """Names of the registered costs, sorted (lazy ones included, without importing them)."""
     return sorted(_REGISTRY)
 
 
 def get_cost(name: str) -> Callable[..., CostVolume]:
-    """The cost function registered as ``name``; ConfigError listing the known ones if none."""
+    """The cost function registered as ``name``; ConfigError listing the known ones if none.
+
+    A cost registered as ``"module:function"`` is imported here, on its first look-up.
+    """
     try:
-        return _REGISTRY[name]
+        fn = _REGISTRY[name]
     except KeyError:
         raise ConfigError(f"unknown cost {name!r}; known costs: {', '.join(list_costs())}") from None
+    if isinstance(fn, str):
+        module, attr = fn.split(":")
+        try:
+            fn = getattr(importlib.import_module(module), attr)
+        except (ImportError, AttributeError) as exc:
+            raise ConfigError(f"cost {name!r}: cannot load {_REGISTRY[name]!r} ({exc})") from exc
+        _REGISTRY[name] = fn
+    return fn
 
 
 def cost_parameters(name: str) -> dict[str, object]:
@@ -120,6 +140,21 @@ def compute_cost(name: str, left: np.ndarray, right: np.ndarray, d_min: int, d_m
         CostVolume of shape (H, W, d_max - d_min), lower is better, +inf where x - d
         leaves the right image.
     """
+    return _run(name, left, right, d_min, d_max, params, check_images=True)
+
+
+def call_cost(name: str, left: np.ndarray, right: np.ndarray, d_min: int, d_max: int,
+              params: dict | None = None) -> CostVolume:
+    """:func:`compute_cost` for images the caller has already checked (:func:`rapnet.types.check_pair_images`).
+
+    Checks the parameters, the range and the result as :func:`compute_cost` does, without
+    a second pass over the images (:meth:`rapnet.stereo.StereoMatcher.compute` checks
+    them once, before converting them).
+    """
+    return _run(name, left, right, d_min, d_max, dict(params or {}), check_images=False)
+
+
+def _run(name: str, left, right, d_min, d_max, params: dict, check_images: bool) -> CostVolume:
     fn = get_cost(name)
     known = cost_parameters(name)
     has_var_kw = any(p.kind == p.VAR_KEYWORD for p in inspect.signature(fn).parameters.values())
@@ -128,7 +163,8 @@ def compute_cost(name: str, left: np.ndarray, right: np.ndarray, d_min: int, d_m
         raise ConfigError(
             f"cost {name!r} has no parameter(s) {', '.join(unknown)}; it accepts: {', '.join(known) or 'none'}"
         )
-    check_pair_images(left, right)
+    if check_images:
+        check_pair_images(left, right)
     d_min, d_max = check_disparity_range(left.shape[1], d_min, d_max)
     cv = fn(left, right, d_min, d_max, **params)
     expected = (left.shape[0], left.shape[1], d_max - d_min)

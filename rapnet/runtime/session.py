@@ -23,9 +23,51 @@ import numpy as np
 
 from rapnet.errors import ModelError, ShapeError
 
-__all__ = ["normalize_image", "image_stats", "FeatureModel", "open_model"]
+__all__ = ["normalize_image", "image_stats", "FeatureModel", "open_model", "tune_process", "MALLOC_TUNED"]
 
 FORMAT_PREFIX = "rapnet-luo-features/"
+
+MALLOC_TUNED: Optional[bool] = None
+"""Whether :func:`tune_process` raised glibc's thresholds (None: not run yet)."""
+
+
+def tune_process() -> bool:
+    """Tune this process for the ONNX path, once; called when a feature model opens its session.
+
+    * ``OMP_WAIT_POLICY=PASSIVE`` unless the environment says otherwise: numba's OpenMP
+      threads otherwise spin after each parallel kernel, taking the cores from the two
+      SGM sweep threads and the onnxruntime pool that run next. It acts only if set
+      before numba starts its OpenMP pool (the first parallel kernel of the process).
+    * glibc's thresholds for returning freed memory to the system are raised (mmap above
+      64 MB, trimming above 128 MB): the ROI path allocates and frees a dozen arrays of
+      10-25 MB per frame, and each would otherwise come back as fresh pages. A process
+      keeps up to 128 MB of freed memory for reuse. Not on other C libraries;
+      ``RAPNET_MALLOC_TUNING=0`` leaves malloc alone.
+
+    What each saved is in docs/performance.md.
+
+    Returns:
+        :data:`MALLOC_TUNED`.
+    """
+    global MALLOC_TUNED
+    if MALLOC_TUNED is None:
+        os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+        MALLOC_TUNED = _tune_malloc()
+    return MALLOC_TUNED
+
+
+def _tune_malloc() -> bool:
+    """glibc: keep freed blocks up to 64 MB in the heap, trim above 128 MB; False elsewhere."""
+    if os.environ.get("RAPNET_MALLOC_TUNING", "1") == "0":
+        return False
+    import ctypes
+
+    try:
+        mallopt = ctypes.CDLL("libc.so.6").mallopt
+    except (OSError, AttributeError):  # not glibc
+        return False
+    M_TRIM_THRESHOLD, M_MMAP_THRESHOLD = -1, -3  # malloc.h
+    return bool(mallopt(M_MMAP_THRESHOLD, 64 << 20)) and bool(mallopt(M_TRIM_THRESHOLD, 128 << 20))
 
 
 def _grey(img: np.ndarray, in_channels: int) -> np.ndarray:
@@ -84,6 +126,7 @@ class FeatureModel:
     """
 
     def __init__(self, path: str | os.PathLike, threads: Optional[int] = None) -> None:
+        tune_process()  # before onnxruntime loads, and before the numba kernels that follow
         import onnxruntime as ort
 
         self.path = Path(path)

@@ -221,14 +221,20 @@ def test_box_aggregate_equals_torch_for_any_inf_pattern(k):
         assert np.abs(got[np.isfinite(got)] - ref[np.isfinite(ref)]).max() < 1e-5
 
 
-def test_import_sets_passive_openmp_wait_unless_given():
-    code = "import os, rapnet.runtime; print(os.environ.get('OMP_WAIT_POLICY'))"
+def test_opening_a_model_sets_passive_openmp_wait_unless_given(net_and_model):
+    """Importing rapnet.runtime changes nothing; the first feature model's session tunes the process."""
+    code = textwrap.dedent(f"""
+        import os, rapnet.runtime as rt
+        before = os.environ.get('OMP_WAIT_POLICY'), rt.MALLOC_TUNED
+        rt.FeatureModel({str(net_and_model[1])!r}, threads=1)
+        print(before, os.environ.get('OMP_WAIT_POLICY'), rt.MALLOC_TUNED is not None)
+    """)
     env = {k: v for k, v in __import__("os").environ.items() if k != "OMP_WAIT_POLICY"}
     r = subprocess.run([sys.executable, "-c", code], cwd=REPO, env=env, capture_output=True, text=True, timeout=60)
-    assert r.stdout.strip() == "PASSIVE", r.stderr[-500:]
+    assert r.stdout.strip() == "(None, None) PASSIVE True", r.stderr[-500:]
     env["OMP_WAIT_POLICY"] = "ACTIVE"
     r = subprocess.run([sys.executable, "-c", code], cwd=REPO, env=env, capture_output=True, text=True, timeout=60)
-    assert r.stdout.strip() == "ACTIVE", r.stderr[-500:]
+    assert r.stdout.strip() == "('ACTIVE', None) ACTIVE True", r.stderr[-500:]
 
 
 def test_run_valid_is_the_padded_run_cropped(net_and_model, monkeypatch):
@@ -267,11 +273,12 @@ def test_fused_aggregation_equals_box_aggregate(output, k):
         correlation_cost(fl, fr, 0, 4, aggregate=3, method="blas")
 
 
-def test_import_keeps_freed_arrays_for_reuse():
-    """With the malloc tuning, arrays of 10-25 MB freed and made again (in several threads, as
+def test_tuning_keeps_freed_arrays_for_reuse():
+    """With the malloc tuning (applied when a feature model opens), arrays of 10-25 MB freed and made again (in several threads, as
     the ROI path's kernels do) come back without fresh pages."""
     code = textwrap.dedent("""
         import resource, threading, numpy as np, rapnet.runtime as rt
+        rt.tune_process()
         def work():
             a = np.ones(5 << 20, np.float32); b = np.ones(3 << 20, np.float32); del a
             c = np.ones(6 << 20, np.float32)
