@@ -51,20 +51,19 @@ region chain.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
 from dataclasses import dataclass
 from typing import Optional
 
-import numba
 import numpy as np
 
 from rapnet.errors import ValueRangeError
 from rapnet.types import Disparity, StereoCalibration, check_pair_images
 
 __all__ = ["BoxError", "DepthRangeError", "Box", "Margin", "RoiResult", "check_box",
-           "disparity_search_range", "chain_margin", "fused_sgm_applies", "match_roi", "match_roi_depth"]
+           "disparity_search_range", "chain_margin", "region_windows", "onnx_cost", "match_roi",
+           "match_roi_depth"]
 
 
 class BoxError(ValueRangeError):
@@ -229,19 +228,6 @@ class RoiResult:
     timings: dict
 
 
-def _volume_cost(left, right, d_min, d_max, *, volume=None):
-    """The cost registry's ``roi-volume`` entry: returns a volume computed beforehand.
-
-    It lets :func:`match_roi` run a preset's own optimiser and refinement (through
-    :meth:`StereoMatcher.compute`) on the region volume of the ``luo-onnx`` ROI path.
-    """
-    from rapnet.types import CostVolume
-
-    if not isinstance(volume, CostVolume):
-        raise ValueRangeError("cost 'roi-volume' needs volume=<CostVolume> (it is the ROI path's own)")
-    return volume
-
-
 def _onnx_margin(config, m: Margin, extra: int = 0) -> Margin:
     """The ROI region's margin for ``luo-onnx``: :func:`chain_margin`'s without the tower's reach.
 
@@ -257,156 +243,44 @@ def _onnx_margin(config, m: Margin, extra: int = 0) -> Margin:
     return Margin(max(0, m.left - half) + extra, max(0, m.right - half) + extra, max(0, m.vertical - half) + extra)
 
 
-def fused_sgm_applies(config) -> bool:
-    """Whether :func:`_sgm_chain` reproduces the config's general chain on a volume.
+def region_windows(box: Box, m: Margin, shape: tuple[int, int], d_min: int,
+                   d_max: int) -> tuple[tuple[int, int, int, int], tuple[int, int]]:
+    """The ``luo-onnx`` ROI region: the left window (x, y, w, h) and the right columns [r0, r1) it reaches.
 
-    SGM on the numba backend, then an optional subpixel fit as the first step and no
-    uniqueness test (the config already keeps the steps that read the volume before
-    those that rewrite the map).
+    The box plus the margin, clipped to the image; widened to ``d_max`` columns where it
+    is narrower (the chain checks that the range fits the region's width).
     """
-    opt, steps = config.optimise, [s.name for s in config.refine]
-    return opt.name == "sgm" and opt.backend == "numba" and "uniqueness" not in steps \
-        and "subpixel" not in steps[1:]
+    H, W = int(shape[0]), int(shape[1])
+    lx0, lx1 = max(0, box.x - m.left), min(W, box.x + box.w + m.right)
+    if lx1 - lx0 < d_max:
+        lx0 = max(0, lx1 - d_max)
+        lx1 = min(W, lx0 + d_max)
+    y0, y1 = max(0, box.y - m.vertical), min(H, box.y + box.h + m.vertical)
+    return (lx0, y0, lx1 - lx0, y1 - y0), (max(0, lx0 - (d_max - 1)), min(W, lx1 - d_min))
 
 
-def _sgm_chain(config, cv, guide, d_max: int, x0: int = 0, cap: float | None = None,
-               ranges: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
-    """SGM + winners + subpixel (+ LR check) fused (:func:`rapnet.optim.sgm.sgm_winners`), then the map steps.
+def onnx_cost(matcher):
+    """The :class:`~rapnet.runtime.cost.OnnxLuoCost` of a ``luo-onnx`` matcher's configured cost."""
+    from rapnet.runtime.cost import OnnxLuoCost
 
-    Equal to :meth:`StereoMatcher.compute` on the volume (same winners, subpixel to 1e-5 px)
-    when :func:`fused_sgm_applies`, without the aggregated float volume. ``x0`` is the
-    image column of the volume's first column: ``border_fill`` works in image columns
-    (its band is the image's left ``d_max`` columns, and it tests ``x - d < 0``).
-    ``cap`` and ``ranges``: the volume's largest finite cost and finite index ranges
-    when known (see :func:`rapnet.optim.sgm.sgm_winners`).
-    """
-    from rapnet.optim.sgm import sgm_winners
-
-    opt, steps = config.optimise, config.refine
-    sub = steps[0].method if steps and steps[0].name == "subpixel" else None
-    lr = next((s for s in steps if s.name == "lr_check"), None)
-    right_lo = -min(d_max - 1, x0)  # right pixels left of the region that its pixels match
-    disp, right = sgm_winners(cv, opt.p1, opt.p2, opt.paths, opt.p2_gamma,
-                              guide if opt.p2_gamma > 0 else None, sub, lr is not None, right_lo, cap, ranges)
-    if lr is not None:
-        disp = _lr_wide(disp, right, cv.d_min, right_lo, lr.max_diff)
-    return _map_steps([s for s in steps if s.name not in _VOLUME_STEPS], disp, d_max, x0)
-
-
-def _lr_wide(disp: np.ndarray, right: np.ndarray, d_min: int, right_lo: int, max_diff: float) -> np.ndarray:
-    """:func:`rapnet.optim.lr_consistency` against right indices of columns [right_lo, W)."""
-    from rapnet.optim import index_to_disparity, lr_consistency
-
-    if right_lo == 0:
-        return lr_consistency(disp, index_to_disparity(right, d_min), max_diff)
-    wide = np.full(right.shape, np.nan, np.float32)  # column j: region column j + right_lo
-    wide[:, -right_lo:] = disp
-    return np.ascontiguousarray(lr_consistency(wide, index_to_disparity(right, d_min), max_diff)[:, -right_lo:])
-
-
-@numba.njit(cache=True, parallel=True)
-def _right_wta_wide(cost, d_min, right_lo):  # pragma: no cover - compiled
-    """Right-view WTA indices (H, W - right_lo) of a float volume over columns [right_lo, W).
-
-    As :func:`rapnet.optim.winners`' right view (C_R(x_r, d) = C_L(x_r + d, d), ties to
-    the smallest disparity, -1 where every candidate is +inf), for right pixels left of
-    the volume's first column too.
-    """
-    H, W, D = cost.shape
-    out = np.full((H, W - right_lo), -1, np.int32)
-    for y in numba.prange(H):
-        for xr in range(right_lo, W):
-            m = np.float32(np.inf)
-            bi = -1
-            for i in range(max(0, -d_min - xr), min(D, W - d_min - xr)):
-                v = cost[y, xr + d_min + i, i]
-                if v < m:
-                    m = v
-                    bi = i
-            out[y, xr - right_lo] = bi
-    return out
-
-
-_VOLUME_STEPS = ("subpixel", "lr_check", "uniqueness")  # the refinement steps that read the volume
-
-
-def _map_steps(steps, disp: np.ndarray, d_max: int, x0: int) -> np.ndarray:
-    """The refinement steps that rewrite the map, on a region whose first column is image column ``x0``.
-
-    ``border_fill`` works in image columns (its band is the image's left ``d_max``
-    columns, and it tests ``x - d < 0``): the region is placed at ``x0`` for it.
-    """
-    from rapnet.optim import border_fill
-    from rapnet.stereo import StereoMatcher
-
-    for step in steps:
-        if step.name == "border_fill" and x0 > 0:
-            wide = np.full((disp.shape[0], x0 + disp.shape[1]), np.nan, np.float32)
-            wide[:, x0:] = disp
-            disp = np.ascontiguousarray(border_fill(wide, d_max, step.tolerance)[:, x0:])
-        else:
-            disp = StereoMatcher._refine(step, disp, None, None, None, d_max)
-    return disp
+    p = dict(matcher.config.cost.params)
+    return OnnxLuoCost(p.get("model"), p.get("preset", "luo9n"), p.get("threads"),
+                       p.get("output", "neg_log_softmax"), p.get("scale", 1.0), p.get("block", 64),
+                       p.get("aggregate", 1))
 
 
 def _onnx_region(matcher, left, right, box: Box, d_min: int, d_max: int, m: Margin):
     """luo-onnx: features only where needed, then the preset's chain on the region volume."""
-    from rapnet.io.images import to_gray_float
-    from rapnet.runtime.cost import OnnxLuoCost
-
-    H, W = left.shape[:2]
-    p = {**dict(matcher.config.cost.params)}
-    cost = OnnxLuoCost(p.get("model"), p.get("preset", "luo9n"), p.get("threads"),
-                       p.get("output", "neg_log_softmax"), p.get("scale", 1.0), p.get("block", 64),
-                       p.get("aggregate", 1))
-    lx0, lx1 = max(0, box.x - m.left), min(W, box.x + box.w + m.right)
-    if lx1 - lx0 < d_max:  # the chain checks that the range fits the region's width
-        lx0 = max(0, lx1 - d_max)
-        lx1 = min(W, lx0 + d_max)
-    y0, y1 = max(0, box.y - m.vertical), min(H, box.y + box.h + m.vertical)
-    r0, r1 = max(0, lx0 - (d_max - 1)), min(W, lx1 - d_min)
-    L, R = matcher._prepare(left, right)
-    row_max = np.empty(y1 - y0, np.float32)
-    cv = cost.region_volume(L, R, (lx0, y0, lx1 - lx0, y1 - y0), (r0, r1), d_min, d_max, row_max=row_max)
-    region = np.ascontiguousarray(L[y0:y1, lx0:lx1])
-    if matcher.fast and fused_sgm_applies(matcher.config):
-        guide = region if region.ndim == 2 else to_gray_float(region)
-        ranges = cost.region_ranges(lx1 - lx0, lx0, (r0, r1), W, d_min, d_max)
-        disp = _sgm_chain(matcher.config, cv, guide, d_max, lx0, float(row_max.max()), ranges)
-    else:
-        disp = _general_chain(matcher, cv, region, d_min, d_max, lx0)
-    return disp, (lx0, y0, lx1 - lx0, y1 - y0), (r0, y0, r1 - r0, y1 - y0)
-
-
-def _general_chain(matcher, cv, region: np.ndarray, d_min: int, d_max: int, x0: int) -> np.ndarray:
-    """The preset's optimiser and volume steps through StereoMatcher, the LR check and map steps here.
-
-    The LR check compares with the right view over the region's columns and the right
-    pixels left of it that its pixels match (:func:`_right_wta_wide`), on the volume the
-    optimiser left (the region volume for WTA, its SGM sums for SGM).
-    """
-    from rapnet.cost import register_cost
-    from rapnet.io.images import to_gray_float
-    from rapnet.optim import sgm
-    from rapnet.stereo import StereoMatcher
-    from rapnet.stereo_config import CostConfig, WTAConfig
-
-    cfg, opt = matcher.config, matcher.config.optimise
-    lr = next((s for s in cfg.refine if s.name == "lr_check"), None)
-    steps = [s for s in cfg.refine if s.name in _VOLUME_STEPS and s is not lr]
-    replace = {"refine": steps}
-    if lr is not None and opt.name == "sgm":  # the volume the LR check reads: SGM's sums
-        guide = (region if region.ndim == 2 else to_gray_float(region)) if opt.p2_gamma > 0 else None
-        cv = sgm(cv, opt.p1, opt.p2, opt.paths, opt.p2_gamma, guide, opt.backend)
-        replace["optimise"] = WTAConfig()
-    register_cost("roi-volume", _volume_cost, overwrite=True)
-    chain = StereoMatcher(dataclasses.replace(cfg, cost=CostConfig("roi-volume", {"volume": cv}), **replace),
-                          fast=matcher.fast)
-    disp = chain.compute(region, region, d_min, d_max).data
-    if lr is not None:
-        right_lo = -min(d_max - 1, x0)
-        disp = _lr_wide(disp, _right_wta_wide(cv.cost, cv.d_min, right_lo), cv.d_min, right_lo, lr.max_diff)
-    return _map_steps([s for s in cfg.refine if s.name not in _VOLUME_STEPS], disp, d_max, x0)
+    W = left.shape[1]
+    cost = onnx_cost(matcher)
+    (lx0, y0, w, h), (r0, r1) = region_windows(box, m, left.shape[:2], d_min, d_max)
+    L, R = matcher.prepare(left, right)
+    row_max = np.empty(h, np.float32)
+    cv = cost.region_volume(L, R, (lx0, y0, w, h), (r0, r1), d_min, d_max, row_max=row_max)
+    ranges = cost.region_ranges(w, lx0, (r0, r1), W, d_min, d_max)
+    region = np.ascontiguousarray(L[y0:y0 + h, lx0:lx0 + w])
+    disp = matcher.optimise(cv, region, x0=lx0, cap=float(row_max.max()), ranges=ranges).data
+    return disp, (lx0, y0, w, h), (r0, y0, r1 - r0, h)
 
 
 def match_roi(matcher, left: np.ndarray, right: np.ndarray, box, d_min: int, d_max: int,

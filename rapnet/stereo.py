@@ -25,15 +25,13 @@ from pathlib import Path
 
 import numpy as np
 
-from rapnet.cost import check_disparity_range, compute_cost, get_cost
-from rapnet.cost.census import census
+from rapnet.chain import refine_step, region_chain, volume_chain
+from rapnet.cost import call_cost, check_disparity_range
 from rapnet.cost.window import parse_window
-from rapnet.errors import ConfigError
+from rapnet.errors import ConfigError, ShapeError, ValueRangeError
+from rapnet.fused import census_sgm_applies, census_sgm_winners
 from rapnet.io.images import to_gray_float
 from rapnet.io.yamlfile import read_yaml_mapping
-from rapnet.optim import border_fill, fill_holes, graphcut, index_to_disparity, lr_check, median_filter, sgm, subpixel
-from rapnet.optim import uniqueness, winners, wta_index
-from rapnet.optim.sgm import census_sgm_winners
 from rapnet.stereo_config import StereoConfig
 from rapnet.types import CostVolume, Disparity, check_pair_images
 
@@ -89,9 +87,8 @@ class StereoMatcher:
 
     Args:
         config: a validated :class:`StereoConfig`.
-        fast: allow the fused census + SGM path (int16 costs, no float volume built;
-            same result as the general chain except that samples outside the image
-            count as the largest *possible* census cost instead of the largest one seen).
+        fast: allow the fused paths of :mod:`rapnet.fused` (census + SGM from the
+            images, SGM + winners on a region volume; int16 sums, no float volume built).
 
     Attributes:
         timings: seconds of the last :meth:`compute` per stage (cost, optimise, refine, total).
@@ -112,22 +109,27 @@ class StereoMatcher:
     def __repr__(self) -> str:
         return f"StereoMatcher({self.config.name!r}: {self.config.describe()})"
 
-    def _prepare(self, left: np.ndarray, right: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def prepare(self, left: np.ndarray, right: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The images the configured cost reads, checked: grey float32, or as given for a colour preset.
+
+        Raises:
+            ShapeError: the images differ in size or are no images. ValueRangeError: NaN in one.
+        """
         check_pair_images(left, right)
         if self.config.color and left.ndim == 3:
             return left, right
         return to_gray_float(left), to_gray_float(right)
 
-    def _range(self, width: int, d_min: int, d_max: int | None) -> tuple[int, int]:
+    def _range(self, d_min: int, d_max: int | None) -> tuple[int, int]:
         if d_max is None:
             d_max = int(d_min) + self.config.ndisp
         return int(d_min), int(d_max)
 
     def cost_volume(self, left: np.ndarray, right: np.ndarray, d_min: int = 0, d_max: int | None = None) -> CostVolume:
         """The raw matching cost volume (H, W, d_max - d_min) of the configured cost."""
-        L, R = self._prepare(left, right)
-        d_min, d_max = self._range(L.shape[1], d_min, d_max)
-        return compute_cost(self.config.cost.name, L, R, d_min, d_max, **self.config.cost.params)
+        L, R = self.prepare(left, right)
+        d_min, d_max = self._range(d_min, d_max)
+        return call_cost(self.config.cost.name, L, R, d_min, d_max, self.config.cost.params)
 
     def compute(self, left: np.ndarray, right: np.ndarray, d_min: int = 0, d_max: int | None = None) -> Disparity:
         """Disparity of the left view over integer disparities [d_min, d_max).
@@ -146,40 +148,55 @@ class StereoMatcher:
         """
         cfg = self.config
         t0 = time.perf_counter()
-        L, R = self._prepare(left, right)
-        d_min, d_max = self._range(L.shape[1], d_min, d_max)
-        if self._fast_path_applies():
+        L, R = self.prepare(left, right)  # the one check and conversion of the images
+        d_min, d_max = self._range(d_min, d_max)
+        if census_sgm_applies(cfg, self.fast):
             return self._compute_fast(L, R, d_min, d_max, t0)
-        cv = compute_cost(cfg.cost.name, L, R, d_min, d_max, **cfg.cost.params)
+        cv = call_cost(cfg.cost.name, L, R, d_min, d_max, cfg.cost.params)
         t1 = time.perf_counter()
-        opt = cfg.optimise
-        if opt.name == "graphcut":
-            disp = graphcut(cv, lam=opt.lam, smoothness=opt.smoothness, tau=opt.tau, cycles=opt.cycles).data
-            idx = right_idx = None
-        else:
-            if opt.name == "sgm":
-                guide = (L if L.ndim == 2 else to_gray_float(L)) if opt.p2_gamma > 0 else None
-                cv = sgm(cv, opt.p1, opt.p2, opt.paths, opt.p2_gamma, guide, opt.backend)
-            if any(s.name == "lr_check" for s in cfg.refine):
-                idx, right_idx = winners(cv)
-            else:
-                idx, right_idx = wta_index(cv), None
-            disp = index_to_disparity(idx, cv.d_min)
-        t2 = time.perf_counter()
-        for step in cfg.refine:
-            disp = self._refine(step, disp, cv, idx, right_idx, d_max)
+        disp, t2 = volume_chain(cfg, cv, L, d_max)
         t3 = time.perf_counter()
         self.timings = {"cost": t1 - t0, "optimise": t2 - t1, "refine": t3 - t2, "total": t3 - t0}
         return Disparity(disp.astype(np.float32, copy=False))
 
-    def _fast_path_applies(self) -> bool:
-        cfg = self.config
-        return (
-            self.fast and cfg.cost.name == "census" and get_cost("census") is census
-            and parse_window(cfg.cost.params.get("aggregate", 1)) == (1, 1)
-            and cfg.optimise.name == "sgm" and cfg.optimise.backend == "numba"
-            and all(s.name != "uniqueness" for s in cfg.refine)
-        )
+    def optimise(self, cost_volume: CostVolume, left: np.ndarray, *, x0: int | None = None,
+                 cap: float | None = None, ranges: tuple[np.ndarray, np.ndarray] | None = None) -> Disparity:
+        """The configured optimiser and refinement on a cost volume computed elsewhere.
+
+        Args:
+            cost_volume: CostVolume (H, W, D) over disparities [d_min, d_min + D).
+            left: the left image (H, W) or (H, W, 3) the volume belongs to (the guide of
+                adaptive P2; converted to grey here), e.g. from :meth:`prepare`.
+            x0: None for a whole frame (what :meth:`compute` runs after the cost). An
+                image column >= 0 for the volume of a *region* whose first column is
+                that column (the ``luo-onnx`` ROI path): its LR check also sees the
+                right pixels left of the region that its pixels match, ``border_fill``
+                works in image columns, and SGM chains take the fused sweeps + winners
+                pass when :func:`rapnet.fused.sgm_winners_applies` (same winners,
+                subpixel offsets within 1e-5 px of the float chain).
+            cap, ranges: with ``x0``, the volume's largest finite cost and its finite
+                index ranges per column when known (:func:`rapnet.optim.sgm.sgm_winners`).
+
+        Returns:
+            Disparity (H, W) float32, NaN where no valid estimate survived refinement.
+
+        Raises:
+            ShapeError: ``cost_volume`` is no CostVolume or ``left`` another size.
+            ValueRangeError: a negative ``x0``.
+        """
+        if not isinstance(cost_volume, CostVolume):
+            raise ShapeError(f"optimise needs a CostVolume, got {type(cost_volume).__name__}")
+        left = np.asarray(left)
+        if left.shape[:2] != cost_volume.shape[:2]:
+            raise ShapeError(f"left image {left.shape} does not match the cost volume {cost_volume.shape}")
+        d_max = cost_volume.d_min + cost_volume.shape[2]
+        if x0 is None:
+            disp, _ = volume_chain(self.config, cost_volume, left, d_max)
+        elif isinstance(x0, bool) or int(x0) != x0 or x0 < 0:
+            raise ValueRangeError(f"x0 must be an image column >= 0, got {x0!r}")
+        else:
+            disp = region_chain(self.config, self.fast, cost_volume, left, d_max, int(x0), cap, ranges)
+        return Disparity(disp.astype(np.float32, copy=False))
 
     def _compute_fast(self, L: np.ndarray, R: np.ndarray, d_min: int, d_max: int, t0: float) -> Disparity:
         """census + SGM + winners (+ subpixel, LR check) fused row by row -> the map steps.
@@ -188,11 +205,10 @@ class StereoMatcher:
         computed inside the sweeps ("optimise").
         """
         cfg, opt = self.config, self.config.optimise
-        check_pair_images(L, R)
         check_disparity_range(L.shape[1], d_min, d_max)
         win = parse_window(cfg.cost.params.get("window", 7))
         sub = next((s.method for s in cfg.refine if s.name == "subpixel"), None)
-        guide = (L if L.ndim == 2 else to_gray_float(L)) if opt.p2_gamma > 0 else None
+        guide = to_gray_float(L) if opt.p2_gamma > 0 else None
         t1 = time.perf_counter()
         lr = next((s.max_diff for s in cfg.refine if s.name == "lr_check"), None)
         disp, _ = census_sgm_winners(L, R, d_min, d_max, win, opt.p1, opt.p2, opt.paths, opt.p2_gamma,
@@ -200,27 +216,7 @@ class StereoMatcher:
         t2 = time.perf_counter()
         for step in cfg.refine:  # subpixel and the LR check were applied row by row
             if step.name not in ("subpixel", "lr_check"):
-                disp = self._refine(step, disp, None, None, None, d_max)
+                disp = refine_step(step, disp, None, None, None, d_max)
         t3 = time.perf_counter()
         self.timings = {"cost": t1 - t0, "optimise": t2 - t1, "refine": t3 - t2, "total": t3 - t0}
         return Disparity(disp.astype(np.float32, copy=False))
-
-    @staticmethod
-    def _refine(step, disp: np.ndarray, cv: CostVolume, idx, right_idx, band: int = 0) -> np.ndarray:
-        name = step.name
-        if name == "subpixel":
-            valid = np.isfinite(disp)
-            out = subpixel(cv, idx, step.method)
-            out[~valid] = np.nan
-            return out
-        if name == "lr_check":
-            return lr_check(disp, cv, step.max_diff, right_idx)
-        if name == "uniqueness":
-            return uniqueness(disp, cv, idx, step.ratio)
-        if name == "median":
-            return median_filter(disp, step.size)
-        if name == "fill_holes":
-            return fill_holes(disp, step.method)
-        if name == "border_fill":
-            return border_fill(disp, band, step.tolerance)
-        raise ConfigError(f"unknown refinement step {name!r}")  # unreachable: validated in config

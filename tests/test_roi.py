@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 import rapnet_tests_onnx_nets  # registered by tests/conftest.py
 
+from rapnet.fused import sgm_winners_applies
 from rapnet.roi import (BoxError, DepthRangeError, Margin, chain_margin, check_box,
-                        disparity_search_range, fused_sgm_applies, match_roi, match_roi_depth)
+                        disparity_search_range, match_roi, match_roi_depth)
 from rapnet.stereo import StereoMatcher
 from rapnet.types import StereoCalibration
 
@@ -97,23 +98,13 @@ def test_fused_sgm_chain_equals_the_general_chain(pair, onnx_model, overrides):
     """The ROI path's fused SGM + winners gives what StereoMatcher's chain gives on that volume."""
     left, right = pair
     fast = StereoMatcher.from_preset("luo-onnx-sgm", cost={"model": str(onnx_model)}, **overrides)
-    assert fused_sgm_applies(fast.config)
+    assert sgm_winners_applies(fast.config)
     slow = StereoMatcher(fast.config, fast=False)
     for box, (a, b) in BOXES:
         got = match_roi(fast, left, right, box, a, b).disparity.data
         ref = match_roi(slow, left, right, box, a, b).disparity.data
         assert np.array_equal(np.isnan(got), np.isnan(ref)), box
         assert np.nanmax(np.abs(got - ref)) < 1e-4, box
-
-
-def test_fused_sgm_applies_only_to_equal_chains():
-    ok = [[], [{"name": "subpixel"}], [{"name": "subpixel"}, {"name": "lr_check"}, {"name": "median"}]]
-    bad = [[{"name": "uniqueness"}], [{"name": "lr_check"}, {"name": "subpixel"}]]
-    for refine in ok:
-        assert fused_sgm_applies(StereoMatcher.from_preset("census-sgm", refine=refine).config), refine
-    for refine in bad:
-        assert not fused_sgm_applies(StereoMatcher.from_preset("census-sgm", refine=refine).config), refine
-    assert not fused_sgm_applies(StereoMatcher.from_preset("sad").config)
 
 
 def test_onnx_region_needs_no_tower_margin(pair, onnx_model):

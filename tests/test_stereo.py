@@ -158,3 +158,33 @@ def test_fused_census_sgm_agrees_with_the_general_chain(overrides):
     # they differ only in what an out-of-image sample costs (possible vs observed maximum)
     assert same[:, 16:].mean() > 0.99
     assert np.nanmean(np.abs(fast[:, 16:] - 6) < 1) > 0.95
+
+
+@pytest.mark.parametrize("preset,overrides", [
+    ("sad", {}),
+    ("census-sgm", {}),  # fast=False below: the general chain
+    ("census-wta", {"refine": [{"name": "subpixel"}, {"name": "lr_check"}, {"name": "uniqueness"},
+                               {"name": "median", "size": 3}, {"name": "border_fill"}]}),
+])
+def test_optimise_on_the_cost_volume_is_compute(preset, overrides):
+    left, right = _pair()
+    left = np.dstack([left, left // 2, left]).astype(np.uint8)  # colour: the guide is its grey image
+    right = np.dstack([right, right // 2, right]).astype(np.uint8)
+    m = StereoMatcher(load_config(preset, **overrides), fast=False)
+    want = m.compute(left, right, 0, 12).data
+    L, R = m.prepare(left, right)
+    for img in (left, L):  # the raw left image or the prepared one: the same guide
+        got = m.optimise(m.cost_volume(left, right, 0, 12), img).data
+        np.testing.assert_array_equal(got, want)
+
+
+def test_optimise_checks_its_inputs():
+    left, right = _pair()
+    m = StereoMatcher.from_preset("sad")
+    cv = m.cost_volume(left, right, 0, 8)
+    with pytest.raises(ShapeError, match="CostVolume"):
+        m.optimise(cv.cost, left)
+    with pytest.raises(ShapeError, match="does not match"):
+        m.optimise(cv, left[:, :-1])
+    with pytest.raises(ValueRangeError, match="x0"):
+        m.optimise(cv, left, x0=-1)

@@ -31,14 +31,15 @@ def _cpu_ms(f, reps: int) -> float:
 def stage_times(left: np.ndarray, right: np.ndarray, ndisp: int, reps: int = 9) -> dict[str, float]:
     """CPU milliseconds of each stage of census-sgm (7x7, P1 8, P2 32, gamma 20) on one pair."""
     from rapnet.io.images import to_gray_float
-    from rapnet.optim import _census_sgm as K
+    from rapnet.fused import _kernels as K
     from rapnet.optim import border_fill, fill_holes, median_filter
-    from rapnet.optim.sgm import _census_codes, census_sgm_winners, sgm_scale
+    from rapnet.fused import census_codes, census_sgm_winners
+    from rapnet.optim.sgm import sgm_scale
 
     L, R = to_gray_float(left), to_gray_float(right)
     H, W = L.shape
     Dp = K.pad_ndisp(ndisp)
-    cl, cr = _census_codes(L, (7, 7)), _census_codes(R, (7, 7))
+    cl, cr = census_codes(L, (7, 7)), census_codes(R, (7, 7))
     rrev = np.ascontiguousarray(cr[:, :, ::-1])
     S, out = np.empty((H, W, Dp), np.int16), np.zeros((H, W, Dp), np.int16)
     disp, ri = np.empty((H, W), np.float32), np.empty((H, W), np.int32)
@@ -50,7 +51,7 @@ def stage_times(left: np.ndarray, right: np.ndarray, ndisp: int, reps: int = 9) 
         prev, pmin = np.full((2, nd, W, Dp + 2), 16000, np.int16), np.zeros((2, nd, W), np.int16)
         K.sweep_rows(*args, eight, True, 0, H, mode, 0, 0, S, prev, pmin, disp, ri, 1, np.float32(1))
 
-    t = {"census transforms (both images)": _cpu_ms(lambda: (_census_codes(L, (7, 7)), _census_codes(R, (7, 7))), reps),
+    t = {"census transforms (both images)": _cpu_ms(lambda: (census_codes(L, (7, 7)), census_codes(R, (7, 7))), reps),
          "Hamming cost rows (whole image)": _cpu_ms(
              lambda: K.census_rows(cl, rrev, 0, ndisp, sc, np.int16(48 * sc), 0, H, out), reps),
          "sweep, 4 directions incl. costs (whole image)": _cpu_ms(lambda: sweep(True, 0), reps),

@@ -125,29 +125,30 @@ def _nets(preset: str, weights: Optional[str], folder: Path):
 
 
 def roi_stage_calls(matcher, left, right, box, d_min: int, d_max: int) -> dict[str, Callable[[], object]]:
-    """The stages of :func:`rapnet.roi.match_roi` for a ``luo-onnx`` SGM preset, as separate calls.
+    """The stages of :func:`rapnet.roi.match_roi` for a ``luo-onnx`` preset, as separate calls.
 
-    "features" (left window and right columns on onnxruntime), "cost" (correlation to
-    the preset's cost with its box mean and scale, one pass), "sgm + winners" (with
-    subpixel and the LR check, fused) and "map steps" (the remaining refinement), each
-    on what the previous one produced, so their sum is the path's work without its glue.
+    On the region ``match_roi`` cuts (:func:`rapnet.roi.region_windows`, the narrow-box
+    widening included): "features" (left window and right columns on onnxruntime),
+    "cost" (correlation to the preset's cost with its box mean and scale, one pass) and
+    "optimise + refine" (:meth:`rapnet.stereo.StereoMatcher.optimise` on the region
+    volume: for SGM presets the fused sweeps, winners, subpixel and LR check, then the
+    map steps), each on what the previous one produced, so their sum is the path's work
+    without its glue. "cost" returns the region volume, "optimise + refine" the
+    region's :class:`~rapnet.types.Disparity`.
     """
-    from rapnet.roi import _onnx_margin, check_box, chain_margin
+    from rapnet.roi import _onnx_margin, chain_margin, check_box, onnx_cost, region_windows
     from rapnet.runtime.correlation import correlation_cost
-    from rapnet.runtime.cost import OnnxLuoCost, _volume
+    from rapnet.runtime.cost import _volume
     from rapnet.runtime.session import image_stats
-    from rapnet.optim.sgm import sgm_winners
 
-    cfg, p = matcher.config, dict(matcher.config.cost.params)
-    cost = OnnxLuoCost(p.get("model"), p.get("preset", "luo9n"), p.get("threads"), p.get("output", "neg_log_softmax"),
-                       p.get("scale", 1.0), p.get("block", 64), p.get("aggregate", 1))
-    L, R = matcher._prepare(left, right)
+    cfg = matcher.config
+    cost = onnx_cost(matcher)
+    L, R = matcher.prepare(left, right)
     H, W = L.shape[:2]
     b = check_box(box, (H, W))
     m = _onnx_margin(cfg, chain_margin(cfg, d_min, d_max))
-    lx0, lx1 = max(0, b.x - m.left), min(W, b.x + b.w + m.right)
-    y0, y1 = max(0, b.y - m.vertical), min(H, b.y + b.h + m.vertical)
-    r0, r1 = max(0, lx0 - (d_max - 1)), min(W, lx1 - d_min)
+    (lx0, y0, w, h), (r0, r1) = region_windows(b, m, (H, W), d_min, d_max)
+    lx1, y1 = lx0 + w, y0 + h
     c = cost.model.in_channels
     sl, sr = image_stats(L, c), image_stats(R, c)
     state: dict = {}
@@ -156,34 +157,20 @@ def roi_stage_calls(matcher, left, right, box, d_min: int, d_max: int) -> dict[s
         state["fl"] = cost._window_features(L, sl, lx0, lx1, y0, y1)
         state["fr"] = cost._window_features(R, sr, r0, r1, y0, y1)
 
-    row_max = np.empty(y1 - y0, np.float32)
-    ranges = cost.region_ranges(lx1 - lx0, lx0, (r0, r1), W, d_min, d_max)
+    row_max = np.empty(h, np.float32)
+    ranges = cost.region_ranges(w, lx0, (r0, r1), W, d_min, d_max)
+    region = np.ascontiguousarray(L[y0:y1, lx0:lx1])
 
     def cost_step():
-        state["cv"] = _volume(correlation_cost(state["fl"], state["fr"], d_min, d_max, cost.output, cost.scale,
+        state["cv"] = cv = _volume(correlation_cost(state["fl"], state["fr"], d_min, d_max, cost.output, cost.scale,
                                                cost.block, right_x0=r0 - lx0, right_limits=(-lx0, W - lx0),
                                                aggregate=cost.aggregate, row_max=row_max), d_min)
+        return cv
 
-    opt = cfg.optimise
-    sub = cfg.refine[0].method if cfg.refine and cfg.refine[0].name == "subpixel" else None
-    lr = next((s for s in cfg.refine if s.name == "lr_check"), None)
-    guide = L[y0:y1, lx0:lx1] if opt.p2_gamma > 0 else None
-    right_lo = -min(d_max - 1, lx0)
+    def optimise_step():
+        return matcher.optimise(state["cv"], region, x0=lx0, cap=float(row_max.max()), ranges=ranges)
 
-    def sgm_step():
-        from rapnet.roi import _lr_wide
-
-        disp, right = sgm_winners(state["cv"], opt.p1, opt.p2, opt.paths, opt.p2_gamma, guide, sub,
-                                  lr is not None, right_lo, float(row_max.max()), ranges)
-        state["disp"] = disp if lr is None else _lr_wide(disp, right, d_min, right_lo, lr.max_diff)
-
-    def map_steps():
-        from rapnet.roi import _map_steps
-
-        _map_steps([s for s in cfg.refine if s.name not in ("subpixel", "lr_check", "uniqueness")],
-                   state["disp"], d_max, lx0)
-
-    return {"features": features, "cost": cost_step, "sgm + winners": sgm_step, "map steps": map_steps}
+    return {"features": features, "cost": cost_step, "optimise + refine": optimise_step}
 
 
 def _time_stages(calls: dict[str, Callable[[], object]], repeat: int) -> dict[str, dict]:

@@ -137,51 +137,6 @@ def _p2_row(guide, y, x0, x1, yp, dx, p1, p2, gamma, out):  # pragma: no cover -
         out[x] = np.int16(max(fp1, fp2 / (np.float32(1.0) + g / gamma)) + np.float32(0.5))
 
 
-@numba.njit(cache=True, inline="always")
-def _start(c, cur, padlo, acc, add):  # pragma: no cover - compiled
-    """cur[1:Dp+1] = c (padded lanes BIG), added into (or written to) acc; returns min(cur)."""
-    Dp = c.shape[0]
-    m = _BIG
-    for d in range(Dp):
-        v = c[d]
-        f = padlo[d]
-        v = v if v > f else f
-        cur[d + 1] = v
-        acc[d] = np.int16(acc[d] + v) if add else v
-        m = v if v < m else m
-    return m
-
-
-@numba.njit(cache=True, inline="always")
-def _step(c, prev, cur, p1, p2, mprev, padlo, acc, add):  # pragma: no cover - compiled
-    """cur[1:Dp+1] = c + min(prev[d], prev[d+-1] + p1, mprev + p2) - mprev, added into
-    (or written to) acc; returns min(cur).
-
-    Plain loops over d with the minimum in the same loop: LLVM vectorises them (16 int16
-    lanes). Measured per image and direction on Art (80 disparities, CPU time): 2.6 ms
-    this way, 4.0 ms with the minimum in a second loop, 82 ms with explicit 16-lane
-    blocks (which LLVM left scalar).
-    """
-    Dp = c.shape[0]
-    jump = np.int16(mprev + p2)
-    m = _BIG
-    for d in range(Dp):
-        a = prev[d + 1]
-        e = prev[d]
-        f = prev[d + 2]
-        e = e if e < f else f
-        e = np.int16(e + p1)
-        a = a if a < jump else jump
-        a = a if a < e else e
-        v = np.int16(c[d] + a - mprev)
-        f = padlo[d]
-        v = v if v > f else f
-        cur[d + 1] = v
-        acc[d] = np.int16(acc[d] + v) if add else v
-        m = v if v < m else m
-    return m
-
-
 @numba.njit(cache=True, nogil=True)
 def census_rows(cl, rrev, d_min, D, scale, fill, y0, y1, out):  # pragma: no cover - compiled
     """Cost rows y0..y1-1 into out (int16 (H, W, Dp), padded lanes zeroed by the caller);

@@ -70,7 +70,7 @@ def test_bench_cli_runs_the_speed_suite(tmp_path):
     for key in ("roi onnx-roi", "roi onnx-roi lean", "full onnx-roi", "roi onnx-sgm", "full sgbm"):
         t = r[key] if key in r else doc["classical"][key]
         assert 0 < t["best_s"] <= t["median_s"]
-    assert set(r["roi stages"]) == {"features", "cost", "sgm + winners", "map steps"}
+    assert set(r["roi stages"]) == {"features", "cost", "optimise + refine"}
     assert "onnx-roi" in (tmp_path / "speed.md").read_text()
 
 
@@ -80,3 +80,29 @@ def test_bench_cli_speed_suite_runs_alone(tmp_path):
     # the CLI turns the ConfigError into exit status 1 with a message
     assert main(["bench", "--suite", "speed", "--suite", "robustness", "--json", str(tmp_path / "a.json")]) == 1
     assert main(["bench", "--suite", "robustness", "--json", str(tmp_path / "a.json")]) == 1  # no --method
+
+
+def test_roi_stages_cut_the_region_match_roi_cuts(tmp_path):
+    """The stages run on match_roi's own region (a box narrower than the range is widened)
+    and their last one gives match_roi's disparities inside the box."""
+    pytest.importorskip("torch")
+    import rapnet_tests_onnx_nets  # registered by tests/conftest.py
+
+    from rapnet.bench.speed import roi_stage_calls
+    from rapnet.roi import match_roi
+    from rapnet.stereo import StereoMatcher
+
+    model = rapnet_tests_onnx_nets.export_model(tmp_path / "m.onnx")[1]
+    base = np.random.default_rng(1).integers(0, 256, (60, 140, 3), dtype=np.uint8)
+    left, right = np.ascontiguousarray(base[:, 10:130]), np.ascontiguousarray(base[:, 16:136])
+    m = StereoMatcher.from_preset("luo-onnx-roi", cost={"model": str(model)})
+    for box, (a, b) in (((5, 30, 10, 10), (0, 30)), ((40, 10, 30, 20), (2, 14))):
+        r = match_roi(m, left, right, box, a, b)
+        calls = roi_stage_calls(m, left, right, box, a, b)
+        calls["features"]()
+        cv = calls["cost"]()
+        lx, ly, lw, lh = r.left_window
+        assert cv.shape == (lh, lw, b - a), box
+        got = calls["optimise + refine"]().data
+        x, y, w, h = box
+        np.testing.assert_array_equal(got[y - ly:y - ly + h, x - lx:x - lx + w], r.disparity.data[y:y + h, x:x + w])

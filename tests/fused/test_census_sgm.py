@@ -9,7 +9,8 @@ from rapnet.cost.census import census_int16
 from rapnet.errors import ConfigError
 from rapnet.optim import index_to_disparity, lr_consistency
 from rapnet.optim._sgm_kernels import sgm_pass, winners_q
-from rapnet.optim.sgm import census_sgm_winners, sgm_scale, sgm_winners_int16
+from rapnet.fused import census_sgm_winners
+from rapnet.optim.sgm import sgm_scale, sgm_winners_int16
 
 
 def _pair(rng, h, w, colour, shift=3):
@@ -81,7 +82,7 @@ def test_three_paths_equal_reference(case, rng):
 
 
 def test_three_paths_in_two_stripes(rng):
-    from rapnet.optim.sgm import THREE_PATH_OVERLAP
+    from rapnet.fused import THREE_PATH_OVERLAP
 
     h = 4 * THREE_PATH_OVERLAP
     base = rng.integers(0, 256, (h, 90)).astype(np.float32)
