@@ -12,7 +12,7 @@ from rapnet.render.config import FlyingConfig
 from rapnet.render.rig import look_at
 from rapnet.render.scene import SceneBuilder, random_rotation
 
-__all__ = ["build_flying", "build_rooms", "random_object", "yaw_quat", "axis_quat", "quat_mul"]
+__all__ = ["build_flying", "random_object", "yaw_quat", "axis_quat", "quat_mul"]
 
 _PRIMS = ("box", "sphere", "cylinder", "capsule", "ellipsoid", "mesh", "blob", "torus")
 
@@ -85,10 +85,3 @@ def quat_mul(a, b) -> np.ndarray:
     w2, x2, y2, z2 = b
     return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
                      w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
-
-
-def build_rooms(b: SceneBuilder, cfg) -> dict:
-    """See :func:`rapnet.render.rooms.build_rooms`."""
-    from rapnet.render.rooms import build_rooms as _build
-
-    return _build(b, cfg)
