@@ -4,8 +4,10 @@ The exported graph is the full-image tower (:meth:`LuoNet.forward`): input ``ima
 (B, Cin, H, W) float32, already normalised per image (:func:`rapnet.nets.luo.prepare_image`;
 the runtime twin is :func:`rapnet.runtime.session.normalize_image`), output ``features``
 (B, C, H, W). Batch, height and width are dynamic. The correlation over disparities is not
-in the graph: measured on this CPU, numpy's blocked products plus a fused numba pass were
-faster than the same products inside onnxruntime (see ``rapnet.runtime.bench``).
+in the graph: it runs after the tower in :func:`rapnet.runtime.correlation.correlation_cost`
+(one fused numba pass), which was faster on this CPU than the same products inside
+onnxruntime (:func:`export_graph_correlation` writes that graph; ``rapnet bench --suite
+speed`` times both, figures in docs/performance.md).
 
 Exporter: the classic TorchScript exporter (``torch.onnx.export(dynamo=False)``). It
 writes weights inline (one self-contained file, about 0.1 MB for luo9n) and folds batch
