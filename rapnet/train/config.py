@@ -7,7 +7,7 @@ reads a YAML file with ``yaml.safe_load`` and rejects unknown keys with a
 Example (``rapnet/configs/train/luo9n-cpu.yaml``)::
 
     model: {preset: luo9n}
-    data: {train: [/work/data/render], crop_height: 48, crop_width: 64, max_disp: 96}
+    data: {train: [data/render/bin], crop_height: 48, crop_width: 64, max_disp: 96}
     optim: {name: adam, lr: 0.001, schedule: cosine, warmup_steps: 100}
     steps: 4000
     batch_size: 8

@@ -1,8 +1,9 @@
-# luo19n from scratch on textured procedural pairs (see luo9n-finetune-cpu.yaml for the proclib data) mixed with the renders.
-# ~57 min of training steps on 2 shared CPU cores (measured: 1 thread to step 1000, then 2); see rapnet/weights/MODEL_CARD.md.
+# luo19n from scratch on textured procedural pairs (data/proclib) mixed with the renders.
+# Data: README.md's "Training data" commands, read relative to the working directory
+# (`rapnet train --data DIR ...` for other folders); how long it took: rapnet/weights/MODEL_CARD.md.
 model: {preset: luo19n}
 data:
-  train: [/work/data_h5/proclib, /work/data_h5/procedural, /work/data/render/flying, /work/data/render/rooms, /work/data/render/bin]
+  train: [data/proclib, data/procedural, data/render/flying, data/render/rooms, data/render/bin]
   weights: [2.0, 0.5, 0.5, 0.5, 0.5]
   val_fraction: 0.0
   crop_height: 48
@@ -14,8 +15,8 @@ data:
 optim: {name: adam, lr: 0.002, schedule: cosine, warmup_steps: 200, min_lr_ratio: 0.02}
 val:
   every: 1000
-  datasets: [/work/shared/data/stereo/middlebury2001, /work/shared/data/stereo/middlebury2003_quarter, /work/shared/data/stereo/middlebury2005_third]
-  rendered: [/work/data/render/val_flying, /work/data/render/val_rooms, /work/data/render/val_bin]
+  datasets: [../shared/data/stereo/middlebury2001, ../shared/data/stereo/middlebury2003_quarter, ../shared/data/stereo/middlebury2005_third]
+  rendered: [data/render/val_flying, data/render/val_rooms, data/render/val_bin]
   max_rendered: 3
   sgm: true
   sgm_p1: 1.0

@@ -1,9 +1,11 @@
-# The shipped narrow model's CPU recipe (~60-90 minutes on 2 shared cores; see rapnet/weights/MODEL_CARD.md).
-# Data: `rapnet render` sets (flying, rooms, bin) in /work/data/render, and 400 procedural
-# layered-plane pairs: python -c "from rapnet.train.procedural import write_procedural_dataset as w; w('/work/data_h5/procedural', 400, seed=1, height=240, width=320, max_disp=64)"
+# Stage 1 of the shipped narrow model (luo9n) on CPU; stage 2 is luo9n-finetune-cpu.yaml.
+# Data: the renders and procedural pairs that README.md's "Training data" commands write
+# (data/render/{flying,rooms,bin,val_*}, data/procedural), read relative to the working
+# directory; `rapnet train --data DIR ...` trains on other folders. Validation also reads the
+# Middlebury development set at ../shared/data/stereo. How long it took: rapnet/weights/MODEL_CARD.md.
 model: {preset: luo9n}
 data:
-  train: [/work/data/render/flying, /work/data/render/rooms, /work/data/render/bin, /work/data_h5/procedural]
+  train: [data/render/flying, data/render/rooms, data/render/bin, data/procedural]
   weights: [1.0, 1.0, 1.0, 0.5]
   val_fraction: 0.0            # the renderer writes separate val_* folders
   crop_height: 48
@@ -15,8 +17,8 @@ data:
 optim: {name: adam, lr: 0.002, schedule: cosine, warmup_steps: 200, min_lr_ratio: 0.02}
 val:
   every: 1000
-  datasets: [/work/shared/data/stereo/middlebury2001, /work/shared/data/stereo/middlebury2003_quarter, /work/shared/data/stereo/middlebury2005_third]
-  rendered: [/work/data/render/val_flying, /work/data/render/val_rooms, /work/data/render/val_bin]
+  datasets: [../shared/data/stereo/middlebury2001, ../shared/data/stereo/middlebury2003_quarter, ../shared/data/stereo/middlebury2005_third]
+  rendered: [data/render/val_flying, data/render/val_rooms, data/render/val_bin]
   max_rendered: 6
   sgm: true
   sgm_p1: 1.0

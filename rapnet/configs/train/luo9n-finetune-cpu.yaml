@@ -1,10 +1,14 @@
 # Stage 2 of the shipped narrow model: fine-tune stage 1 (luo9n-cpu) on textured procedural pairs
+# (photographs, dead leaves and the other renderer textures on layered slanted planes, data/proclib)
+# mixed with the renders. Data: README.md's "Training data" commands, read relative to the working
+# directory (`rapnet train --data DIR ...` for other folders); how long it took: rapnet/weights/MODEL_CARD.md.
+model: fine-tune stage 1 (luo9n-cpu) on textured procedural pairs
 # (photographs, dead leaves and the other renderer textures on layered slanted planes) mixed with the
 # renders. ~18 min of training steps on 2 shared CPU cores (measured: 1 thread to step 500, then 2); see rapnet/weights/MODEL_CARD.md. Data:
-# python -c "from rapnet.train.procedural import write_procedural_dataset as w; w('/work/data_h5/proclib', 1500, seed=11, height=288, width=384, max_disp=96, library=0.7)"
+# python -c "from rapnet.train.procedural import write_procedural_dataset as w; w('data/proclib', 1500, seed=11, height=288, width=384, max_disp=96, library=0.7)"
 model: {preset: luo9n, init: runs/luo9n-cpu/final.safetensors}
 data:
-  train: [/work/data_h5/proclib, /work/data_h5/procedural, /work/data/render/flying, /work/data/render/rooms, /work/data/render/bin]
+  train: [data/proclib, data/procedural, data/render/flying, data/render/rooms, data/render/bin]
   weights: [2.0, 0.5, 0.5, 0.5, 0.5]
   val_fraction: 0.0
   crop_height: 48
@@ -16,8 +20,8 @@ data:
 optim: {name: adam, lr: 0.001, schedule: cosine, warmup_steps: 50, min_lr_ratio: 0.02}
 val:
   every: 500
-  datasets: [/work/shared/data/stereo/middlebury2001, /work/shared/data/stereo/middlebury2003_quarter, /work/shared/data/stereo/middlebury2005_third]
-  rendered: [/work/data/render/val_flying, /work/data/render/val_rooms, /work/data/render/val_bin]
+  datasets: [../shared/data/stereo/middlebury2001, ../shared/data/stereo/middlebury2003_quarter, ../shared/data/stereo/middlebury2005_third]
+  rendered: [data/render/val_flying, data/render/val_rooms, data/render/val_bin]
   max_rendered: 3
   sgm: true
   sgm_p1: 1.0
