@@ -2,10 +2,6 @@
 # (photographs, dead leaves and the other renderer textures on layered slanted planes, data/proclib)
 # mixed with the renders. Data: README.md's "Training data" commands, read relative to the working
 # directory (`rapnet train --data DIR ...` for other folders); how long it took: rapnet/weights/MODEL_CARD.md.
-model: fine-tune stage 1 (luo9n-cpu) on textured procedural pairs
-# (photographs, dead leaves and the other renderer textures on layered slanted planes) mixed with the
-# renders. ~18 min of training steps on 2 shared CPU cores (measured: 1 thread to step 500, then 2); see rapnet/weights/MODEL_CARD.md. Data:
-# python -c "from rapnet.train.procedural import write_procedural_dataset as w; w('data/proclib', 1500, seed=11, height=288, width=384, max_disp=96, library=0.7)"
 model: {preset: luo9n, init: runs/luo9n-cpu/final.safetensors}
 data:
   train: [data/proclib, data/procedural, data/render/flying, data/render/rooms, data/render/bin]
