@@ -12,33 +12,22 @@ the same disparity range whenever the chain is local (a window or learned cost, 
 subpixel, uniqueness, LR check, median: :func:`chain_margin` sums their reach). SGM paths,
 graph cuts and row-wise hole filling see the whole image: in a crop their paths start at
 the crop's border, so their results differ near the box edges (``extra_margin`` widens
-the crop to push that effect outward). Measured on a 640x480 development pair, box
-224x376, d in [16, 80): census-sgm matched the full frame at 93.2 % of the box pixels
-bit for bit with no extra margin (0.97 % of them off by more than 1 px), 98.7 % with
-``extra_margin=16`` and 100 % with 48; luo-onnx-sgm (short-trained luo9n, before the
-region lost its tower margin, see below) 90.6 %, 93.3 % and 100 % (0.60 %, 0.25 %, 0 %
-off by more than 1 px); the WTA chains 100 % at any margin. The learned costs normalise
-each image by its mean and std: the ``luo-onnx`` ROI path normalises with the full
-frame's statistics (exact); the torch ``luo`` cost normalises the crop (close, not equal).
+the crop to push that effect outward; how much it takes is measured in
+docs/performance.md, with the ROI path's times). The learned costs normalise each image
+by its mean and std: the ``luo-onnx`` ROI path normalises with the full frame's
+statistics (exact); the torch ``luo`` cost normalises the crop (close, not equal).
 
 For ``luo-onnx`` the ROI path computes features only on the left window and on the right
 columns it reaches (:meth:`rapnet.runtime.cost.OnnxLuoCost.region_volume`; their context
 comes from the full images, so the window needs no margin for the tower), and runs the
-preset's optimiser and refinement on that volume: SGM chains through one fused pass
-(:func:`rapnet.optim.sgm.sgm_winners`: sweeps, winners, subpixel and the right view,
-no float volume; the same winners as the general chain, tested), the others through
-StereoMatcher. Its LR check sees the right pixels left of the region too, and an
-``lr_check`` with ``roi_margin: false`` (the ``luo-onnx-roi`` preset) adds no columns
-for the check at all (see :func:`chain_margin`). On the 14 development scenes (a box
-over the central 40 % x 60 %, its disparity range from the ground truth, as a tracker's
-depth range would give; the shipped luo9n of commit d7b6fe6, script in the session's
-notes) bad-2 inside the box was 9.1 % for luo-onnx-sgm's ROI (exact LR margin, 8 paths)
-and 9.7 % for luo-onnx-roi's, against 9.1 % and 9.3 % for their full frames in the box;
-ROI and full frame agreed within 1 px at 99.2 % and 98.4 % of the box pixels valid in both.
-Time per 224x376 box over 64 disparities of a 640x480 frame (``rapnet bench --suite
-speed``, 2 cores, other jobs paused, best of 3): luo-onnx-roi 100 ms, its lean chain (SGM
-+ subpixel) 91 ms, luo-onnx-sgm 165 ms, against 330 ms for luo-onnx-sgm before the fused
-region chain.
+preset's optimiser and refinement on that volume
+(:meth:`rapnet.stereo.StereoMatcher.optimise` with the region's first column): SGM
+chains through one fused pass (:func:`rapnet.optim.sgm.sgm_winners`: sweeps, winners,
+subpixel and the right view, no float volume; the same winners as the general chain,
+tested). Its LR check sees the right pixels left of the region too, and an ``lr_check``
+with ``roi_margin: false`` (the ``luo-onnx-roi`` preset) adds no columns for the check
+at all (see :func:`chain_margin`); near the box's sides that check differs from the
+full frame's, which costs little bad-2 inside the box (docs/performance.md).
 
 >>> import numpy as np
 >>> from rapnet.stereo import StereoMatcher

@@ -199,12 +199,9 @@ def run_speed(presets: list[str], weights: dict[str, str], threads: int = 2, rep
 
     OpenMP threads wait passively (``OMP_WAIT_POLICY=PASSIVE`` unless set) from before
     torch loads its OpenMP runtime: spinning torch threads otherwise take the cores from
-    the ONNX path timed next in the same process (the deployed path has no torch; with
-    spinning the ROI stages took 65 / 31 ms for features / SGM against 57 / 23 alone).
-    Its cost to torch eager is lost in the noise here: the torch tower took 159 and 119 ms
-    in two runs with it, 114 and 243 ms in two runs of the suite's previous version
-    without it (luo9n, 640x480, same quiet windows); set ``OMP_WAIT_POLICY=ACTIVE`` to
-    time torch with spinning threads.
+    the ONNX path timed next in the same process (the deployed path has no torch). Set
+    ``OMP_WAIT_POLICY=ACTIVE`` to time torch with spinning threads. What it changed:
+    docs/performance.md.
     """
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     import torch

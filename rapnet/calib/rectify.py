@@ -162,7 +162,7 @@ class CvRectifier:
         photometric: optional correction applied to the rectified right image.
         interpolation: a cv2 interpolation flag.
         fixed_point: for uint8 frames, use maps converted once to OpenCV's fixed-point
-            form (``cv2.convertMaps``, 1/32 px steps): about 4x faster here, but no longer
+            form (``cv2.convertMaps``, 1/32 px steps): faster (docs/performance.md), but no longer
             equal to the float path (a few grey levels on sharp edges).
     """
 
@@ -203,7 +203,7 @@ class KorniaRectifier:
 
     By default the sampling runs in float64, where the result matches ``cv2.remap`` on
     float32 frames to ~2e-5 grey levels (0..255 images). ``dtype=torch.float32`` is
-    10-20 % faster here, but its normalised sampling coordinates carry ~1e-5 px of
+    faster (docs/performance.md), but its normalised sampling coordinates carry ~1e-5 px of
     rounding, which on the sharpest edges of a 0..255 image shows as up to ~6e-3 grey
     levels (mean ~1e-5): harmless for matching, not equal to the cv2 path within 1e-3.
 

@@ -26,8 +26,8 @@ def _census_kernel(padded: np.ndarray, wh: int, ww: int) -> np.ndarray:  # pragm
     """Census of the interior of an edge-padded image; offsets outside, pixels inside.
 
     The inner loops run over row slices indexed from 0 (no negative-index wraparound, so
-    LLVM vectorises them) and the kernel is serial: on Art (463x370) it took 2 ms of CPU
-    per image this way against 16 ms for the earlier row-parallel form.
+    LLVM vectorises them) and the kernel is serial: faster than a row-parallel form
+    (docs/performance.md).
     """
     ry, rx = wh // 2, ww // 2
     h, w = padded.shape[0] - 2 * ry, padded.shape[1] - 2 * rx

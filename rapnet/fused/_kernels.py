@@ -18,14 +18,13 @@ volume is ever stored:
   int16 (H, W, Dp) array is written once and read once; there is no winners pass;
 * 3 paths (horizontal both ways, vertical from the top): one sweep, no stored sums.
 
-What the measurements on Art (463x370, 80 disparities, CPU time) taught, kept here so
-that nobody walks back into it: numba's negative-index wraparound on an offset index
-(``a[r0 + i]``) stops vectorisation (slice first, index from 0: 7x); per-pixel array
-views in a many-branched kernel kept their atomic reference counting (an empty pixel
-loop cost 6 ms per sweep; whole-row passes fixed it); explicit 16-lane blocks were left
-scalar (20x slower than a plain loop); uint8 paths (32 lanes) and storing the cost rows
-for the other sweep measured no faster; one loop over d for the three row-to-row
-directions of 8 paths (C and the sum read once) took 8-path SGM from 64 to 52 ms;
+The shape of these kernels follows measurements, kept so that nobody walks back into
+them (figures in docs/performance.md): numba's negative-index wraparound on an offset
+index (``a[r0 + i]``) stops vectorisation (slice first, index from 0); per-pixel array
+views in a many-branched kernel keep their atomic reference counting (whole-row passes
+instead); explicit 16-lane blocks are left scalar by LLVM (plain loops instead); uint8
+paths (32 lanes) and storing the cost rows for the other sweep were no faster; one loop
+over d for the three row-to-row directions of 8 paths reads the cost and the sum once;
 float divisions for the adapted P2 belong in a vectorised row loop, not the pixel loop.
 """
 
@@ -45,10 +44,10 @@ def pad_ndisp(D: int, lanes: int = LANES) -> int:
 
     LLVM vectorises the d loops 32 int16 lanes (two AVX2 registers) per iteration and
     finishes a remainder 4 lanes at a time, which for 80 disparities (64 + 16) costs
-    more than the main part; 32-lane padding (96) removed that and took 3 ms (4 paths)
-    and 2 ms (3 paths) of CPU off Art, but made 8 paths 7 ms slower: their path state
-    (2 x 3 rows of W x (Dp + 2) int16) no longer fitted the 512 KiB L2 with the rows
-    around it. The padded lanes are zeroed once and never filled.
+    more than the main part; 32-lane padding (96) removes that for 3 and 4 paths, but
+    slows 8 paths: their path state (2 x 3 rows of W x (Dp + 2) int16) no longer fits a
+    512 KiB L2 with the rows around it (docs/performance.md). The padded lanes are
+    zeroed once and never filled.
     """
     return (int(D) + lanes - 1) // lanes * lanes
 
@@ -70,8 +69,8 @@ def _cost_row(cl, rrev, y, d_min, D, scale, fill, out):  # pragma: no cover - co
     ``cl`` and ``rrev`` are planar uint64 words (H, K, W), the right ones with each row
     reversed (rrev[y, k, W-1-j] = cr[y, k, j]) so that the inner loops read contiguously.
     The loops run over slices indexed from 0: with an offset index (r0 + i) numba's
-    negative-index wraparound kept LLVM from vectorising (7x slower, measured). One
-    word (census windows up to 65 px, grey) has a loop of its own (9.6 -> 6.8 ms on Art).
+    negative-index wraparound keeps LLVM from vectorising. One word (census windows up
+    to 65 px, grey) has a loop of its own, which is faster (docs/performance.md).
     """
     K, W = cl.shape[1], cl.shape[2]
     if K == 1:
@@ -341,7 +340,7 @@ def sweep_rows(cl, rrev, guide, d_min, D, scale, fill, p1, p2, gamma, eight, for
     diagonals), every pass a loop over x around a vectorised loop over d that addresses
     rows of 2-D arrays by index. An earlier per-pixel form made array views per pixel,
     whose reference counting numba did not prune in this kernel: an empty pixel loop
-    with three views cost 6 ms per sweep on Art, more than a path.
+    with three views cost more than a path (docs/performance.md).
 
     Args:
         cl, rrev: census codes as planar uint64 words (H, K, W), the right ones with

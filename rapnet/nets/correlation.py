@@ -3,7 +3,7 @@
 The score of disparity ``d`` at left pixel ``(x, y)`` is ``<fl[:, y, x], fr[:, y, x - d]>``.
 It is computed as matrix products over blocks of columns of each row, plus a gather of
 the ``D`` diagonals each block needs (per-row products beat a Python loop over
-disparities by about 6x here), and it is differentiable, so training uses it too.
+disparities; docs/performance.md), and it is differentiable, so training uses it too.
 
 A *strip* is the right feature map cut so that strip column ``x + D - 1 - i`` holds the
 right feature matched by left column ``x`` at disparity index ``i`` (``d = d_min + i``):

@@ -5,7 +5,7 @@ Path costs of a direction r = (dy, dx):
     L_r(p, d) = C(p, d) + min(L_r(p-r, d), L_r(p-r, d+-1) + P1, min_k L_r(p-r, k) + P2(p))
                 - min_k L_r(p-r, k)
 
-The sweeps run on int16 costs (16 AVX2 lanes; the float32 form measured 2x slower):
+The sweeps run on int16 costs (16 AVX2 lanes; faster than a float32 form):
 :func:`quantise` maps a float volume to int16 with ``q = round(min(C, cap) * scale)``,
 +inf counting as ``cap`` (the largest finite cost), and the penalties are scaled alike.
 ``scale`` is chosen by the caller so that 8 * (cap + P2) * scale stays below 32767, so no
@@ -191,7 +191,7 @@ def winners_q(A, B, d_min, method, scale):  # pragma: no cover - compiled
             a = A[y, x]
             b = B[y, x]
             m = big
-            if lo == 0 and hi == D:  # interior pixel: fixed bounds vectorise (2x faster)
+            if lo == 0 and hi == D:  # interior pixel: fixed bounds vectorise
                 for i in range(D):
                     v = np.int32(a[i]) + np.int32(b[i])
                     m = v if v < m else m

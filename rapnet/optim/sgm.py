@@ -3,36 +3,17 @@
 ``sgm(cv, p1, p2, paths)`` returns the aggregated volume S = sum_r L_r (same shape, same
 d_min; +inf kept where the input was +inf), ready for WTA, subpixel and LR checks.
 +inf input costs are replaced by the largest finite cost before aggregation so that
-paths run through image borders without overflowing.
+paths run through image borders without overflowing. :func:`sgm_winners` aggregates and
+picks the winners in one pass, without the float sum.
 
-Backend choice, by measurement (``python -m rapnet.bench.sgm``: a census 5x5 volume of a
-640x480 textured pair, 128 disparities, P1=8, P2=32, after JIT warm-up, interleaved
-runs, minimum of 3; 2 shared cores, AVX2, load average ~9 from other jobs, so absolute
-times are inflated and noisy):
+Backends: ``numba`` (the default), the own int16 kernels of :mod:`rapnet.optim._sgm_kernels`
+(16 AVX2 lanes), which match a plain-Python reference of the recurrence exactly for
+integer costs (tests/optim/test_sgm.py) and were several times faster than libsgm when
+measured; ``libsgm`` (CNES, C++) where the package is installed (8 paths, constant
+penalties). ``python -m rapnet.bench.sgm`` times them; figures in docs/performance.md.
 
-* libsgm 0.5.2 (CNES, C++ ``c_libsgm.sgm_api``, float32, 8 paths): 2.00 s
-* own numba kernels through :func:`sgm` (float32 in and out): 0.36 s (8 paths), 0.30 s (4)
-* own numba, fused int16 path with winners (:func:`sgm_winners_int16`): 0.24 s (8), 0.19 s (4)
-* for scale, OpenCV StereoSGBM 3-way's *whole* run on that pair: 0.057 s
-
-The numba kernels (int16 arithmetic, 16 AVX2 lanes; a float32 version was 2x slower)
-are 5-8x faster than libsgm and match a plain-Python reference of the recurrence exactly
-for integer costs (tests/optim/test_sgm.py), so they are the default; ``backend="libsgm"``
-stays available where the package is installed (8 paths, constant penalties).
-
-Census + SGM fused (:func:`census_sgm_winners`, :mod:`rapnet.optim._census_sgm`), the
-path StereoMatcher takes for the census-sgm presets: Hamming costs, paths, winners,
-subpixel fit and LR check row by row, bit-equal to census_int16 + sgm_winners_int16.
-Art (463x370, 80 disparities; ``python -m rapnet.bench.census_sgm --data
-.../middlebury2005_third``), CPU ms, min of 9, load ~5: census transforms 5.6, Hamming
-cost rows 6.2 per image and sweep, one 8-path sweep (4 directions incl. costs) 18.5, a
-4-path sweep 13.7, the other sweep's sums + winners + LR check 10.0, the 3-path sweep
-with winners 27.5, map steps 3.3. Whole runs interleaved with OpenCV SGBM 3-way (35.7 ms
-CPU): census-sgm 57.6 ms CPU, census-sgm4 46.9, census-sgm3 36.7. Wall-time ratios to
-SGBM in ``rapnet bench`` runs (bad-2 far below SGBM's in all): census-sgm x1.7-2.0,
-census-sgm4 x1.3-1.6, census-sgm3 x0.9-1.3 (load ~5); with both cores free SGBM gains
-more from its second thread: census-sgm x1.8-2.1 there, measured before the fused
-row-to-row pass that took 10 % off its CPU time.
+The fused census + SGM path of the census-sgm presets reads census codes, so it lives
+in :mod:`rapnet.fused`, which may use both :mod:`rapnet.cost` and this package.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Offscreen MuJoCo rendering of the two rig cameras: colour, metric depth, instance ids.
 
-One :class:`StereoRenderer` keeps one OpenGL context for many scenes (a context costs
-about 50 ms to make); each scene gets its own ``MjrContext`` (textures and meshes are
+One :class:`StereoRenderer` keeps one OpenGL context for many scenes (a context is slow
+to make); each scene gets its own ``MjrContext`` (textures and meshes are
 uploaded per model) which :meth:`StereoRenderer.render` frees before it returns. One pass
 per camera reads colour and depth together; a third pass on the left camera reads the
 segmentation ids. Close the renderer with :meth:`close` or use it as a context manager.

@@ -41,8 +41,8 @@ def sample_name(index: int) -> str:
     return f"{int(index):06d}"
 
 
-# zlib level 1 with run-length matching after the Paeth filter: about 1.5x faster and 15%
-# smaller than plain level 1 on rendered views (lossless either way)
+# zlib level 1 with run-length matching after the Paeth filter: faster and smaller than
+# plain level 1 on rendered views (lossless either way; docs/performance.md)
 _PNG_OPTS = [cv2.IMWRITE_PNG_COMPRESSION, 1, cv2.IMWRITE_PNG_STRATEGY, cv2.IMWRITE_PNG_STRATEGY_RLE,
              cv2.IMWRITE_PNG_FILTER, cv2.IMWRITE_PNG_FILTER_PAETH]
 

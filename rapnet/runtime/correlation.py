@@ -12,18 +12,13 @@ The score of disparity ``d`` at left pixel ``(x, y)`` is ``<fl[:, y, x], fr[:, y
   x) and turns them into costs at once. No BLAS.
 
 Both write the cost directly (log-softmax, +inf outside the right image, scale); the
-``(H, W, D)`` score volume is never stored. Measured here (2 shared cores, 640x480,
-D = 128): ``blas`` took 0.5-0.9 s at C = 32 but 8-23 s at C = 64, because OpenBLAS's
-spinning threads fight numba's for the two cores (the products alone took 1.3 s);
-``fused`` took 0.6 s (C = 32) and 1.0 s (C = 64) steadily, so it is the default. The
-same products inside the ONNX graph were measured too (``rapnet.bench.speed``). On the
-ROI path's volume (C = 32, 378 x 226 left pixels, D = 64; 2 threads, load ~4) copying
-each row's features to row-local arrays, four channels per pass and a vectorised exp
-took ``fused`` from 55 to 32 ms (``blas``: 66 ms); a kernel vectorised over x instead of
-d and explicit register tiles were slower in numba (they spill). For comparison, the
-products alone as tiled batched matrix products (T left pixels against T + D - 1 right
-ones, the band kept) took 16-22 ms on one core in numpy/OpenBLAS for T = 16-128 and
-17-24 ms on two in onnxruntime's MatMul: no faster than the fused pass with its costs.
+``(H, W, D)`` score volume is never stored. ``fused`` is the default: ``blas`` slows
+down badly when OpenBLAS's spinning threads fight numba's for the cores, while
+``fused`` runs steadily, and no tiling of the products alone (numpy/OpenBLAS or
+onnxruntime's MatMul, or inside the ONNX graph: ``rapnet bench --suite speed``) beat
+the fused pass with its costs. Its form (each row's features copied to row-local arrays,
+four channels per pass, a vectorised exp) follows measurements; a kernel vectorised over
+x instead of d and explicit register tiles spill in numba. Figures: docs/performance.md.
 With ``aggregate`` the box mean of the costs is taken in the same pass (a ring of k cost
 rows per chunk of rows), so the raw volume is never stored either.
 

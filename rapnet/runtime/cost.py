@@ -85,10 +85,9 @@ def box_aggregate(cost: np.ndarray, k: int, scale: float = 1.0) -> np.ndarray:
 
     The numpy twin of :func:`rapnet.nets.cost.box_aggregate`: +inf samples are left out of
     the means and stay +inf; the window is cut at the image border. One numba pass
-    (separable sums of values and finite counts, rows in parallel), times ``scale``.
-    Measured on the ROI path's volume (378 x 226 x 64, k = 3, with the scale; 2 threads,
-    load ~4): 8 ms, against 26 ms for the OpenCV box filters with separable counts and the
-    separate scaling it replaces.
+    (separable sums of values and finite counts, rows in parallel), times ``scale``:
+    faster than OpenCV box filters with separable counts and a separate scaling
+    (docs/performance.md).
 
     Args:
         cost: float32 (H, W, D), +inf outside the image.
@@ -111,7 +110,7 @@ def _volume(cost: np.ndarray, d_min: int) -> CostVolume:
 
     Its kernels write no NaN (finite features give finite scores and costs; +inf only
     where x - d is outside; tested), and the scan is a serial pass over the whole
-    volume: 1.7 ms on the ROI path's 378 x 226 x 64 volume, 2 % of its time budget.
+    volume, a measurable share of the ROI path's time (docs/performance.md).
     """
     cv = CostVolume.__new__(CostVolume)
     cv.cost, cv.d_min = cost, int(d_min)

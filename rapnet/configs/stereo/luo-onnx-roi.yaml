@@ -4,8 +4,8 @@ ndisp: 64
 # chosen for luo-sgm on rendered validation pairs); two differences, both for the ROI path's speed:
 # * 4 paths (the horizontal and vertical sweeps) instead of 8. On the development set (bad-2 %,
 #   Middlebury 2001 / 2003 / 2005, shipped luo9n of d7b6fe6) this preset scored 3.8 / 12.3 / 19.7,
-#   its 8-path twin 3.9 / 12.3 / 20.1 (= luo-onnx-sgm's), and on the ROI path's 378 x 226 x 64
-#   volume the two 4-path sweeps took 18 ms of CPU against 33 ms for 8 paths.
+#   its 8-path twin 3.9 / 12.3 / 20.1 (= luo-onnx-sgm's), and its sweeps take about half the
+#   CPU time of 8 paths on the ROI path's volume (docs/performance.md).
 # * lr_check with roi_margin: false. In a box, rapnet.roi checks against the right view the
 #   region itself sees instead of widening the region by d_max - 1 columns on the left and D - 1
 #   on the right for an exact check (that widening costs more tower work than the box itself).
