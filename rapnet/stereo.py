@@ -7,6 +7,11 @@ touched: unknown keys or values raise :class:`~rapnet.errors.ConfigError`, and s
 impossible order (a step that reads the cost volume after one that rewrote the map, or
 after graph cuts, which leave no volume behind).
 
+:meth:`StereoMatcher.compute` runs the whole chain on a pair; :meth:`StereoMatcher.optimise`
+runs its optimiser and refinement on a volume computed elsewhere (a whole frame's, or a
+region's, as the ROI path of :mod:`rapnet.roi` does). Which chains take a fused path is
+decided in :mod:`rapnet.fused`; the steps themselves are in :mod:`rapnet.chain`.
+
 >>> m = StereoMatcher.from_preset("sad")
 >>> m.config.cost.name, m.config.optimise.name
 ('sad', 'wta')

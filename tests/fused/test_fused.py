@@ -61,3 +61,18 @@ def test_compute_takes_the_fused_path_when_census_sgm_applies(monkeypatch, rng):
     StereoMatcher(cfg, fast=False).compute(left, right, 0, 16)
     StereoMatcher.from_preset("census-wta").compute(left, right, 0, 16)
     assert calls == [1]
+
+
+def test_optim_imports_nothing_from_cost():
+    """The fused kernel lives in rapnet.fused: rapnet.optim stands on its own."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    repo = Path(__file__).resolve().parents[2]
+    code = ("import sys, rapnet.optim, rapnet.optim.sgm, rapnet.optim.graphcut\n"
+            "print(sorted(m for m in sys.modules if m.split('.')[:2] in (['rapnet', 'cost'], ['rapnet', 'stereo'],"
+            " ['rapnet', 'bench'], ['rapnet', 'fused'])))")
+    r = subprocess.run([sys.executable, "-c", code], cwd=repo, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr[-800:]
+    assert r.stdout.strip() == "[]", r.stdout
