@@ -37,7 +37,9 @@ def tune_process() -> bool:
     * ``OMP_WAIT_POLICY=PASSIVE`` unless the environment says otherwise: numba's OpenMP
       threads otherwise spin after each parallel kernel, taking the cores from the two
       SGM sweep threads and the onnxruntime pool that run next. It acts only if set
-      before numba starts its OpenMP pool (the first parallel kernel of the process).
+      before numba starts its OpenMP pool (the first parallel kernel of the process): a
+      process that runs other numba kernels before its first feature model (``rapnet
+      bench`` with classical methods before learned ones) needs it in the environment.
     * glibc's thresholds for returning freed memory to the system are raised (mmap above
       64 MB, trimming above 128 MB): the ROI path allocates and frees a dozen arrays of
       10-25 MB per frame, and each would otherwise come back as fresh pages. A process
