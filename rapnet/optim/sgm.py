@@ -3,36 +3,17 @@
 ``sgm(cv, p1, p2, paths)`` returns the aggregated volume S = sum_r L_r (same shape, same
 d_min; +inf kept where the input was +inf), ready for WTA, subpixel and LR checks.
 +inf input costs are replaced by the largest finite cost before aggregation so that
-paths run through image borders without overflowing.
+paths run through image borders without overflowing. :func:`sgm_winners` aggregates and
+picks the winners in one pass, without the float sum.
 
-Backend choice, by measurement (``python -m rapnet.optim.bench_sgm``: a census 5x5 volume of a
-640x480 textured pair, 128 disparities, P1=8, P2=32, after JIT warm-up, interleaved
-runs, minimum of 3; 2 shared cores, AVX2, load average ~9 from other jobs, so absolute
-times are inflated and noisy):
+Backends: ``numba`` (the default), the own int16 kernels of :mod:`rapnet.optim._sgm_kernels`
+(16 AVX2 lanes), which match a plain-Python reference of the recurrence exactly for
+integer costs (tests/optim/test_sgm.py) and were several times faster than libsgm when
+measured; ``libsgm`` (CNES, C++) where the package is installed (8 paths, constant
+penalties). ``python -m rapnet.bench.sgm`` times them; figures in docs/performance.md.
 
-* libsgm 0.5.2 (CNES, C++ ``c_libsgm.sgm_api``, float32, 8 paths): 2.00 s
-* own numba kernels through :func:`sgm` (float32 in and out): 0.36 s (8 paths), 0.30 s (4)
-* own numba, fused int16 path with winners (:func:`sgm_winners_int16`): 0.24 s (8), 0.19 s (4)
-* for scale, OpenCV StereoSGBM 3-way's *whole* run on that pair: 0.057 s
-
-The numba kernels (int16 arithmetic, 16 AVX2 lanes; a float32 version was 2x slower)
-are 5-8x faster than libsgm and match a plain-Python reference of the recurrence exactly
-for integer costs (tests/optim/test_sgm.py), so they are the default; ``backend="libsgm"``
-stays available where the package is installed (8 paths, constant penalties).
-
-Census + SGM fused (:func:`census_sgm_winners`, :mod:`rapnet.optim._census_sgm`), the
-path StereoMatcher takes for the census-sgm presets: Hamming costs, paths, winners,
-subpixel fit and LR check row by row, bit-equal to census_int16 + sgm_winners_int16.
-Art (463x370, 80 disparities; ``python -m rapnet.optim.bench_census_sgm --data
-.../middlebury2005_third``), CPU ms, min of 9, load ~5: census transforms 5.6, Hamming
-cost rows 6.2 per image and sweep, one 8-path sweep (4 directions incl. costs) 18.5, a
-4-path sweep 13.7, the other sweep's sums + winners + LR check 10.0, the 3-path sweep
-with winners 27.5, map steps 3.3. Whole runs interleaved with OpenCV SGBM 3-way (35.7 ms
-CPU): census-sgm 57.6 ms CPU, census-sgm4 46.9, census-sgm3 36.7. Wall-time ratios to
-SGBM in ``rapnet bench`` runs (bad-2 far below SGBM's in all): census-sgm x1.7-2.0,
-census-sgm4 x1.3-1.6, census-sgm3 x0.9-1.3 (load ~5); with both cores free SGBM gains
-more from its second thread: census-sgm x1.8-2.1 there, measured before the fused
-row-to-row pass that took 10 % off its CPU time.
+The fused census + SGM path of the census-sgm presets reads census codes, so it lives
+in :mod:`rapnet.fused`, which may use both :mod:`rapnet.cost` and this package.
 """
 
 from __future__ import annotations
@@ -45,7 +26,7 @@ from rapnet.errors import ConfigError, ShapeError, ValueRangeError
 from rapnet.optim._sgm_kernels import Q_BOUND, combine, finite_max, quantise, sgm_pass, winners_masked, winners_q
 from rapnet.types import CostVolume
 
-__all__ = ["sgm", "sgm_winners", "sgm_scale", "sgm_winners_int16", "census_sgm_winners", "PATHS_4", "PATHS_8"]
+__all__ = ["sgm", "sgm_winners", "sgm_scale", "sgm_winners_int16", "PATHS_4", "PATHS_8"]
 
 PATHS_4 = ((0, 1), (0, -1), (1, 0), (-1, 0))
 PATHS_8 = PATHS_4 + ((1, 1), (1, -1), (-1, 1), (-1, -1))
@@ -248,115 +229,3 @@ def _sgm_libsgm(cost, p1, p2, paths, gamma) -> np.ndarray:
     dirs = np.array(PATHS_8, np.int32)
     out = c_libsgm.sgm_api(cost, p1a, p2a, dirs, np.inf, np.ones((H, W), np.float32), False, False)
     return np.ascontiguousarray(out["cv"], np.float32)
-
-
-def _census_codes(img: np.ndarray, window: tuple[int, int]) -> np.ndarray:
-    """Planar uint64 census words (H, K, W) of all channels (their Hamming distances add)."""
-    from rapnet.cost.census import census_transform
-    from rapnet.cost.window import as_channels
-
-    chans = as_channels(img)
-    codes = [census_transform(chans[:, :, c], window) for c in range(chans.shape[2])]
-    return np.ascontiguousarray(np.concatenate(codes, axis=2).transpose(0, 2, 1))
-
-
-THREE_PATH_OVERLAP = 32
-"""Rows above its stripe over which the second thread of 3-path SGM runs its vertical
-paths before it writes results (their start there is forgotten within a few rows)."""
-
-
-def census_sgm_winners(
-    left: np.ndarray, right: np.ndarray, d_min: int, d_max: int, window, p1: float, p2: float,
-    paths: int = 8, p2_gamma: float = 0.0, guide: np.ndarray | None = None,
-    subpixel: str | None = "parabola", threads: int = 2, lr_check: float | None = None,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Census/Hamming cost + SGM + winners fused row by row (:mod:`rapnet.optim._census_sgm`).
-
-    Equal, pixel for pixel, to :func:`rapnet.cost.census.census_int16` followed by
-    :func:`sgm_winners_int16` (same scale, same rounding, same ties), without a stored
-    cost volume or a separate winners pass.
-
-    Args:
-        left, right: (H, W) or (H, W, C) images; colour channels' Hamming distances add.
-        window: census window (odd int or (h, w)).
-        p1, p2: penalties in Hamming bits; p2_gamma and guide as :func:`sgm`.
-        paths: 8 or 4 (two sweeps meeting in the middle), or 3: horizontal both ways and
-            vertical from the top in one sweep (the directions of OpenCV's 3-way SGBM;
-            no stored sums). With two threads 3 paths run as two stripes, the lower one
-            starting its vertical paths :data:`THREE_PATH_OVERLAP` rows above its first
-            row (so the result differs slightly from one thread's, where every vertical
-            path starts at the top row).
-        lr_check: tolerance (px) of a left-right check applied row by row (as
-            :func:`rapnet.optim.refine.lr_consistency` on the results); None for none.
-        threads: 2 runs the two sweeps side by side (meeting in the middle) and the two
-            census transforms side by side; 1 one after the other (same result except
-            for 3 paths, see above).
-
-    Returns:
-        (float32 (H, W) left disparities, NaN where none; int32 (H, W) right indices, -1).
-    """
-    from rapnet.cost.window import parse_window
-    from rapnet.optim._census_sgm import pad_ndisp, sweep_rows
-
-    if paths not in (3, 4, 8):
-        raise ConfigError(f"fused census SGM paths must be 3, 4 or 8, got {paths!r}")
-    win = parse_window(window)
-    if threads > 1:  # the census kernel is nogil: the right image in a second thread
-        box: list = []
-        worker = threading.Thread(target=lambda: box.append(_census_codes(right, win)))
-        worker.start()
-        try:
-            cl = _census_codes(left, win)
-        finally:
-            worker.join()
-        cr = box[0] if box else _census_codes(right, win)  # a failure in the worker surfaces here
-    else:
-        cl, cr = _census_codes(left, win), _census_codes(right, win)
-    H, _, W = cl.shape
-    channels = 1 if left.ndim == 2 else left.shape[2]
-    cap = channels * (win[0] * win[1] - 1)
-    scale = int(sgm_scale(cap, p2))
-    if scale < 1:
-        raise ValueRangeError(f"census cost {cap} + P2 {p2} exceeds the int16 range of the SGM kernels")
-    rrev = np.ascontiguousarray(cr[:, :, ::-1])
-    g = np.zeros((1, 1), np.float32) if guide is None or p2_gamma <= 0 else np.ascontiguousarray(guide, np.float32)
-    D = int(d_max - d_min)
-    Dp = pad_ndisp(D, 16 if paths == 8 else 32)  # see pad_ndisp: the L2 decides
-    nd = 3 if paths == 8 else 1
-    S = np.empty((H, W, Dp) if paths > 3 else (1, 1, Dp), np.int16)
-    disp = np.empty((H, W), np.float32)
-    right_idx = np.empty((H, W), np.int32)
-    method = _subpixel_code(subpixel)
-    common = (cl, rrev, g, int(d_min), D, np.int16(scale), np.int16(scale * cap),
-              np.int16(round(p1 * scale)), np.int16(round(p2 * scale)), np.float32(p2_gamma), paths == 8)
-    states = [(np.full((2, nd, W, Dp + 2), 16000, np.int16), np.zeros((2, nd, W), np.int16)) for _ in range(2)]
-    m = H // 2
-    if lr_check is not None and lr_check < 0:
-        raise ValueRangeError(f"lr_check max_diff must be >= 0, got {lr_check}")
-    tail = (disp, right_idx, method, np.float32(-1.0 if lr_check is None else lr_check))
-
-    def call(forward: bool, k0: int, k1: int, mode: int, kf: int = 0, kw: int = 0, slot: int = -1) -> None:
-        st = states[(0 if forward else 1) if slot < 0 else slot]
-        sweep_rows(*common, forward, k0, k1, mode, kf, kw, S, st[0], st[1], *tail)
-
-    if paths == 3:  # one sweep: horizontal both ways and vertical from the top
-        ov = THREE_PATH_OVERLAP
-        if threads < 2 or m < 2 * ov:
-            call(True, 0, H, 2)
-            return disp, right_idx
-        # two stripes side by side; the lower one starts its vertical paths ov rows early
-        phases = [((True, 0, m, 2, 0, 0, 0), (True, m - ov, H, 2, m - ov, m, 1))]
-    else:
-        phases = [((True, 0, m, 0), (False, 0, H - m, 0)), ((True, m, H, 1), (False, H - m, H, 1))]
-    for a, b in phases:
-        if threads > 1:
-            worker = threading.Thread(target=call, args=b)
-            worker.start()
-            try:
-                call(*a)
-            finally:
-                worker.join()
-        else:
-            call(*a)
-            call(*b)
-    return disp, right_idx
