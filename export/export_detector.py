@@ -2,7 +2,7 @@
 """Export a trained brick detector (BrickNet) to ONNX, checked against torch.
 
     python export/export_detector.py --checkpoint runs/bricknet-cpu/last.pt \
-        --out rapnet/weights/bricks.onnx [--val /work/data/detnet_val] [--eval /work/data/detnet_test ...] [--json report.json]
+        --out rapnet/weights/bricks.onnx [--val data/detector/val] [--eval data/detector/test ...] [--json report.json]
 
 Writes one self-contained .onnx in the contract of rapnet.perception.onnx_detector
 (detector name ``onnx:bricks`` when saved as rapnet/weights/bricks.onnx), verifies its

@@ -14,13 +14,13 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-CONFIG_DIR = ROOT / "rapnet" / "configs" / "train"
+CONFIG_DIR = ROOT / "rapnet" / "configs" / "detector"
 
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="train_detector.py", description=__doc__.splitlines()[0])
     p.add_argument("--config", required=True, metavar="NAME|FILE.yaml",
-                   help="a config name in rapnet/configs/train/ or a YAML file")
+                   help="a config name in rapnet/configs/detector/ or a YAML file")
     p.add_argument("--resume", action="store_true", help="continue from <out_dir>/last.pt")
     p.add_argument("--out-dir", help="override out_dir")
     p.add_argument("--steps", type=int, help="override steps")

@@ -1,7 +1,7 @@
 """Detectors side by side: precision/recall against the ground truth of rendered bins.
 
     python -m rapnet.bench.detection --detector onnx:bricks [--detector onnx:OTHER.onnx ...] \
-        --data /work/data/detnet_test [--data DIR ...] [--iou 0.5] [--min-pixels 60] [--json OUT]
+        --data data/detector/test [--data DIR ...] [--iou 0.5] [--min-pixels 60] [--json OUT]
 
 Each detector (a name of :func:`rapnet.perception.registry.build_detector`) runs on the left
 view of every sample under each ``--data`` folder; matching as in

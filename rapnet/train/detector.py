@@ -1,7 +1,7 @@
 """Training of the brick detector (:class:`~rapnet.perception.bricknet.BrickNet`).
 
 :class:`DetectorTrainConfig` is a frozen dataclass read from YAML
-(``rapnet/configs/train/bricknet-cpu.yaml``); :class:`DetectorTrainer` runs the loop:
+(``rapnet/configs/detector/bricknet-cpu.yaml``); :class:`DetectorTrainer` runs the loop:
 crops from :class:`~rapnet.train.detector_data.DetSampler`, CenterNet focal loss on the
 centre heatmap, L1 on log size and offset at centre cells, cross-entropy on the colour
 segmentation, Adam with a cosine schedule, atomic checkpoints (:mod:`rapnet.train.checkpoint`)

@@ -53,8 +53,8 @@ def test_track_cli(tmp_path, frames, monkeypatch, capsys):
 def test_track_cli_errors(tmp_path, monkeypatch, capsys):
     monkeypatch.setitem(registry._REGISTRY, "redblobs", RedBlobs)
     assert main(["track", "--images", str(tmp_path / "none*.png"), "--detector", "redblobs",
-                 "--out", str(tmp_path / "t.jsonl")]) == 1
+                 "--out", str(tmp_path / "t.jsonl")]) == 2
     assert "no images match" in capsys.readouterr().err
-    assert main(["track", "--images", "x.png", "--detector", "nope", "--out", str(tmp_path / "t.jsonl")]) == 1
+    assert main(["track", "--images", "x.png", "--detector", "nope", "--out", str(tmp_path / "t.jsonl")]) == 2
     assert "unknown detector 'nope'" in capsys.readouterr().err
     assert not (tmp_path / "t.jsonl").exists()

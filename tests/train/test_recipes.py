@@ -35,3 +35,12 @@ def test_recipe_reads_what_the_readme_writes(path):
         assert not Path(folder).is_absolute() and folder in written, (path.name, folder)
     for folder in cfg.val.datasets:  # the development set, where the README says it is
         assert folder.startswith("../shared/data/stereo/"), (path.name, folder)
+
+
+def test_detector_recipe_reads_what_the_readme_writes():
+    import yaml
+
+    for path in sorted((TRAIN_CONFIG_DIR.parent / "detector").glob("*.yaml")):
+        data = yaml.safe_load(path.read_text())["data"]
+        written = _written_by_readme()
+        assert data and all(not Path(d).is_absolute() and d in written for d in data), (path.name, data)
