@@ -28,7 +28,7 @@ import numpy as np
 
 from rapnet.arm.cell import Cell
 from rapnet.arm.driver import ArmAlarm, ArmDriver
-from rapnet.arm.kinematics import JOINTS, fk
+from rapnet.arm.kinematics import JOINTS, fk, ik
 from rapnet.arm.planner import PickPlan, Plan, execute, from_target, plan_picks
 from rapnet.errors import ConfigError, RapnetError
 from rapnet.perception.report import draw_targets
@@ -362,21 +362,26 @@ class HandoverResult:
 
 def run_handover(camera: Camera, driver: ArmDriver, cell: Cell, method: str = "luo-onnx-roi",
                  config=None, max_frames: int = 200, frame_period_s: float = 0.1, z_near=(0.12, 0.32),
-                 depth_offset_m: float = 0.005, truth: Optional[Callable[[], np.ndarray]] = None,
-                 annotate_every: int = 10, log: Optional[Callable[[str], None]] = None) -> HandoverResult:
+                 depth_offset_m: float = 0.005, self_filter_m: float = 0.045,
+                 truth: Optional[Callable[[], np.ndarray]] = None,
+                 annotate_every: int = 5, log: Optional[Callable[[str], None]] = None) -> HandoverResult:
     """Follow an object held in front of the cameras and take it with the gripper.
 
-    Each frame: capture; track the object (:class:`rapnet.perception.track.MultiTracker`
-    over a :class:`~rapnet.perception.near.NearObjectDetector`: detect once by depth, then
-    CSRT, re-detecting on loss); ROI stereo in its box over the near depths only; its grasp
-    point (the fix, ``depth_offset_m`` further along the viewing ray, in the base frame,
-    led by its velocity over one frame); a :class:`~rapnet.arm.handover.HandoverController`
-    decision; the arm moves (or waits) and the frame period passes. ``truth`` (simulation
-    only) returns the true object centre for scoring the fixes.
+    Each frame, with the arm waiting at the view pose: capture; track the object
+    (:class:`rapnet.perception.track.MultiTracker` over a
+    :class:`~rapnet.perception.near.NearObjectDetector`: detect once by depth, then CSRT,
+    re-detecting on loss); ROI stereo in its box over the near depths only; its grasp
+    point (the median surface point, ``depth_offset_m`` further along the viewing ray, in
+    the base frame); a :class:`~rapnet.arm.handover.HandoverController` decision. Once the
+    object has been held steady, the tool moves to it and the gripper closes. Points
+    within ``self_filter_m`` of the arm's links up to the wrist are left out throughout,
+    so the arm is never taken for the object. ``truth`` (simulation only) returns the true
+    object centre for scoring the fixes.
     """
     import cv2
 
     from rapnet.arm.handover import Action, HandoverConfig, HandoverController
+    from rapnet.arm.kinematics import distance_to_links, link_points
     from rapnet.perception.near import NearObjectDetector, locate_near
     from rapnet.perception.track import MultiTracker, TrackConfig
     from rapnet.stereo import StereoMatcher
@@ -386,68 +391,73 @@ def run_handover(camera: Camera, driver: ArmDriver, cell: Cell, method: str = "l
     matcher = StereoMatcher.from_preset(method)
     res = HandoverResult()
     tracker = None
-    prev: Optional[tuple[float, np.ndarray]] = None
     driver.set_gripper(False)
     q_view = driver.move_joints(cell.view_pose)
     _wait(driver)
     T = T_base_cam_for(cell, q_view)
+
+    def ignore(points_cam: np.ndarray) -> np.ndarray:
+        """The arm's own points (within ``self_filter_m`` of its links up to the wrist)."""
+        links = link_points(cell.arm, driver.joints(), tool=driver.tool)[:4]
+        return distance_to_links(points_cam @ T[:3, :3].T + T[:3, 3], links) < self_filter_m
+
+    def reachable(centre_cam: np.ndarray) -> bool:
+        """Only an object the arm can reach is offered to it."""
+        try:
+            ik(cell.arm, T[:3, :3] @ centre_cam + T[:3, 3], 0.0, tool=driver.tool, yaw_period=math.pi)
+            return True
+        except RapnetError:
+            return False
+
     for frame in range(max_frames):
         t0 = time.perf_counter()
         pair = camera.capture()
-        t_now = getattr(driver, "sim_time", time.perf_counter())
         if tracker is None:
-            det = NearObjectDetector(pair.calibration, z_near=z_near)
+            det = NearObjectDetector(pair.calibration, z_near=z_near, ignore=ignore, accept=reachable)
             tracker = MultiTracker(det, TrackConfig(tracker="csrt", redetect_every=0, match_colour=False))
         tracker.detector.set_right(pair.right)
         t1 = time.perf_counter()
-        tf = tracker.update(pair.left)
+        live = [t for t in tracker.update(pair.left).targets if t.ok]
         t2 = time.perf_counter()
-        live = [t for t in tf.targets if t.ok]
         grasp = None
         if live:
-            fix = locate_near(matcher, pair.left, pair.right, live[0].detection.box, pair.calibration, z_near)
+            fix = locate_near(matcher, pair.left, pair.right, live[0].detection.box, pair.calibration, z_near,
+                              ignore=ignore)
             if fix is not None:
-                c = fix.centre_cam_m
-                c = c + depth_offset_m * c / np.linalg.norm(c)
-                g = T[:3, :3] @ c + T[:3, 3]
-                lead = g.copy()
-                if prev is not None and t_now > prev[0]:
-                    lead = g + (g - prev[1]) / (t_now - prev[0]) * frame_period_s
-                prev = (t_now, g)
-                grasp = lead
+                c = fix.centre_cam_m + depth_offset_m * fix.centre_cam_m / np.linalg.norm(fix.centre_cam_m)
+                grasp = T[:3, :3] @ c + T[:3, 3]
                 if truth is not None:
-                    res.fix_errors_m.append(float(np.linalg.norm(g - truth())))
+                    res.fix_errors_m.append(float(np.linalg.norm(grasp - truth())))
         t3 = time.perf_counter()
-        tool, _ = driver.pose()
-        d = ctl.step(grasp, tool)
+        d = ctl.step(grasp)
         res.decisions.append(d.action.value)
-        if frame % annotate_every == 0 or d.action == Action.CLOSE:
+        res.frames = frame + 1
+        for k, v in (("capture", t1 - t0), ("track", t2 - t1), ("roi_stereo", t3 - t2)):
+            res.stage_s[k] += v
+        if frame % annotate_every == 0 or d.action != Action.WAIT:
             img = pair.left.copy()
             for t in live:
                 b = t.detection.box
                 cv2.rectangle(img, (b.x, b.y), (b.x + b.w - 1, b.y + b.h - 1), (60, 220, 60), 2)
-            cv2.putText(img, f"{frame}: {d.action.value} {d.reason[:40]}", (8, 20), cv2.FONT_HERSHEY_PLAIN, 1.1,
+            cv2.putText(img, f"{frame}: {d.action.value}: {d.reason[:48]}", (8, 20), cv2.FONT_HERSHEY_PLAIN, 1.1,
                         (255, 255, 255), 1, cv2.LINE_AA)
             res.images.append(img)
-        res.frames = frame + 1
-        if d.action == Action.MOVE:
+        if d.action == Action.GRASP:
             try:
                 driver.move_to(d.position, 0.0, wait=True, yaw_period=math.pi / 2)
             except RapnetError as exc:
-                res.decisions[-1] = f"refused: {exc}"
-        elif d.action == Action.CLOSE:
+                res.stop_reason = f"the grasp move failed: {exc}"
+                break
             driver.set_gripper(True)
             res.closed_at_frame = frame
             held = getattr(driver, "holding", None)
             res.holding = None if held is None else held() is not None
+            res.images.append(camera.capture().left.copy())
             res.stop_reason = f"gripper closed at frame {frame} ({d.reason})"
             break
-        elif d.action == Action.GIVE_UP:
+        if d.action == Action.GIVE_UP:
             res.stop_reason = d.reason
             break
-        t4 = time.perf_counter()
-        for k, v in (("capture", t1 - t0), ("track", t2 - t1), ("roi_stereo", t3 - t2), ("control", t4 - t3)):
-            res.stage_s[k] += v
         advance = getattr(driver, "advance", None)
         if advance is not None:
             advance(frame_period_s)

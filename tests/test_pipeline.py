@@ -96,3 +96,20 @@ def test_camera_mounts(tmp_path):
     T = T_base_cam_for(on_arm, cell.view_pose)
     assert T[:3, 3] == pytest.approx(p + [0, 0, 0.05])
     assert T[:2, 0] == pytest.approx([math.cos(yaw), math.sin(yaw)])
+
+
+@pytest.mark.slow
+def test_handover_takes_a_held_brick_by_what_the_cameras_see():
+    from rapnet.pipeline import run_handover
+    from rapnet.sim import HandoverPath
+
+    path = HandoverPath(centre_m=(0.22, 0.02, 0.13), amplitude_m=(0.003, 0.004, 0.002), period_s=2.5)
+    with SimCell(seed=0, bricks=4, tool="gripper", handover=path) as sim:
+        drv = make_driver("sim", sim.cell.arm, cell=sim, tool="gripper")
+        drv.connect()
+        hid = sim.handover_id
+        res = run_handover(sim, drv, sim.cell, method="sad",
+                           truth=lambda: next(o.position for o in sim.truth() if o.id == hid))
+        assert res.holding is True and res.closed_at_frame is not None
+        assert np.median(res.fix_errors_m) < 0.005
+        assert next(o.region for o in sim.truth() if o.id == hid) == "held"

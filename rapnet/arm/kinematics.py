@@ -32,7 +32,7 @@ from rapnet.errors import ConfigError, UnreachableError
 from rapnet.io.yamlfile import read_yaml_mapping
 
 __all__ = ["JOINTS", "Tool", "Joint", "ArmModel", "load_arm", "default_arm_path", "fk", "fk_marker", "ik",
-           "check_joints", "wrap_yaw", "joint_time"]
+           "check_joints", "wrap_yaw", "joint_time", "link_points", "distance_to_links"]
 
 JOINTS = ("base", "rear_arm", "forearm", "wrist")
 _CONFIGS = Path(__file__).resolve().parent.parent / "configs" / "arm"
@@ -314,3 +314,29 @@ def joint_time(arm: ArmModel, q_from, q_to) -> float:
     """Seconds for a joint move at top speed (all joints together: the slowest one sets it)."""
     dq = np.abs(np.asarray(q_to, np.float64) - np.asarray(q_from, np.float64))
     return float(np.max(dq / arm.speeds))
+
+
+def link_points(arm: ArmModel, q, tool: Optional[str] = None) -> np.ndarray:
+    """The arm's skeleton in the base frame (5, 3), metres: base foot, shoulder, elbow,
+    forearm end (wrist) and tool point; consecutive points are the links. Used to tell
+    the arm's own pixels from what it looks at (self-filtering)."""
+    b, rear, fore, _ = (float(v) for v in np.asarray(q, dtype=np.float64).reshape(4))
+    t = arm.tool(tool)
+    u = np.array([math.cos(b), math.sin(b), 0.0])
+    z = np.array([0.0, 0.0, 1.0])
+    shoulder = arm.shoulder_height * z
+    elbow = shoulder + arm.rear_arm * (math.sin(rear) * u + math.cos(rear) * z)
+    wrist = elbow + arm.forearm * (math.cos(fore) * u - math.sin(fore) * z)
+    tip = wrist + t.forward * u - t.down * z
+    return np.stack([np.zeros(3), shoulder, elbow, wrist, tip])
+
+
+def distance_to_links(points: np.ndarray, links: np.ndarray) -> np.ndarray:
+    """Distance (N,) of each point (N, 3) to the nearest segment of the polyline ``links``."""
+    p = np.asarray(points, np.float64).reshape(-1, 3)
+    best = np.full(len(p), np.inf)
+    for a, c in zip(links[:-1], links[1:]):
+        ab = c - a
+        s = np.clip(((p - a) @ ab) / max(float(ab @ ab), 1e-12), 0.0, 1.0)
+        best = np.minimum(best, np.linalg.norm(p - (a + s[:, None] * ab), axis=1))
+    return best

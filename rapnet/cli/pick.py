@@ -73,7 +73,8 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _handover(args: argparse.Namespace, method: str) -> int:
-    """Handover in the simulated cell: a brick moved on a scripted path over the tray."""
+    """Handover in the simulated cell: a brick held out over the tray (brought to a point
+    and held there with a hand's tremor), one episode per seed."""
     import numpy as np
 
     from rapnet.arm.driver import make_driver
@@ -81,23 +82,39 @@ def _handover(args: argparse.Namespace, method: str) -> int:
     from rapnet.pipeline import run_handover
     from rapnet.sim import HandoverPath, SimCell
 
-    with SimCell(cell=args.cell, seed=args.seed, bricks=args.bricks, tool="gripper", handover=HandoverPath()) as sim:
-        driver = make_driver("sim", sim.cell.arm, cell=sim, tool="gripper")
-        driver.connect()
-        hid = sim.handover_id
+    path = HandoverPath(centre_m=(0.22, 0.02, 0.13), amplitude_m=(0.003, 0.004, 0.002), period_s=2.5)
+    runs = []
+    for k in range(args.episodes):
+        with SimCell(cell=args.cell, seed=args.seed + k, bricks=args.bricks, tool="gripper", handover=path) as sim:
+            driver = make_driver("sim", sim.cell.arm, cell=sim, tool="gripper")
+            driver.connect()
+            hid = sim.handover_id
 
-        def truth():
-            return next(o.position for o in sim.truth() if o.id == hid)
+            def truth():
+                return next(o.position for o in sim.truth() if o.id == hid)
 
-        res = run_handover(sim, driver, sim.cell, method=method, truth=truth, log=print)
-        driver.disconnect()
-    errs = np.array(res.fix_errors_m) * 1000
-    print(f"handover: {res.frames} frames, {res.stop_reason}; holding: {res.holding}")
-    if errs.size:
-        print(f"grasp-point error against the true centre: median {np.median(errs):.1f} mm, "
-              f"p90 {np.percentile(errs, 90):.1f} mm over {errs.size} fixes")
-    per = {k: 1000 * v / max(1, res.frames) for k, v in res.stage_s.items()}
-    print("per frame: " + ", ".join(f"{k} {v:.0f} ms" for k, v in per.items()))
-    if args.strip and res.images:
-        print(f"wrote {write_strip(res.images, args.strip)}")
-    return 0 if res.holding else 1
+            res = run_handover(sim, driver, sim.cell, method=method, truth=truth)
+            driver.disconnect()
+        errs = np.array(res.fix_errors_m) * 1000
+        runs.append({"seed": args.seed + k, "grasped": bool(res.holding), "frames": res.frames,
+                     "stop_reason": res.stop_reason,
+                     "median_fix_error_mm": float(np.median(errs)) if errs.size else None,
+                     "ms_per_frame": {s: round(1000 * v / max(1, res.frames), 1) for s, v in res.stage_s.items()}})
+        r = runs[-1]
+        print(f"seed {r['seed']}: {'grasped' if r['grasped'] else 'missed'} after {r['frames']} frames; "
+              f"{r['stop_reason']}; fix error median "
+              f"{'-' if r['median_fix_error_mm'] is None else format(r['median_fix_error_mm'], '.1f')} mm; per frame "
+              + ", ".join(f"{s} {v:.0f} ms" for s, v in r["ms_per_frame"].items()))
+        if k == 0 and args.strip and res.images:
+            print(f"wrote {write_strip(res.images, args.strip)}")
+    summary = {"mode": "handover", "method": method, "episodes": args.episodes,
+               "grasped_fraction": sum(r["grasped"] for r in runs) / len(runs), "runs": runs}
+    print(f"handover ({method}): {sum(r['grasped'] for r in runs)}/{len(runs)} grasped")
+    if args.json:
+        import json
+
+        from rapnet.io.atomic import atomic_write_text
+
+        atomic_write_text(args.json, json.dumps(summary, indent=1))
+        print(f"wrote {args.json}")
+    return 0 if summary["grasped_fraction"] > 0 else 1

@@ -23,6 +23,11 @@ from rapnet.types import StereoCalibration, check_pair_images
 __all__ = ["NearObjectDetector", "NearFix", "locate_near"]
 
 
+def _refine_steps(config) -> list[dict]:
+    """The refinement steps of a stereo config as plain mappings (preset override form)."""
+    return [{"name": st.name, **dict(st.params)} for st in config.refine]
+
+
 class NearObjectDetector:
     """A :class:`~rapnet.perception.types.Detector` of the largest object nearer than
     ``z_near[1]`` metres. It needs the right image of the frame too: call
@@ -36,15 +41,28 @@ class NearObjectDetector:
         method: stereo preset of the coarse full-frame disparity.
         scale: image scale of the coarse disparity (0.5: half resolution).
         min_area_px: least blob area (full-resolution pixels).
+        density_window_px, min_density: a pixel belongs to a blob where at least this
+            fraction of its window has a near disparity.
+        ignore: optional ``ignore(points_cam (N, 3)) -> bool (N,)``: points to leave out,
+            e.g. the robot's own arm (self-filtering).
+        accept: optional ``accept(centre_cam (3,)) -> bool``: a blob whose centre it refuses
+            is passed over for the next largest (e.g. one out of the arm's reach).
     """
 
     def __init__(self, calib: StereoCalibration, z_near=(0.12, 0.32), z_far: float = 0.6,
-                 method: str = "census-sgm", scale: float = 0.5, min_area_px: int = 150) -> None:
+                 method: str = "census-sgm", scale: float = 0.5, min_area_px: int = 150,
+                 density_window_px: int = 15, min_density: float = 0.35, ignore=None, accept=None) -> None:
         from rapnet.stereo import StereoMatcher
 
         self.calib, self.z_near, self.z_far = calib, tuple(z_near), float(z_far)
         self.scale, self.min_area_px = float(scale), int(min_area_px)
-        self.matcher = StereoMatcher.from_preset(method)
+        self.density_window_px, self.min_density = int(density_window_px), float(min_density)
+        self.ignore, self.accept = ignore, accept
+        # no hole filling: a pixel the LR check drops must stay invalid, or the filled-in
+        # disparities of the plain tray would make near blobs of their own
+        cfg = StereoMatcher.from_preset(method).config
+        keep = [r for r in _refine_steps(cfg) if r["name"] not in ("fill_holes", "border_fill")]
+        self.matcher = StereoMatcher.from_preset(method, refine=keep)
         self._right: Optional[np.ndarray] = None
         self.last_disparity: Optional[np.ndarray] = None
 
@@ -58,19 +76,33 @@ class NearObjectDetector:
             disparity = self.coarse_disparity(image, self._right)
         f, B = self.calib.focal_px, self.calib.baseline_m
         near = np.isfinite(disparity) & (disparity >= f * B / self.z_near[1])
-        near = cv2.morphologyEx(near.astype(np.uint8), cv2.MORPH_OPEN, np.ones((5, 5), np.uint8))
+        if self.ignore is not None and near.any():
+            ys, xs = np.nonzero(near)
+            drop = self.ignore(_back_project(xs, ys, disparity[ys, xs], self.calib))
+            near[ys[drop], xs[drop]] = False
+        near = near.astype(np.float32)
+        # a held object is a dense patch of near disparities; stray mismatches (on a plain
+        # tray, a repeating table texture) are sparse: keep what is dense over a window
+        k = max(3, int(round(self.density_window_px)) | 1)
+        near = (cv2.boxFilter(near, -1, (k, k)) >= self.min_density).astype(np.uint8)
         n, lab, stats, _ = cv2.connectedComponentsWithStats(near, connectivity=8)
         if n <= 1:
             return []
-        k = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
-        if stats[k, cv2.CC_STAT_AREA] < self.min_area_px:
-            return []
-        x, y, w, h = (int(v) for v in stats[k, :4])
         H, W = disparity.shape
-        border = x <= 0 or y <= 0 or x + w >= W or y + h >= H
-        return [Detection(Box(x, y, w, h), "unknown", None, 1.0, lab == k,
-                          Status.CUT_BY_BORDER if border else Status.OK,
-                          "the object leaves the image" if border else "")]
+        for k in 1 + np.argsort(-stats[1:, cv2.CC_STAT_AREA]):   # largest first
+            if stats[k, cv2.CC_STAT_AREA] < self.min_area_px:
+                break
+            blob = lab == k
+            if self.accept is not None:
+                ys, xs = np.nonzero(blob & np.isfinite(disparity))
+                if len(xs) == 0 or not self.accept(np.median(_back_project(xs, ys, disparity[ys, xs], self.calib), axis=0)):
+                    continue
+            x, y, w, h = (int(v) for v in stats[k, :4])
+            border = x <= 0 or y <= 0 or x + w >= W or y + h >= H
+            return [Detection(Box(x, y, w, h), "unknown", None, 1.0, blob,
+                              Status.CUT_BY_BORDER if border else Status.OK,
+                              "the object leaves the image" if border else "")]
+        return []
 
     def coarse_disparity(self, left: np.ndarray, right: np.ndarray) -> np.ndarray:
         """Full-frame disparity at ``scale`` over depths [z_near[0], z_far], upsampled to full size."""
@@ -97,10 +129,21 @@ class NearFix:
     depth_spread_m: float
 
 
+def _back_project(u: np.ndarray, v: np.ndarray, d: np.ndarray, calib: StereoCalibration) -> np.ndarray:
+    """Camera-frame points (N, 3) of pixels (u, v) with disparities d."""
+    f, B = calib.focal_px, calib.baseline_m
+    cx, cy = calib.principal_point
+    z = f * B / d
+    return np.stack([(u - cx) * z / f, (v - cy) * z / f, z], axis=1)
+
+
 def locate_near(matcher, left: np.ndarray, right: np.ndarray, box: Box, calib: StereoCalibration,
-                z_near=(0.12, 0.32), min_pixels: int = 30) -> Optional[NearFix]:
+                z_near=(0.12, 0.32), min_pixels: int = 30, ignore=None,
+                max_spread_m: float = 0.03) -> Optional[NearFix]:
     """The centre of what lies inside ``box`` at depths ``z_near``, from ROI stereo over
-    those depths' disparities only; None when too few pixels match."""
+    those depths' disparities only; None when too few pixels match, or when their depths
+    spread (10-90 %) over more than ``max_spread_m`` (no compact object: mismatches).
+    ``ignore`` as in :class:`NearObjectDetector` (points left out, e.g. the arm's own)."""
     H, W = left.shape[:2]
     x0, y0 = max(0, box.x), max(0, box.y)
     x1, y1 = min(W, box.x + box.w), min(H, box.y + box.h)
@@ -113,13 +156,17 @@ def locate_near(matcher, left: np.ndarray, right: np.ndarray, box: Box, calib: S
     if ok.sum() < min_pixels:
         return None
     ys, xs = np.nonzero(ok)
-    f, B = calib.focal_px, calib.baseline_m
-    cx, cy = calib.principal_point
-    z = f * B / d[ok]
-    zm = float(np.median(z))
-    keep = np.abs(z - zm) < 0.02                   # the object, not what shows past its edges
+    pts = _back_project(xs + x0, ys + y0, d[ok], calib)
+    if ignore is not None:
+        pts = pts[~ignore(pts)]
+    if len(pts) < min_pixels:
+        return None
+    z = pts[:, 2]
+    keep = np.abs(z - float(np.median(z))) < 0.02      # the object, not what shows past its edges
     if keep.sum() < min_pixels:
         return None
-    z, u, v = z[keep], xs[keep] + x0, ys[keep] + y0
-    pts = np.stack([(u - cx) * z / f, (v - cy) * z / f, z], axis=1)
-    return NearFix(np.median(pts, axis=0), int(keep.sum()), float(np.percentile(z, 90) - np.percentile(z, 10)))
+    pts, z = pts[keep], z[keep]
+    spread = float(np.percentile(z, 90) - np.percentile(z, 10))
+    if spread > max_spread_m:
+        return None
+    return NearFix(np.median(pts, axis=0), int(keep.sum()), spread)
