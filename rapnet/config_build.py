@@ -7,6 +7,7 @@ names unknown keys and builds nested sections.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import reprlib
@@ -16,7 +17,7 @@ from typing import Any, Mapping, Optional
 
 from rapnet.errors import ConfigError, RapnetError
 
-__all__ = ["build_dataclass", "show_value"]
+__all__ = ["config_errors", "build_dataclass", "show_value"]
 
 _SHOW = reprlib.Repr()
 _SHOW.maxstring, _SHOW.maxother, _SHOW.maxlist, _SHOW.maxdict, _SHOW.maxlevel = 40, 40, 4, 4, 2
@@ -119,3 +120,17 @@ def build_dataclass(cls, raw: Any, where: str, sections: Optional[Mapping[str, A
         raise
     except (TypeError, ValueError, ArithmeticError) as exc:
         raise ConfigError(f"{where}: {exc}") from exc
+
+
+@contextlib.contextmanager
+def config_errors(where: str):
+    """Turn what reading a hand-written config mapping may raise into a ConfigError naming
+    ``where``: a missing key, a value of the wrong type or range (ConfigErrors pass as they are)."""
+    try:
+        yield
+    except ConfigError:
+        raise
+    except KeyError as exc:
+        raise ConfigError(f"{where}: missing key {exc.args[0]}") from None
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"{where}: {exc}") from None

@@ -13,6 +13,7 @@ from typing import Optional
 import numpy as np
 
 from rapnet.arm.kinematics import ArmModel, load_arm
+from rapnet.config_build import config_errors
 from rapnet.errors import ConfigError
 from rapnet.io.transform import load_transform
 from rapnet.io.yamlfile import read_yaml_mapping
@@ -85,7 +86,7 @@ def load_cell(path: str | os.PathLike | None = None) -> Cell:
     unknown = sorted(set(raw) - allowed)
     if unknown:
         raise ConfigError(f"{p}: unknown key(s) {', '.join(unknown)}; allowed: {', '.join(sorted(allowed))}")
-    try:
+    with config_errors(str(p)):
         arm_path = Path(str(raw["arm"]))
         arm = load_arm(arm_path if arm_path.is_absolute() else p.parent / arm_path)
         bins = []
@@ -114,9 +115,3 @@ def load_cell(path: str | os.PathLike | None = None) -> Cell:
                     place_height=heights["place_height_mm"], camera_mount=mount,
                     T_base_cam=transform("T_base_cam"), T_tool_cam=transform("T_tool_cam"),
                     view_pose=np.radians(_vec(raw["view_pose_deg"], 4, f"{p}: view_pose_deg")), path=p)
-    except KeyError as exc:
-        raise ConfigError(f"{p}: missing key {exc.args[0]}") from None
-    except (TypeError, ValueError) as exc:
-        if isinstance(exc, ConfigError):
-            raise
-        raise ConfigError(f"{p}: {exc}") from None

@@ -28,6 +28,7 @@ from typing import Mapping, Optional
 
 import numpy as np
 
+from rapnet.config_build import config_errors
 from rapnet.errors import ConfigError, UnreachableError
 from rapnet.io.yamlfile import read_yaml_mapping
 
@@ -139,7 +140,7 @@ def load_arm(path: str | os.PathLike | None = None) -> ArmModel:
     unknown = sorted(set(raw) - allowed)
     if unknown:
         raise ConfigError(f"{p}: unknown key(s) {', '.join(unknown)}; allowed: {', '.join(sorted(allowed))}")
-    try:
+    with config_errors(str(p)):
         jraw = raw["joints"]
         if not isinstance(jraw, Mapping) or sorted(jraw) != sorted(JOINTS):
             raise ConfigError(f"{p}: joints must name exactly {', '.join(JOINTS)}")
@@ -175,14 +176,6 @@ def load_arm(path: str | os.PathLike | None = None) -> ArmModel:
             forearm=float(raw["forearm_mm"]) / 1000.0, shoulder_height=float(raw["shoulder_height_mm"]) / 1000.0,
             joints=tuple(joints), tools=tools, default_tool=str(raw.get("default_tool", next(iter(tools), ""))),
             coupled=coupled, home=tuple(math.radians(float(v)) for v in home))
-    except KeyError as exc:
-        raise ConfigError(f"{p}: missing key {exc.args[0]}") from None
-    except UnreachableError as exc:
-        raise ConfigError(f"{p}: {exc}") from None
-    except (TypeError, ValueError) as exc:
-        if isinstance(exc, ConfigError):
-            raise
-        raise ConfigError(f"{p}: {exc}") from None
 
 
 def check_joints(arm: ArmModel, q, what: str = "joint target") -> np.ndarray:
