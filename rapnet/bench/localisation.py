@@ -17,6 +17,13 @@ Scoring, per method over all scenes:
   size (objects.json class, e.g. brick_2x4) is right; *colour accuracy* likewise for colour;
 * *position error*: distance from the target's top-face centre to the true one (mm);
   *yaw error*: modulo the true face's symmetry (180 deg, or 90 for a square face).
+
+``--scenes cell`` scores the same way on captures of the simulated work cell
+(:class:`rapnet.sim.SimCell`, one cell per seed ``seed .. seed+count-1``): the locator gets
+the cell's ``T_base_cam``, the truth (``sim.truth()``, bricks in the tray, and the instance
+masks of ``sim.truth_views()``) is only read for scoring, and the position error is
+measured in the robot base frame (target ``centre_base_m`` against the true top-face
+centre ``top``, what the suction cup aims at).
 """
 
 from __future__ import annotations
@@ -29,7 +36,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["DEFAULT_METHODS", "render_cache", "score_scene", "run_localisation", "summarise", "main"]
+__all__ = ["DEFAULT_METHODS", "render_cache", "score_scene", "run_localisation", "sim_scene", "run_cell",
+           "summarise", "main"]
 
 DEFAULT_METHODS = ("sad", "census-sgm", "luo-onnx-sgm", "luo-onnx-roi")
 
@@ -78,10 +86,77 @@ def score_scene(scene, targets) -> list[dict]:
             row.update(status=t.status.value, size_est=t.detection.size, colour_est=t.detection.colour)
             if t.ok:
                 row["pos_err_mm"] = 1000 * float(np.linalg.norm(t.centre_cam_m - b.centre_cam_m))
+                top = getattr(scene, "top_base_m", {}).get(b.id)
+                if top is not None and t.centre_base_m is not None:
+                    row["pos_err_mm"] = 1000 * float(np.linalg.norm(t.centre_base_m - top))
                 p = b.symmetry_rad
                 row["yaw_err_deg"] = math.degrees(abs((t.yaw_cam_rad - b.yaw_cam_rad + p / 2) % p - p / 2))
         rows.append(row)
     return rows
+
+
+def sim_scene(sim, left: np.ndarray, right: np.ndarray, name: str = "cell"):
+    """A :class:`~rapnet.perception.truth.RenderedScene` of a SimCell's current state (for scoring).
+
+    The bricks in the tray become objects in the left camera frame (``R_cam``, ``t_cam_m``,
+    ``size_m``) with the tray's up axis (base z) as a ``tray`` object, so
+    :func:`score_scene` scores them like rendered samples; ``top_base_m`` (id -> true top
+    centre in the base frame) is attached for the base-frame position error.
+    """
+    from rapnet.perception.geometry import Rig
+    from rapnet.perception.truth import RenderedScene
+
+    T_cam_base = np.linalg.inv(sim.T_base_cam)
+    objects = [{"id": 0, "class": "tray", "colour": "none", "R_cam": T_cam_base[:3, :3].tolist(),
+                "t_cam_m": T_cam_base[:3, 3].tolist(), "size_m": [0.0, 0.0, 0.0]}]
+    tops = {}
+    for o in sim.truth():
+        if o.size is None or o.region != "tray":
+            continue
+        T = T_cam_base @ o.T_base_obj
+        objects.append({"id": o.id, "class": o.cls, "colour": o.colour, "R_cam": T[:3, :3].tolist(),
+                        "t_cam_m": T[:3, 3].tolist(), "size_m": np.asarray(o.dims_m).tolist()})
+        tops[o.id] = np.asarray(o.top, np.float64)
+    calib = sim.rig.calibration()
+    cx, cy = calib.principal_point
+    masks = sim.truth_views().masks.astype(np.int32)
+    scene = RenderedScene(Path(name), left, right, masks,
+                          objects, Rig(calib.focal_px, calib.baseline_m, cx, cy))
+    scene.top_base_m = tops
+    return scene
+
+
+def run_cell(methods, count: int = 4, seed: int = 2611, progress: bool = True) -> dict:
+    """Every method on one capture of ``count`` simulated cells (seeds ``seed`` .. ``seed+count-1``)."""
+    from tqdm import tqdm
+
+    from rapnet.perception.config import load_perception_config
+    from rapnet.perception.pipeline import BrickLocator
+    from rapnet.sim import SimCell
+
+    cfg = load_perception_config()
+    rows = {m: [] for m in methods}
+    secs = {m: 0.0 for m in methods}
+    for s in tqdm(range(seed, seed + count), desc="sim cell", unit="cell", disable=not progress):
+        with SimCell(seed=s) as sim:
+            pair = sim.capture()
+            sc = sim_scene(sim, pair.left, pair.right, f"cell_{s}")
+            locators = {m: BrickLocator(cfg, pair.calibration, m, T_base_cam=sim.T_base_cam) for m in methods}
+            first = next(iter(locators.values()))
+            t0 = time.perf_counter()
+            disp, _ = first.detection_disparity(pair.left, pair.right)
+            t_det = time.perf_counter() - t0
+            floor = None
+            for m, loc in locators.items():
+                t0 = time.perf_counter()
+                res = loc.locate(pair.left, pair.right, disp, floor)
+                floor = res.floor
+                secs[m] += time.perf_counter() - t0 + t_det
+                rows[m] += [{"scene": f"cell_{s}", **r} for r in score_scene(sc, res.targets)]
+    summary = {m: summarise(rows[m], secs[m], count) for m in methods}
+    return {"suite": "localisation", "scenes_kind": "cell", "seed": seed, "scenes": count,
+            "z_range_m": list(cfg.z_range_m), "detection_method": cfg.detection_method,
+            "summary": summary, "rows": rows}
 
 
 def summarise(rows: list[dict], seconds: float, frames: int) -> dict:
@@ -152,15 +227,24 @@ def table(result: dict) -> str:
     return "\n".join(lines)
 
 
-def main(methods, count: int, seed: int, out: str, quiet: bool = False) -> int:
+def main(methods, count: int, seed: int, out: str, quiet: bool = False, scenes: str = "render") -> int:
+    """Run the suite on rendered samples (``scenes='render'``) or simulated cells (``'cell'``); write JSON + table."""
     from rapnet.bench.core import machine_info
+    from rapnet.errors import ConfigError
     from rapnet.io import atomic_write_text
 
+    if scenes not in ("render", "cell"):
+        raise ConfigError(f"--scenes: expected 'render' or 'cell', got {scenes!r}")
     load = os.getloadavg()
-    res = run_localisation(methods, count, seed, progress=not quiet)
+    if scenes == "cell":
+        res = run_cell(methods, count, seed, progress=not quiet)
+        what = f"{res['scenes']} simulated cells (SimCell seeds {seed}..{seed + count - 1}, position in the base frame)"
+    else:
+        res = run_localisation(methods, count, seed, progress=not quiet)
+        what = f"{res['scenes']} bin_robot scenes, seed {seed}"
     res["machine"] = machine_info(load)
     atomic_write_text(out, json.dumps(res, indent=1, default=str))
-    text = (f"localisation suite: {res['scenes']} bin_robot scenes, seed {seed}, detection by "
+    text = (f"localisation suite: {what}, detection by "
             f"{res['detection_method']}, z {res['z_range_m']} m\n\n" + table(res))
     atomic_write_text(str(Path(out).with_suffix(".md")), text + "\n")
     if not quiet:

@@ -26,6 +26,9 @@ def register(subparsers) -> None:
                         "--method then names network presets, default luo9n,luo9)")
     p.add_argument("--count", type=int, default=12,
                    help="scenes of --suite localisation (rendered once into a cache; default 12)")
+    p.add_argument("--scenes", choices=["render", "cell"], default="render",
+                   help="scenes of --suite localisation: rendered bin_robot samples (default) or captures "
+                        "of the simulated work cell (rapnet.sim.SimCell, seeds --seed .. --seed+count-1)")
     p.add_argument("--speed-size", default="640x480", metavar="WxH",
                    help="frame size of --suite speed (default 640x480; its box and ranges scale with it)")
     from rapnet.bench.peers import preset_names
@@ -131,4 +134,5 @@ def _run_localisation(args: argparse.Namespace) -> int:
     if args.count < 1:
         raise ConfigError(f"--count must be at least 1, got {args.count}")
     methods = [m.strip() for m in (args.method or ",".join(localisation.DEFAULT_METHODS)).split(",") if m.strip()]
-    return localisation.main(methods, args.count, args.seed if args.seed else 2611, args.json, args.quiet)
+    return localisation.main(methods, args.count, args.seed if args.seed else 2611, args.json, args.quiet,
+                             args.scenes)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Optional
 
 import yaml
 
@@ -39,6 +40,10 @@ class PerceptionConfig:
             ``floor_max_std`` on every axis), candidates must also be at least this many
             sigma from the floor's colour (weakly textured floors give noisy heights).
         floor_max_std: see ``floor_colour_distance``.
+        tray_floor_mm: the tray floor's height above the surface the tray stands on (the
+            bundled trays: 6 mm); the floor plane is then that surface's (textured, well
+            matched) plane raised by it. None: fit the floor to the disparities inside the
+            tray (only sound where the floor is textured).
         merge_delta_e: neighbouring colour pieces of one blob closer than this (CIE76 Delta E
             of their median Lab) are one brick.
         step_mm: height steps larger than this between neighbours split blobs.
@@ -58,6 +63,7 @@ class PerceptionConfig:
     detection_method: str = "census-sgm"
     min_height_mm: float = 4.5
     wall_height_mm: float = 18.0
+    tray_floor_mm: Optional[float] = 6.0
     step_mm: float = 4.0
     merge_delta_e: float = 14.0
     floor_colour_distance: float = 4.0
@@ -90,6 +96,8 @@ class PerceptionConfig:
         for k in ("min_area_px", "open_px", "border_margin_px"):
             if int(getattr(self, k)) < 0:
                 raise ConfigError(f"{k}: expected a non-negative integer, got {getattr(self, k)}")
+        if self.tray_floor_mm is not None and not 0 <= float(self.tray_floor_mm) < 100:
+            raise ConfigError(f"tray_floor_mm: expected null or a height in [0, 100) mm, got {self.tray_floor_mm}")
         bad = [s for s in self.sizes if s not in BRICK_SIZES]
         if bad or not self.sizes:
             raise ConfigError(f"sizes: expected a non-empty subset of {list(BRICK_SIZES)}, got {list(self.sizes)}")

@@ -127,8 +127,49 @@ class Floor:
     tray_found: bool
 
 
-def find_floor(disp: np.ndarray, rig: Rig, wall_height_m: float = 0.018, step: int = 3) -> Optional[Floor]:
-    """The tray (its walls: the largest connected blob well above the dominant plane, and its convex hull) and floor.
+def _tray_walls(high: np.ndarray, height: np.ndarray, min_len: int, tol_m: float = 0.006) -> Optional[np.ndarray]:
+    """The convex hull (K, 2) int32 of the tray walls' long straight runs of high pixels, or None.
+
+    Tray walls are long straight lines of high pixels whose tops lie at one height above
+    the floor; speckles of a noisy disparity on a textured table are neither, so a
+    probabilistic Hough transform on ``high`` proposes runs and only those whose median
+    height is within ``tol_m`` of the length-weighted median of all runs are kept.
+    """
+    seg = cv2.HoughLinesP(high.astype(np.uint8), 1, np.pi / 180, threshold=max(10, min_len // 2),
+                          minLineLength=min_len, maxLineGap=max(4, min_len // 8))
+    if seg is None or len(seg) < 2:
+        return None
+    seg = seg.reshape(-1, 4)
+    lens = np.hypot(seg[:, 2] - seg[:, 0], seg[:, 3] - seg[:, 1])
+    med = np.empty(len(seg))
+    for i, (x0, y0, x1, y1) in enumerate(seg):
+        t = np.linspace(0.0, 1.0, max(2, int(lens[i])))
+        med[i] = np.median(height[np.round(y0 + t * (y1 - y0)).astype(int), np.round(x0 + t * (x1 - x0)).astype(int)])
+    order = np.argsort(med)
+    cum = np.cumsum(lens[order])
+    ref = med[order][np.searchsorted(cum, cum[-1] / 2)]
+    seg = seg[np.abs(med - ref) <= tol_m]
+    if len(seg) < 2:
+        return None
+    hull = cv2.convexHull(seg.reshape(-1, 2).astype(np.int32))
+    return hull if cv2.contourArea(hull) > 4 * min_len * min_len else None
+
+
+def find_floor(disp: np.ndarray, rig: Rig, wall_height_m: float = 0.018, step: int = 3,
+               invalid_left_px: int = 0, tray_floor_m: Optional[float] = None) -> Optional[Floor]:
+    """The tray (its walls: long straight runs well above the dominant plane, and their convex hull) and floor.
+
+    Args:
+        disp: float32 (H, W) disparity of the left view (NaN invalid).
+        rig: the rectified rig.
+        wall_height_m: pixels this far above the dominant plane may be tray walls.
+        step: subsampling of the plane fits.
+        invalid_left_px: the left columns that no right pixel sees (at most ``d_max``); their
+            disparities are guesses of the optimiser and never make walls.
+        tray_floor_m: the tray floor's height above the surface the tray stands on. When
+            given and the tray is found, the floor is that surface's plane (fitted outside
+            the tray, where a table's texture gives sound disparities) raised by it: a
+            plain tray floor has no texture to match, so its own disparities are guesses.
 
     Returns None when fewer than 100 pixels have a disparity.
     """
@@ -141,16 +182,16 @@ def find_floor(disp: np.ndarray, rig: Rig, wall_height_m: float = 0.018, step: i
     if first is None:
         return None
     h1 = plane_height(pts, first[:2])
-    high = np.nan_to_num(h1, nan=0.0) > wall_height_m
+    hmed = cv2.medianBlur(np.nan_to_num(h1, nan=0.0).astype(np.float32), 5)
+    high = hmed > wall_height_m
+    high[:, :max(0, int(invalid_left_px))] = False
     region, tray_found = np.ones(disp.shape, bool), False
-    closed = cv2.morphologyEx(high.astype(np.uint8), cv2.MORPH_CLOSE, np.ones((15, 15), np.uint8))
-    n_lab, lab, stats, _ = cv2.connectedComponentsWithStats(closed, connectivity=8)
-    if n_lab > 1:
-        k = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
-        ring = (lab == k) & high
-        hull = cv2.convexHull(np.argwhere(ring)[:, ::-1].astype(np.int32))
-        filled = np.zeros(ring.shape, np.uint8)
+    H, W = disp.shape
+    hull = _tray_walls(high, hmed, max(12, int(0.15 * min(H, W))))
+    if hull is not None:
+        filled = np.zeros(high.shape, np.uint8)
         cv2.fillConvexPoly(filled, hull, 1)
+        ring = high & filled.astype(bool)
         perimeter = cv2.arcLength(hull, True)
         if filled.sum() > 3 * ring.sum() and perimeter > 0:  # a ring around a floor, not a slab
             # the walls' width in the image: the ring's pixels along the hull's outline
@@ -160,8 +201,15 @@ def find_floor(disp: np.ndarray, rig: Rig, wall_height_m: float = 0.018, step: i
             tray_found = bool(region.any())
             if not tray_found:
                 region = np.ones(disp.shape, bool)
-    inside = pts[::step, ::step][region[::step, ::step]].reshape(-1, 3)
-    floor = fit_plane(inside, 0.002) if tray_found else None
+    floor = None
+    if tray_found and tray_floor_m is not None:
+        out = ~cv2.dilate(filled, np.ones((15, 15), np.uint8)).astype(bool)
+        out[:, :max(0, int(invalid_left_px))] = False
+        table = fit_plane(pts[::step, ::step][out[::step, ::step]].reshape(-1, 3), 0.002)
+        if table is not None and table[2].sum() > 200:
+            floor = (table[0], table[1] - float(tray_floor_m), None)
+    if floor is None and tray_found:
+        floor = fit_plane(pts[::step, ::step][region[::step, ::step]].reshape(-1, 3), 0.002)
     if floor is None:
         floor = first
     plane = floor[:2]

@@ -126,7 +126,11 @@ class BrickLocator:
             detection_disparity, rng = self.detection_disparity(left, right)
         t1 = time.perf_counter()
         rig = Rig.from_calibration(self.calib)
-        floor = floor or find_floor(detection_disparity, rig, self.config.mm("wall_height_mm"))
+        if floor is None:
+            d_max = rng[1] if rng is not None else int(np.nanmax(detection_disparity, initial=0.0))
+            tf = None if self.config.tray_floor_mm is None else self.config.mm("tray_floor_mm")
+            floor = find_floor(detection_disparity, rig, self.config.mm("wall_height_mm"), invalid_left_px=d_max,
+                               tray_floor_m=tf)
         if floor is None:
             return LocateResult([], detection_disparity, None, {"detection_disparity": t1 - t0}, rng)
         dets = ColourShapeDetector(self.config, floor).detect(left, detection_disparity)

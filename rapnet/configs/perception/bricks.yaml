@@ -5,6 +5,7 @@ z_range_m: [0.3, 0.5]
 detection_method: census-sgm
 min_height_mm: 4.5
 wall_height_mm: 18.0
+tray_floor_mm: 6.0
 step_mm: 4.0
 merge_delta_e: 14.0
 floor_colour_distance: 4.0
