@@ -92,6 +92,23 @@ def _split_shape(blob: np.ndarray, min_area: int) -> list[np.ndarray]:
     return [p for p in parts if p.sum() >= min_area] or [blob]
 
 
+def _floor_hull(floor_like: np.ndarray) -> np.ndarray:
+    """The convex hull of the largest connected floor-coloured area: the tray's floor with the bricks on it.
+
+    A tray region found from the walls may reach over the table beside the tray; the
+    plain floor itself is one convex area (the bricks on it are holes and notches).
+    """
+    m = cv2.morphologyEx(floor_like.astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
+    if n < 2:
+        return floor_like
+    k = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    hull = cv2.convexHull(np.argwhere(lab == k)[:, ::-1].astype(np.int32))
+    out = np.zeros(floor_like.shape, np.uint8)
+    cv2.fillConvexPoly(out, hull, 1)
+    return out.astype(bool)
+
+
 def _mode_filter(labels: np.ndarray, n: int, size: int) -> np.ndarray:
     """Each labelled pixel takes the most frequent label of its ``size`` x ``size`` window."""
     best = np.full(labels.shape, -1, np.int16)
@@ -162,8 +179,11 @@ class ColourShapeDetector:
         H, W = lab.shape[:2]
         height = self.floor.height if self.floor is not None else None
         if height is not None:
-            cand = self.floor.region & np.isfinite(height) & (height > cfg.mm("min_height_mm"))
-            cand &= ~self._floor_coloured(lab, height)
+            floor_like = self._floor_model(lab)
+            if floor_like is not None:  # a plain floor: its disparities are guesses, its colour is known
+                cand = _floor_hull(floor_like & self.floor.region) & ~floor_like
+            else:
+                cand = self.floor.region & np.isfinite(height) & (height > cfg.mm("min_height_mm"))
         else:
             cand = np.ones((H, W), bool)
         k = 2 * cfg.open_px + 1
@@ -176,8 +196,21 @@ class ColourShapeDetector:
             for piece in _colour_pieces(blob, labels, lab, cfg.merge_delta_e, cfg.min_area_px):
                 for sub in _regrow(piece, _split_steps(piece, height, cfg.mm("step_mm")), cfg.min_area_px):
                     for part in _split_shape(sub, cfg.min_area_px):
-                        out.append(self._classified(part, lab))
+                        if self._above_floor(part, height):
+                            out.append(self._classified(part, lab))
         return out
+
+    def _above_floor(self, mask: np.ndarray, height: Optional[np.ndarray]) -> bool:
+        """Whether the blob's median height above the floor is at least ``min_height_mm``.
+
+        A brick's pixels (its top and the visible sides) have sound disparities and sit
+        well above the floor; floor texture, shadows and the table around the tray do not.
+        """
+        if height is None:
+            return True
+        h = height[mask]
+        h = h[np.isfinite(h)]
+        return len(h) > 0 and float(np.median(h)) >= self.config.mm("min_height_mm")
 
     def _classified(self, mask: np.ndarray, lab: np.ndarray) -> Detection:
         """A detection of ``mask`` with the colour nearest to its median Lab (or unknown)."""
@@ -194,21 +227,36 @@ class ColourShapeDetector:
         i = int(np.argmin(d))
         return self._detection(mask, cfg.colours[i].name, float(np.exp(-0.5 * (d[i] / cfg.max_colour_distance) ** 2)))
 
-    def _floor_coloured(self, lab: np.ndarray, height: np.ndarray) -> np.ndarray:
-        """Pixels of the plain floor's colour (nothing when the floor is textured or unknown)."""
+    def _floor_model(self, lab: np.ndarray) -> Optional[np.ndarray]:
+        """Pixels of the plain floor's colour, or None when the floor is textured (or unknown).
+
+        The floor's colour is the most populous chroma of the tray region's pixels (the
+        floor is the largest part of them; a table seen through a too large region or
+        bricks are not); the floor is plain when at least 35 % of the region lies within
+        8 of it in a and b. A pixel is floor-coloured when its chroma (a, b) is within
+        ``floor_colour_distance`` sigma of the floor's and its lightness within 40 of it:
+        shading (the walls' inner faces, the floor near them) changes lightness far more
+        than chroma.
+        """
         cfg = self.config
-        flat = self.floor.region & np.isfinite(height) & (np.abs(height) < 0.002)
-        px = lab[flat][:: max(1, int(flat.sum()) // 20000)].astype(np.float64)
+        px = lab[self.floor.region][:: max(1, int(self.floor.region.sum()) // 20000)].astype(np.float64)
         if len(px) < 200:
-            return np.zeros(lab.shape[:2], bool)
-        centre = np.median(px, axis=0)
-        near = px[np.all(np.abs(px - centre) < 3 * 1.4826 * np.median(np.abs(px - centre), axis=0) + 2, axis=1)]
-        cov = np.cov(near.T) + np.eye(3)
+            return None
+        # the most populous chroma (4 x 4 bins of a, b), then the pixels near it
+        q = np.floor(px[:, 1:] / 4.0).astype(np.int64)
+        keys, counts = np.unique(q[:, 0] * 1000 + q[:, 1], return_counts=True)
+        k = keys[np.argmax(counts)]
+        mode = np.array([np.floor_divide(k + 500, 1000), (k + 500) % 1000 - 500]) * 4.0 + 2.0
+        near = px[np.all(np.abs(px[:, 1:] - mode) < 8.0, axis=1)]
+        if len(near) < max(100, 0.35 * len(px)):
+            return None
+        centre = np.median(near, axis=0)
+        cov = np.cov(near[:, 1:].T) + np.eye(2)
         if np.sqrt(np.linalg.eigvalsh(cov).max()) > cfg.floor_max_std:
-            return np.zeros(lab.shape[:2], bool)
-        diff = lab.reshape(-1, 3).astype(np.float64) - centre
+            return None
+        diff = lab[..., 1:].reshape(-1, 2).astype(np.float64) - centre[1:]
         d2 = np.einsum("ni,ij,nj->n", diff, np.linalg.inv(cov), diff).reshape(lab.shape[:2])
-        return d2 < cfg.floor_colour_distance ** 2
+        return (d2 < cfg.floor_colour_distance ** 2) & (np.abs(lab[..., 0] - centre[0]) < 40.0)
 
     def _detection(self, mask: np.ndarray, colour: str, score: float) -> Detection:
         cfg = self.config

@@ -6,8 +6,8 @@ detection_method: census-sgm
 min_height_mm: 4.5
 wall_height_mm: 18.0
 tray_floor_mm: 6.0
-step_mm: 4.0
-merge_delta_e: 14.0
+step_mm: 8.0
+merge_delta_e: 25.0
 floor_colour_distance: 4.0
 floor_max_std: 8.0
 min_area_px: 60
