@@ -1,8 +1,11 @@
 """Detection by colour and shape: bricks as blobs of one plastic colour above the tray floor.
 
-1. The tray and its floor come from the disparity (:func:`rapnet.perception.geometry.find_floor`):
-   only pixels inside the tray and at least ``min_height_mm`` above its floor are candidates,
-   so a textured tray or table cannot make bricks.
+1. The tray and its floor come from the disparity (:func:`rapnet.perception.geometry.find_floor`).
+   On a plain floor (one chroma over the middle of the tray) a textureless floor's
+   disparities are guesses, so candidates are the pixels not of the floor's chroma inside
+   the floor's convex area; on a textured floor, the pixels at least ``min_height_mm``
+   above it. Either way a blob's median height above the floor must reach
+   ``min_height_mm`` (floor texture, shadows and the table are not bricks).
 2. Each candidate pixel takes its colour by Mahalanobis distance in Lab
    (:mod:`rapnet.perception.colour`); each colour's pixels are opened and split into
    connected blobs.
@@ -181,7 +184,7 @@ class ColourShapeDetector:
         if height is not None:
             floor_like = self._floor_model(lab)
             if floor_like is not None:  # a plain floor: its disparities are guesses, its colour is known
-                cand = _floor_hull(floor_like & self.floor.region) & ~floor_like
+                cand = self._floor_hull & ~floor_like
             else:
                 cand = self.floor.region & np.isfinite(height) & (height > cfg.mm("min_height_mm"))
         else:
@@ -230,16 +233,19 @@ class ColourShapeDetector:
     def _floor_model(self, lab: np.ndarray) -> Optional[np.ndarray]:
         """Pixels of the plain floor's colour, or None when the floor is textured (or unknown).
 
-        The floor's colour is the most populous chroma of the tray region's pixels (the
-        floor is the largest part of them; a table seen through a too large region or
-        bricks are not); the floor is plain when at least 35 % of the region lies within
-        8 of it in a and b. A pixel is floor-coloured when its chroma (a, b) is within
-        ``floor_colour_distance`` sigma of the floor's and its lightness within 40 of it:
-        shading (the walls' inner faces, the floor near them) changes lightness far more
-        than chroma.
+        The floor's colour is the most populous chroma (a, b) in the middle of the tray
+        region (the floor, even where the region reaches over the table). The floor is
+        plain when at least 30 % of the middle lies within 8 of that chroma and the convex
+        hull of the largest floor-coloured area (kept in ``self._floor_hull``) covers at
+        least 45 % of the middle (a textured floor's largest plain patch does not). A pixel
+        is floor-coloured when its chroma is within ``floor_colour_distance`` sigma of the
+        floor's and its lightness within 40 of it: shading (the walls' inner faces, the
+        floor near them) changes lightness far more than chroma.
         """
         cfg = self.config
-        px = lab[self.floor.region][:: max(1, int(self.floor.region.sum()) // 20000)].astype(np.float64)
+        dist = cv2.distanceTransform(self.floor.region.astype(np.uint8), cv2.DIST_L2, 3)
+        core = dist >= 0.4 * dist.max()  # the middle of the region: the floor, even where the region is too large
+        px = lab[core][:: max(1, int(core.sum()) // 20000)].astype(np.float64)
         if len(px) < 200:
             return None
         # the most populous chroma (4 x 4 bins of a, b), then the pixels near it
@@ -248,7 +254,7 @@ class ColourShapeDetector:
         k = keys[np.argmax(counts)]
         mode = np.array([np.floor_divide(k + 500, 1000), (k + 500) % 1000 - 500]) * 4.0 + 2.0
         near = px[np.all(np.abs(px[:, 1:] - mode) < 8.0, axis=1)]
-        if len(near) < max(100, 0.35 * len(px)):
+        if len(near) < max(100, 0.3 * len(px)):
             return None
         centre = np.median(near, axis=0)
         cov = np.cov(near[:, 1:].T) + np.eye(2)
@@ -256,7 +262,12 @@ class ColourShapeDetector:
             return None
         diff = lab[..., 1:].reshape(-1, 2).astype(np.float64) - centre[1:]
         d2 = np.einsum("ni,ij,nj->n", diff, np.linalg.inv(cov), diff).reshape(lab.shape[:2])
-        return (d2 < cfg.floor_colour_distance ** 2) & (np.abs(lab[..., 0] - centre[0]) < 40.0)
+        like = (d2 < cfg.floor_colour_distance ** 2) & (np.abs(lab[..., 0] - centre[0]) < 40.0)
+        hull = _floor_hull(like & self.floor.region)
+        if hull[core].mean() < 0.45:  # a textured floor: its largest plain patch is not the tray's middle
+            return None
+        self._floor_hull = hull
+        return like
 
     def _detection(self, mask: np.ndarray, colour: str, score: float) -> Detection:
         cfg = self.config

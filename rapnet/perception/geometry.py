@@ -191,9 +191,11 @@ def find_floor(disp: np.ndarray, rig: Rig, wall_height_m: float = 0.018, step: i
     if hull is not None:
         filled = np.zeros(high.shape, np.uint8)
         cv2.fillConvexPoly(filled, hull, 1)
-        ring = high & filled.astype(bool)
+        # wall pixels: high ones near the hull's outline (a plain floor's guessed heights inside do not count)
+        inner = cv2.erode(filled, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (61, 61)))
+        ring = high & filled.astype(bool) & ~inner.astype(bool)
         perimeter = cv2.arcLength(hull, True)
-        if filled.sum() > 3 * ring.sum() and perimeter > 0:  # a ring around a floor, not a slab
+        if filled.sum() > 2 * ring.sum() and perimeter > 0:  # a ring around a floor, not a slab
             # the walls' width in the image: the ring's pixels along the hull's outline
             width = int(np.clip(np.ceil(ring.sum() / perimeter), 2, 60))
             kern = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * width + 5,) * 2)
