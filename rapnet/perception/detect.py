@@ -46,11 +46,12 @@ def _components(mask: np.ndarray, min_area: int) -> list[np.ndarray]:
 
 
 def _split_steps(blob: np.ndarray, height: Optional[np.ndarray], step_m: float) -> np.ndarray:
-    """``blob`` without its inner pixels at a height step (neighbour difference > step_m)."""
+    """``blob`` without its inner pixels at a height step (difference > step_m two pixels apart, median-filtered)."""
     if height is None:
         return blob
     h = np.where(blob & np.isfinite(height), height, np.nan).astype(np.float32)
-    hf = np.nan_to_num(h, nan=0.0)
+    # a 5 x 5 median first: the detection disparity's speckles are not steps
+    hf = cv2.medianBlur(np.nan_to_num(h, nan=0.0), 5)
     gx = np.abs(hf[:, 2:] - hf[:, :-2])
     gy = np.abs(hf[2:, :] - hf[:-2, :])
     edge = np.zeros(blob.shape, bool)
