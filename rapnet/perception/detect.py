@@ -96,21 +96,25 @@ def _split_shape(blob: np.ndarray, min_area: int) -> list[np.ndarray]:
     return [p for p in parts if p.sum() >= min_area] or [blob]
 
 
-def _floor_hull(floor_like: np.ndarray) -> np.ndarray:
-    """The convex hull of the largest connected floor-coloured area: the tray's floor with the bricks on it.
+def _floor_hull(floor_like: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Convex hulls (bool masks) of the largest floor-coloured area and of the large ones together.
 
     A tray region found from the walls may reach over the table beside the tray; the
-    plain floor itself is one convex area (the bricks on it are holes and notches).
+    plain floor itself is one convex area, which the bricks on it cut into pieces: the
+    second hull joins every piece at least a tenth of the largest.
     """
     m = cv2.morphologyEx(floor_like.astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
     n, lab, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
     if n < 2:
-        return floor_like
-    k = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
-    hull = cv2.convexHull(np.argwhere(lab == k)[:, ::-1].astype(np.int32))
-    out = np.zeros(floor_like.shape, np.uint8)
-    cv2.fillConvexPoly(out, hull, 1)
-    return out.astype(bool)
+        return floor_like, floor_like
+    area = stats[1:, cv2.CC_STAT_AREA]
+    out = []
+    for ks in ([1 + int(np.argmax(area))], 1 + np.flatnonzero(area >= 0.1 * area.max())):
+        hull = cv2.convexHull(np.argwhere(np.isin(lab, ks))[:, ::-1].astype(np.int32))
+        img = np.zeros(floor_like.shape, np.uint8)
+        cv2.fillConvexPoly(img, hull, 1)
+        out.append(img.astype(bool))
+    return out[0], out[1]
 
 
 def _mode_filter(labels: np.ndarray, n: int, size: int) -> np.ndarray:
@@ -237,8 +241,9 @@ class ColourShapeDetector:
         The floor's colour is the most populous chroma (a, b) in the middle of the tray
         region (the floor, even where the region reaches over the table). The floor is
         plain when at least 30 % of the middle lies within 8 of that chroma and the convex
-        hull of the largest floor-coloured area (kept in ``self._floor_hull``) covers at
-        least 45 % of the middle (a textured floor's largest plain patch does not). A pixel
+        hull of the largest floor-coloured area covers at
+        least 45 % of the middle (a textured floor's largest plain patch does not; the hull
+        of all large floor pieces is kept in ``self._floor_hull``). A pixel
         is floor-coloured when its chroma is within ``floor_colour_distance`` sigma of the
         floor's and its lightness within 40 of it: shading (the walls' inner faces, the
         floor near them) changes lightness far more than chroma.
@@ -264,8 +269,8 @@ class ColourShapeDetector:
         diff = lab[..., 1:].reshape(-1, 2).astype(np.float64) - centre[1:]
         d2 = np.einsum("ni,ij,nj->n", diff, np.linalg.inv(cov), diff).reshape(lab.shape[:2])
         like = (d2 < cfg.floor_colour_distance ** 2) & (np.abs(lab[..., 0] - centre[0]) < 40.0)
-        hull = _floor_hull(like & self.floor.region)
-        if hull[core].mean() < 0.45:  # a textured floor: its largest plain patch is not the tray's middle
+        largest, hull = _floor_hull(like & self.floor.region)
+        if largest[core].mean() < 0.45:  # a textured floor: its largest plain patch is not the tray's middle
             return None
         self._floor_hull = hull
         return like
