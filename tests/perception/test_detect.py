@@ -1,5 +1,6 @@
 import math
 
+import cv2
 import numpy as np
 
 from rapnet.perception.detect import ColourShapeDetector
@@ -82,3 +83,41 @@ def test_locator_end_to_end_on_a_synthetic_pair():
     ok = [t for t in res.targets if t.ok]
     assert len(ok) == 1 and ok[0].detection.size == "2x4"
     assert abs(ok[0].centre_cam_m[2] - (0.4 - 0.0096)) < 0.004
+
+
+def _plain_floor(disp, noise_px, seed=0):
+    """A Floor over the whole image whose heights come from ``disp`` with floor pixels' disparities guessed."""
+    from .conftest import Z_FLOOR
+
+    rng = np.random.default_rng(seed)
+    noisy = disp.copy()
+    floor = np.isclose(disp, F * B / Z_FLOOR)
+    # blobs of wrong disparities (as SGM spreads its guesses), not pixel noise an opening removes
+    field = cv2.resize(rng.uniform(-noise_px, noise_px, (12, 16)).astype(np.float32), disp.shape[::-1],
+                       interpolation=cv2.INTER_CUBIC)
+    noisy[floor] += field[floor]
+    rig = Rig(F, B, 159.5, 119.5)
+    from rapnet.perception.geometry import plane_height, points_from_disparity
+
+    plane = (np.array([0.0, 0.0, -1.0]), Z_FLOOR)
+    h = plane_height(points_from_disparity(noisy, rig), plane).astype(np.float32)
+    return Floor(plane, np.ones(disp.shape, bool), h, True), noisy
+
+
+def test_plain_floor_is_segmented_by_colour_not_by_guessed_heights():
+    # a textureless floor's disparities are guesses (here +-2 px: +-12 mm): no phantom bricks
+    img, disp, masks = synthetic_scene([(RED, (0.02, 0.0), 0.0318, 0.0158, 0.4, 0.0096),
+                                        (BLUE, (-0.03, 0.02), 0.0158, 0.0078, -0.2, 0.0096)])
+    floor, noisy = _plain_floor(disp, 2.0)
+    cfg = config_for({"bright_red": RED, "bright_blue": BLUE})
+    dets = ColourShapeDetector(cfg, floor).detect(img, noisy)
+    assert sorted(d.colour for d in dets) == ["bright_blue", "bright_red"]
+
+
+def test_brick_coloured_patch_at_floor_level_is_not_a_brick():
+    # a red sticker on the floor (height 0) next to a real red brick
+    img, disp, masks = synthetic_scene([(RED, (0.02, 0.0), 0.0318, 0.0158, 0.4, 0.0096),
+                                        (RED, (-0.03, 0.02), 0.0318, 0.0158, -0.2, 0.0)])
+    floor, noisy = _plain_floor(disp, 0.0)
+    dets = ColourShapeDetector(config_for({"bright_red": RED}), floor).detect(img, noisy)
+    assert len(dets) == 1 and (dets[0].mask & (masks == 1)).sum() > 0.8 * (masks == 1).sum()

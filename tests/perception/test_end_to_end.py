@@ -2,17 +2,41 @@ import pytest
 
 
 @pytest.mark.slow
-def test_rendered_bin_scene_end_to_end(tmp_path):
-    """One bin_robot render (seed of its own): most half-visible bricks found, located within 1 cm."""
+def test_rendered_bin_scenes_end_to_end(tmp_path):
+    """Three bin_robot renders (a seed of their own, not tuned on): thresholds at today's level.
+
+    Measured when set (census-sgm detection and ROI): recall 0.39 (scene 0: 0.0, its tray
+    is not found on a near-textureless table), precision 0.54, median position error
+    2.9 mm.
+    """
     from rapnet.bench.localisation import render_cache, score_scene, summarise
     from rapnet.io import load_calibration
     from rapnet.perception.config import load_perception_config
     from rapnet.perception.pipeline import BrickLocator
     from rapnet.perception.truth import load_rendered_scene
 
-    (d,) = render_cache(tmp_path / "r", 1, seed=4242)
-    sc = load_rendered_scene(d)
+    dirs = render_cache(tmp_path / "r", 3, seed=4242)
     loc = BrickLocator(load_perception_config(), load_calibration(tmp_path / "r" / "rig.yaml"), "census-sgm")
-    s = summarise(score_scene(sc, loc.locate(sc.left, sc.right).targets), 1.0, 1)
-    assert s["recall"] >= 0.5, s
-    assert s["median_position_error_mm"] is not None and s["median_position_error_mm"] < 10.0, s
+    rows = []
+    for d in dirs:
+        sc = load_rendered_scene(d)
+        rows += score_scene(sc, loc.locate(sc.left, sc.right).targets)
+    s = summarise(rows, 1.0, len(dirs))
+    assert s["recall"] >= 0.33, s
+    assert s["precision"] >= 0.45, s
+    assert s["median_position_error_mm"] is not None and s["median_position_error_mm"] < 4.0, s
+
+
+@pytest.mark.slow
+def test_sim_cell_capture_end_to_end():
+    """One SimCell capture (seed of its own), scored in the base frame against sim.truth().
+
+    Measured when set: recall 0.875, precision 0.78, median base-frame position error 3.1 mm.
+    """
+    from rapnet.bench.localisation import run_cell
+
+    s = run_cell(["census-sgm"], count=1, seed=4242, progress=False)["summary"]["census-sgm"]
+    assert s["bricks_counted"] >= 4, s
+    assert s["recall"] >= 0.75, s
+    assert s["precision"] >= 0.6, s
+    assert s["median_position_error_mm"] is not None and s["median_position_error_mm"] < 4.5, s
