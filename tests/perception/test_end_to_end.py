@@ -5,9 +5,9 @@ import pytest
 def test_rendered_bin_scenes_end_to_end(tmp_path):
     """Three bin_robot renders (a seed of their own, not tuned on): thresholds at today's level.
 
-    Measured when set (census-sgm detection and ROI): recall 0.39 (scene 0: 0.0, its tray
-    is not found on a near-textureless table), precision 0.54, median position error
-    2.9 mm.
+    Measured when set (census-sgm detection and ROI): recall 0.43 (scene 0: 0.0, its tray
+    is not found on a near-textureless table), precision 0.56, median position error
+    2.7 mm.
     """
     from rapnet.bench.localisation import render_cache, score_scene, summarise
     from rapnet.io import load_calibration
