@@ -1,8 +1,11 @@
 """Detection by colour and shape: bricks as blobs of one plastic colour above the tray floor.
 
-1. The tray and its floor come from the disparity (:func:`rapnet.perception.geometry.find_floor`):
-   only pixels inside the tray and at least ``min_height_mm`` above its floor are candidates,
-   so a textured tray or table cannot make bricks.
+1. The tray and its floor come from the disparity (:func:`rapnet.perception.geometry.find_floor`).
+   On a plain floor (one chroma over the middle of the tray) a textureless floor's
+   disparities are guesses, so candidates are the pixels not of the floor's chroma inside
+   the floor's convex area; on a textured floor, the pixels at least ``min_height_mm``
+   above it. Either way a blob's median height above the floor must reach
+   ``min_height_mm`` (floor texture, shadows and the table are not bricks).
 2. Each candidate pixel takes its colour by Mahalanobis distance in Lab
    (:mod:`rapnet.perception.colour`); each colour's pixels are opened and split into
    connected blobs.
@@ -43,11 +46,12 @@ def _components(mask: np.ndarray, min_area: int) -> list[np.ndarray]:
 
 
 def _split_steps(blob: np.ndarray, height: Optional[np.ndarray], step_m: float) -> np.ndarray:
-    """``blob`` without its inner pixels at a height step (neighbour difference > step_m)."""
+    """``blob`` without its inner pixels at a height step (difference > step_m two pixels apart, median-filtered)."""
     if height is None:
         return blob
     h = np.where(blob & np.isfinite(height), height, np.nan).astype(np.float32)
-    hf = np.nan_to_num(h, nan=0.0)
+    # a 5 x 5 median first: the detection disparity's speckles are not steps
+    hf = cv2.medianBlur(np.nan_to_num(h, nan=0.0), 5)
     gx = np.abs(hf[:, 2:] - hf[:, :-2])
     gy = np.abs(hf[2:, :] - hf[:-2, :])
     edge = np.zeros(blob.shape, bool)
@@ -90,6 +94,27 @@ def _split_shape(blob: np.ndarray, min_area: int) -> list[np.ndarray]:
     cv2.watershed(img, markers)
     parts = [(markers == k) & blob for k in range(1, n)]
     return [p for p in parts if p.sum() >= min_area] or [blob]
+
+
+def _floor_hull(floor_like: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Convex hulls (bool masks) of the largest floor-coloured area and of the large ones together.
+
+    A tray region found from the walls may reach over the table beside the tray; the
+    plain floor itself is one convex area, which the bricks on it cut into pieces: the
+    second hull joins every piece at least a tenth of the largest.
+    """
+    m = cv2.morphologyEx(floor_like.astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
+    if n < 2:
+        return floor_like, floor_like
+    area = stats[1:, cv2.CC_STAT_AREA]
+    out = []
+    for ks in ([1 + int(np.argmax(area))], 1 + np.flatnonzero(area >= 0.1 * area.max())):
+        hull = cv2.convexHull(np.argwhere(np.isin(lab, ks))[:, ::-1].astype(np.int32))
+        img = np.zeros(floor_like.shape, np.uint8)
+        cv2.fillConvexPoly(img, hull, 1)
+        out.append(img.astype(bool))
+    return out[0], out[1]
 
 
 def _mode_filter(labels: np.ndarray, n: int, size: int) -> np.ndarray:
@@ -162,8 +187,11 @@ class ColourShapeDetector:
         H, W = lab.shape[:2]
         height = self.floor.height if self.floor is not None else None
         if height is not None:
-            cand = self.floor.region & np.isfinite(height) & (height > cfg.mm("min_height_mm"))
-            cand &= ~self._floor_coloured(lab, height)
+            floor_like = self._floor_model(lab)
+            if floor_like is not None:  # a plain floor: its disparities are guesses, its colour is known
+                cand = self._floor_hull & ~floor_like
+            else:
+                cand = self.floor.region & np.isfinite(height) & (height > cfg.mm("min_height_mm"))
         else:
             cand = np.ones((H, W), bool)
         k = 2 * cfg.open_px + 1
@@ -176,8 +204,21 @@ class ColourShapeDetector:
             for piece in _colour_pieces(blob, labels, lab, cfg.merge_delta_e, cfg.min_area_px):
                 for sub in _regrow(piece, _split_steps(piece, height, cfg.mm("step_mm")), cfg.min_area_px):
                     for part in _split_shape(sub, cfg.min_area_px):
-                        out.append(self._classified(part, lab))
+                        if self._above_floor(part, height):
+                            out.append(self._classified(part, lab))
         return out
+
+    def _above_floor(self, mask: np.ndarray, height: Optional[np.ndarray]) -> bool:
+        """Whether the blob's median height above the floor is at least ``min_height_mm``.
+
+        A brick's pixels (its top and the visible sides) have sound disparities and sit
+        well above the floor; floor texture, shadows and the table around the tray do not.
+        """
+        if height is None:
+            return True
+        h = height[mask]
+        h = h[np.isfinite(h)]
+        return len(h) > 0 and float(np.median(h)) >= self.config.mm("min_height_mm")
 
     def _classified(self, mask: np.ndarray, lab: np.ndarray) -> Detection:
         """A detection of ``mask`` with the colour nearest to its median Lab (or unknown)."""
@@ -194,21 +235,45 @@ class ColourShapeDetector:
         i = int(np.argmin(d))
         return self._detection(mask, cfg.colours[i].name, float(np.exp(-0.5 * (d[i] / cfg.max_colour_distance) ** 2)))
 
-    def _floor_coloured(self, lab: np.ndarray, height: np.ndarray) -> np.ndarray:
-        """Pixels of the plain floor's colour (nothing when the floor is textured or unknown)."""
+    def _floor_model(self, lab: np.ndarray) -> Optional[np.ndarray]:
+        """Pixels of the plain floor's colour, or None when the floor is textured (or unknown).
+
+        The floor's colour is the most populous chroma (a, b) in the middle of the tray
+        region (the floor, even where the region reaches over the table). The floor is
+        plain when at least 30 % of the middle lies within 8 of that chroma and the convex
+        hull of the largest floor-coloured area covers at
+        least 45 % of the middle (a textured floor's largest plain patch does not; the hull
+        of all large floor pieces is kept in ``self._floor_hull``). A pixel
+        is floor-coloured when its chroma is within ``floor_colour_distance`` sigma of the
+        floor's and its lightness within 40 of it: shading (the walls' inner faces, the
+        floor near them) changes lightness far more than chroma.
+        """
         cfg = self.config
-        flat = self.floor.region & np.isfinite(height) & (np.abs(height) < 0.002)
-        px = lab[flat][:: max(1, int(flat.sum()) // 20000)].astype(np.float64)
+        dist = cv2.distanceTransform(self.floor.region.astype(np.uint8), cv2.DIST_L2, 3)
+        core = dist >= 0.4 * dist.max()  # the middle of the region: the floor, even where the region is too large
+        px = lab[core][:: max(1, int(core.sum()) // 20000)].astype(np.float64)
         if len(px) < 200:
-            return np.zeros(lab.shape[:2], bool)
-        centre = np.median(px, axis=0)
-        near = px[np.all(np.abs(px - centre) < 3 * 1.4826 * np.median(np.abs(px - centre), axis=0) + 2, axis=1)]
-        cov = np.cov(near.T) + np.eye(3)
+            return None
+        # the most populous chroma (4 x 4 bins of a, b), then the pixels near it
+        q = np.floor(px[:, 1:] / 4.0).astype(np.int64)
+        keys, counts = np.unique(q[:, 0] * 1000 + q[:, 1], return_counts=True)
+        k = keys[np.argmax(counts)]
+        mode = np.array([np.floor_divide(k + 500, 1000), (k + 500) % 1000 - 500]) * 4.0 + 2.0
+        near = px[np.all(np.abs(px[:, 1:] - mode) < 8.0, axis=1)]
+        if len(near) < max(100, 0.3 * len(px)):
+            return None
+        centre = np.median(near, axis=0)
+        cov = np.cov(near[:, 1:].T) + np.eye(2)
         if np.sqrt(np.linalg.eigvalsh(cov).max()) > cfg.floor_max_std:
-            return np.zeros(lab.shape[:2], bool)
-        diff = lab.reshape(-1, 3).astype(np.float64) - centre
+            return None
+        diff = lab[..., 1:].reshape(-1, 2).astype(np.float64) - centre[1:]
         d2 = np.einsum("ni,ij,nj->n", diff, np.linalg.inv(cov), diff).reshape(lab.shape[:2])
-        return d2 < cfg.floor_colour_distance ** 2
+        like = (d2 < cfg.floor_colour_distance ** 2) & (np.abs(lab[..., 0] - centre[0]) < 40.0)
+        largest, hull = _floor_hull(like & self.floor.region)
+        if largest[core].mean() < 0.45:  # a textured floor: its largest plain patch is not the tray's middle
+            return None
+        self._floor_hull = hull
+        return like
 
     def _detection(self, mask: np.ndarray, colour: str, score: float) -> Detection:
         cfg = self.config
