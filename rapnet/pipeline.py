@@ -27,7 +27,7 @@ from typing import Callable, Optional, Protocol
 import numpy as np
 
 from rapnet.arm.cell import Cell
-from rapnet.arm.driver import ArmAlarm, ArmDriver
+from rapnet.arm.driver import ArmDriver
 from rapnet.arm.kinematics import JOINTS, fk, ik
 from rapnet.arm.planner import PickPlan, Plan, execute, from_target, plan_picks
 from rapnet.errors import ConfigError, RapnetError

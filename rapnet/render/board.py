@@ -15,7 +15,7 @@ import numpy as np
 from rapnet.errors import RenderError
 from rapnet.render.config import BoardConfig
 from rapnet.render.families import axis_quat
-from rapnet.render.rig import look_at, project, rotation_to_quat
+from rapnet.render.rig import project, rotation_to_quat
 from rapnet.render.scene import SceneBuilder, quat_to_matrix
 
 __all__ = ["build_board", "board_corners"]

@@ -122,7 +122,6 @@ def _draw(rig: RenderRig, family: str, cfg, rng, renderer: StereoRenderer, times
         physics = settle(model, data, cfg.physics_steps) if family == "bin" else None
         t2 = time.perf_counter()
         views = renderer.render(model, data, supersample=sensor["supersample"])
-        t3 = time.perf_counter()
         gt = depth_to_disparity_inf(views.left_depth, rig.focal_px, rig.baseline_m)
         gt_r = depth_to_disparity_inf(views.right_depth, rig.focal_px, rig.baseline_m)
         nonocc = nonoccluded(gt, gt_r)

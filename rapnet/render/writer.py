@@ -24,7 +24,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from rapnet.errors import ConfigError, DatasetError, RenderError
+from rapnet.errors import ConfigError, DatasetError
 from rapnet.render.rig import RenderRig
 
 __all__ = ["EXTRAS", "ALL_EXTRAS", "sample_name", "write_sample", "prepare_output", "render_dataset", "pending_indices"]

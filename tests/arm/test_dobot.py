@@ -1,7 +1,6 @@
 """The Dobot driver against the byte-level emulator: normal use and every fault."""
 
 import math
-import threading
 import time
 
 import numpy as np

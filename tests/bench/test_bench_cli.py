@@ -160,7 +160,6 @@ def test_suite_runs_through_the_bench(tmp_path, monkeypatch):
 
 def test_localisation_scenes_choice_is_checked(tmp_path):
     from rapnet.bench import localisation
-    from rapnet.errors import ConfigError
 
     with pytest.raises(ConfigError, match="--scenes"):
         localisation.main(["census-sgm"], 1, 2611, str(tmp_path / "o.json"), quiet=True, scenes="kitchen")

@@ -12,7 +12,7 @@ import pytest
 torch = pytest.importorskip("torch")
 
 from rapnet.errors import ModelError  # noqa: E402
-from rapnet.nets.luo import LuoNet, prepare_image  # noqa: E402
+from rapnet.nets.luo import prepare_image  # noqa: E402
 from rapnet.nets.onnx_export import export_onnx, verification_images, verify_onnx  # noqa: E402
 from rapnet.nets.weights import save_weights  # noqa: E402
 

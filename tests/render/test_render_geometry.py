@@ -10,7 +10,7 @@ import pytest
 from rapnet.render.config import load_scene_config
 from rapnet.render.groundtruth import nonoccluded, warp_check
 from rapnet.render.renderer import StereoRenderer
-from rapnet.render.rig import RenderRig, look_at
+from rapnet.render.rig import RenderRig
 from rapnet.render.sample import render_sample, sample_rng
 from rapnet.render.scene import SceneBuilder
 
