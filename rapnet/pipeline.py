@@ -53,15 +53,20 @@ class PickLoopConfig:
         max_failures: stop after this many failed attempts in a row (a brick that cannot
             be grasped, an alarm).
         annotate: keep an annotated frame of every look (for the strip / video).
+        avoid_radius: after a failed pick, targets within this distance (metres) of it are
+            passed over until a pick succeeds.
     """
 
     max_picks: int = 40
     max_failures: int = 3
     annotate: bool = True
+    avoid_radius: float = 0.015
 
     def __post_init__(self) -> None:
         if self.max_picks < 1 or self.max_failures < 1:
             raise ConfigError(f"max_picks and max_failures must be >= 1, got {self.max_picks}, {self.max_failures}")
+        if not self.avoid_radius >= 0:
+            raise ConfigError(f"avoid_radius must be >= 0 m, got {self.avoid_radius}")
 
 
 @dataclass
@@ -144,6 +149,8 @@ class PickLoop:
         self.cell, self.camera, self.locator, self.driver = cell, camera, locator, driver
         self.config, self.recorder, self.scorer, self.log = config, recorder, scorer, log or (lambda s: None)
         self._step = 0
+        self._failed: list[np.ndarray] = []
+        self._passed_over = 0
 
     # -- one look -------------------------------------------------------------------
     def look(self, result: EpisodeResult):
@@ -159,6 +166,8 @@ class PickLoop:
         located = self.locator.locate(pair.left, pair.right)
         t3 = time.perf_counter()
         targets = [t for t in located.targets if t.ok and t.centre_base_m is not None]
+        self._passed_over = sum(self._near_a_failure(t.centre_base_m) for t in targets)
+        targets = [t for t in targets if not self._near_a_failure(t.centre_base_m)]
         plan = plan_picks(self.cell, [from_target(t) for t in targets], start_q=q_view)
         t4 = time.perf_counter()
         result.looks += 1
@@ -192,6 +201,11 @@ class PickLoop:
 
     def _wait(self) -> None:
         _wait(self.driver)
+
+    def _near_a_failure(self, p: np.ndarray) -> bool:
+        """A target where a pick has just failed is passed over until another pick succeeds
+        (the cup came up empty there: try another brick first, it may free this one)."""
+        return any(float(np.linalg.norm(np.asarray(p) - f)) < self.config.avoid_radius for f in self._failed)
 
     # -- one pick -------------------------------------------------------------------
     def pick(self, pick: PickPlan, n: int, start_q: np.ndarray, perception_s: float) -> PickRecord:
@@ -248,14 +262,22 @@ class PickLoop:
             result.refused = [(t.name, why) for t, why in plan.refused]
             if not plan.picks:
                 n_ok = sum(t.ok for t in located.targets)
-                result.stop_reason = ("no brick left to pick" if n_ok == 0 else
-                                      f"{n_ok} located brick(s), none reachable: " +
-                                      "; ".join(w for _, w in result.refused[:3]))
+                if n_ok == 0:
+                    result.stop_reason = "no brick left to pick"
+                elif self._passed_over == n_ok:
+                    result.stop_reason = f"{n_ok} located brick(s) left, each where a pick has failed"
+                else:
+                    result.stop_reason = (f"{n_ok} located brick(s), none reachable: " +
+                                          "; ".join(w for _, w in result.refused[:3]))
                 break
             rec = self.pick(plan.picks[0], len(result.picks) + 1, self.driver.joints(), perception_s)
             result.picks.append(rec)
             self.log(_pick_line(rec))
-            failures = 0 if rec.result == "placed" else failures + 1
+            if rec.result == "placed":
+                failures, self._failed = 0, []
+            else:
+                failures += 1
+                self._failed.append(np.asarray(rec.position))
             if failures >= self.config.max_failures:
                 result.stop_reason = f"{failures} failed picks in a row"
                 break

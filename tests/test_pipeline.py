@@ -41,7 +41,7 @@ class TruthLocator:
             det = Detection(Box(0, 0, 4, 4), colour, size)
             out.append(Target(k + 1, det, Status.OK, centre_base_m=np.asarray(o.top) + self.shift,
                               yaw_base_rad=o.yaw, top_height_m=float(o.top[2]), centre_cam_m=np.zeros(3),
-                              yaw_cam_rad=0.0))
+                              yaw_cam_rad=0.0, extra={"true_id": o.id}))
         return LocateResult(out)
 
 
@@ -113,3 +113,26 @@ def test_handover_takes_a_held_brick_by_what_the_cameras_see():
         assert res.holding is True and res.closed_at_frame is not None
         assert np.median(res.fix_errors_m) < 0.005
         assert next(o.region for o in sim.truth() if o.id == hid) == "held"
+
+
+def test_a_failed_spot_is_passed_over_for_another_brick(sim):
+    """One brick is always located 3 cm too high: after its miss the loop takes the others."""
+
+    class OneBad(TruthLocator):
+        def locate(self, left, right):
+            res = super().locate(left, right)
+            for t in res.targets:
+                if t.extra["true_id"] == self.bad:
+                    t.centre_base_m = t.centre_base_m + [0.0, 0.0, 0.03]
+            return res
+
+    loc = OneBad(sim)
+    loc.bad = next(o.id for o in sim.truth() if o.label and o.region == "tray")
+    loop, _ = _loop(sim, loc, max_failures=2)
+    res = loop.run()
+    results = [p.result for p in res.picks]
+    assert sum(p.outcome == "sorted" for p in res.picks) == 3 and "missed" in results
+    for a, b in zip(results, results[1:]):           # never the failed spot twice in a row
+        assert not (a == "missed" and b == "missed")
+    assert res.picks[-1].result == "missed"
+    assert res.stop_reason == "1 located brick(s) left, each where a pick has failed"
