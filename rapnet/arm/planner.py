@@ -3,8 +3,10 @@
 For each brick (a :class:`PickTarget`, base frame, metres/radians) the plan is::
 
     over      joint   above the brick at the transfer height (cell.safe_height)
-    approach  linear  cell.approach above the brick's top face
-    grasp     linear  down onto the top face's centre, then suction on
+    approach  linear  cell.approach above the brick's top face, then suction on
+    grasp     linear  down onto the top face's centre and ``press_mm`` past it (the cup's
+                      bellows give): a cup already sucking takes the brick on contact, so
+                      a top face estimated a few millimetres too high still gets picked
     lift      linear  back to the approach height
     up        linear  back to the transfer height
     transfer  joint   over the brick's bin (cell.bin_for(label)) at the transfer height
@@ -117,11 +119,14 @@ class PlannerConfig:
     suction_dwell_s: float = 0.3
     speed_ratio: float = 1.0
     height_tier_mm: float = 5.0
+    press_mm: float = 4.0
 
     def __post_init__(self) -> None:
         for k in ("linear_step_mm", "height_tier_mm"):
             if not getattr(self, k) > 0:
                 raise ConfigError(f"planner: {k} must be > 0, got {getattr(self, k)}")
+        if not 0 <= self.press_mm <= 20:
+            raise ConfigError(f"planner: press_mm must lie in [0, 20], got {self.press_mm}")
         if not self.suction_dwell_s >= 0:
             raise ConfigError(f"planner: suction_dwell_s must be >= 0, got {self.suction_dwell_s}")
         if not 0 < self.speed_ratio <= 1:
@@ -195,8 +200,9 @@ def _plan_one(cell: Cell, t: PickTarget, q0: np.ndarray, cfg: PlannerConfig) -> 
     c, step, ratio = t.centre, cfg.linear_step_mm / 1000.0, cfg.speed_ratio
     safe = max(cell.safe_height, c[2] + cell.approach)
     place = b.centre + [0.0, 0.0, cell.place_height]
-    steps = [("over", [c[0], c[1], safe], False, None), ("approach", c + [0, 0, cell.approach], True, None),
-             ("grasp", c, True, "suction_on"), ("lift", c + [0, 0, cell.approach], True, None),
+    press = cfg.press_mm / 1000.0
+    steps = [("over", [c[0], c[1], safe], False, None), ("approach", c + [0, 0, cell.approach], True, "suction_on"),
+             ("grasp", c - [0, 0, press], True, None), ("lift", c + [0, 0, cell.approach], True, None),
              ("up", [c[0], c[1], safe], True, None), ("transfer", [place[0], place[1], safe], False, None),
              ("place", place, True, "suction_off"), ("retreat", [place[0], place[1], safe], True, None)]
     wps: list[Waypoint] = []

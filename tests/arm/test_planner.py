@@ -39,8 +39,8 @@ def test_every_waypoint_is_checked_and_reaches_its_point(cell):
         for w in pk.waypoints:
             check_joints(cell.arm, w.q)
             assert np.abs(fk(cell.arm, w.q)[0] - w.position).max() < 1e-9
-        assert pk.waypoints[2].position == pytest.approx(pk.target.centre)
-        assert pk.waypoints[2].action == "suction_on" and pk.waypoints[6].action == "suction_off"
+        assert pk.waypoints[2].position == pytest.approx(pk.target.centre - [0, 0, 0.004])   # press_mm
+        assert pk.waypoints[1].action == "suction_on" and pk.waypoints[6].action == "suction_off"
         assert pk.waypoints[6].position == pytest.approx(pk.bin.centre + [0, 0, cell.place_height])
         assert pk.waypoints[0].position[2] == pytest.approx(cell.safe_height)
     assert [p.bin.name for p in plan.picks] == ["small", "long"]
@@ -64,7 +64,8 @@ def test_cycle_time_from_joint_speeds(cell):
     assert w[0].time_s == pytest.approx(joint_time(cell.arm, cell.arm.home, w[0].q))
     assert w[5].time_s == pytest.approx(joint_time(cell.arm, w[4].q, w[5].q))
     # straight segments: at least the joint-space shortcut, suction dwell added
-    assert w[2].time_s >= joint_time(cell.arm, w[1].q, w[2].q) + cfg.suction_dwell_s - 1e-12
+    assert w[1].time_s >= joint_time(cell.arm, w[0].q, w[1].q) + cfg.suction_dwell_s - 1e-12  # suction on
+    assert w[2].time_s >= joint_time(cell.arm, w[1].q, w[2].q) - 1e-12
     slow = plan_picks(cell, t, config=dataclasses.replace(cfg, speed_ratio=0.5))
     dwell = 2 * cfg.suction_dwell_s
     assert slow.time_s - dwell == pytest.approx(2 * (plan.time_s - dwell))
