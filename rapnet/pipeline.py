@@ -32,6 +32,7 @@ from rapnet.arm.kinematics import JOINTS, fk, ik
 from rapnet.arm.planner import PickPlan, Plan, execute, from_target, plan_picks
 from rapnet.errors import ConfigError, RapnetError
 from rapnet.perception.report import draw_targets
+from rapnet.perception.workspace import Workspace
 from rapnet.types import StereoPair
 
 __all__ = ["Camera", "PickLoopConfig", "PickRecord", "EpisodeResult", "PickLoop", "SimScorer", "T_base_cam_for",
@@ -136,11 +137,14 @@ class PickLoop:
         recorder: an optional :class:`~rapnet.io.recording.Recorder`.
         scorer: optional; called after each pick and at the end (simulation only).
         log: a callable for progress lines (e.g. print), or None.
+        known_tray: hand the locator the cell's tray (floor plane and region,
+            :class:`~rapnet.perception.workspace.Workspace`) unless it has one already.
     """
 
     def __init__(self, cell: Cell, camera: Camera, locator, driver: ArmDriver,
                  config: PickLoopConfig = PickLoopConfig(), recorder=None, scorer=None,
-                 log: Optional[Callable[[str], None]] = None) -> None:
+                 log: Optional[Callable[[str], None]] = None, known_tray: bool = True) -> None:
+        self.known_tray = known_tray
         self.cell, self.camera, self.locator, self.driver = cell, camera, locator, driver
         self.config, self.recorder, self.scorer, self.log = config, recorder, scorer, log or (lambda s: None)
         self._step = 0
@@ -153,6 +157,8 @@ class PickLoop:
         self._wait()
         T = T_base_cam_for(self.cell, q_view)
         self.locator.T_base_cam = T
+        if self.known_tray and getattr(self.locator, "workspace", False) is None:
+            self.locator.workspace = Workspace.from_cell(self.cell)
         t1 = time.perf_counter()
         pair = self.camera.capture()
         t2 = time.perf_counter()

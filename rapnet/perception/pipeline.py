@@ -30,6 +30,7 @@ from rapnet.perception.detect import ColourShapeDetector
 from rapnet.perception.geometry import Floor, Rig, find_floor
 from rapnet.perception.localise import measure_brick, symmetry_rad, yaw_mod
 from rapnet.perception.types import Status, Target
+from rapnet.perception.workspace import Workspace, known_floor
 from rapnet.roi import Box, match_roi_depth
 from rapnet.types import StereoCalibration
 
@@ -56,13 +57,16 @@ class BrickLocator:
         method: stereo preset of the per-target ROI matching (any rapnet preset).
         T_base_cam: optional 4x4 camera -> robot base transform.
         roi_pad: pixels added around each detection's box for ROI matching.
+        workspace: optional known tray (:class:`~rapnet.perception.workspace.Workspace`, e.g.
+            from a cell); with ``T_base_cam`` the floor plane and tray region come from it
+            instead of being estimated from the disparity.
     """
 
     def __init__(self, config: PerceptionConfig, calib: Optional[StereoCalibration], method: str = "luo-onnx-roi",
-                 T_base_cam: Optional[np.ndarray] = None, roi_pad: int = 4):
+                 T_base_cam: Optional[np.ndarray] = None, roi_pad: int = 4, workspace: Optional[Workspace] = None):
         from rapnet.stereo import StereoMatcher
 
-        self.config, self.calib, self.roi_pad = config, calib, int(roi_pad)
+        self.config, self.calib, self.roi_pad, self.workspace = config, calib, int(roi_pad), workspace
         self.T_base_cam = None if T_base_cam is None else np.asarray(T_base_cam, np.float64)
         self.rectified = calib is not None and calib.is_rectified
         self.matcher = StereoMatcher.from_preset(method)
@@ -95,6 +99,8 @@ class BrickLocator:
             detection_disparity, rng = self.detection_disparity(left, right)
         t1 = time.perf_counter()
         rig = Rig.from_calibration(self.calib)
+        if floor is None and self.workspace is not None and self.T_base_cam is not None:
+            floor = known_floor(self.workspace, self.T_base_cam, rig, detection_disparity)
         if floor is None:
             d_max = rng[1] if rng is not None else int(np.nanmax(detection_disparity, initial=0.0))
             tf = None if self.config.tray_floor_mm is None else self.config.mm("tray_floor_mm")
@@ -104,13 +110,14 @@ class BrickLocator:
             return LocateResult([], detection_disparity, None, {"detection_disparity": t1 - t0}, rng)
         dets = ColourShapeDetector(self.config, floor).detect(left, detection_disparity)
         t2 = time.perf_counter()
-        targets = [self._target(i + 1, det, left, right, rig, floor) for i, det in enumerate(dets)]
+        targets = [self._target(i + 1, det, left, right, rig, floor, detection_disparity) for i, det in enumerate(dets)]
         t3 = time.perf_counter()
         return LocateResult(targets, detection_disparity, floor,
                             {"detection_disparity": t1 - t0, "detect": t2 - t1, "localise": t3 - t2,
                              "total": t3 - t0}, rng)
 
-    def _target(self, tid: int, det, left, right, rig: Rig, floor: Floor) -> Target:
+    def _target(self, tid: int, det, left, right, rig: Rig, floor: Floor,
+                detection_disparity: Optional[np.ndarray] = None) -> Target:
         if det.status != Status.OK:
             return Target(tid, det, det.status, det.reason)
         H, W = left.shape[:2]
@@ -121,10 +128,17 @@ class BrickLocator:
         r = match_roi_depth(self.matcher, left, right, box, self.calib, z0, z1)
         disp = np.where(det.mask, r.disparity.data, np.nan).astype(np.float32)
         m = measure_brick(det.mask, disp, rig, floor.plane, self.config, floor.height, r.disparity.confidence)
+        source = "roi"
+        if detection_disparity is not None and not _heights_agree(m, det.mask, floor.height, self.config):
+            # the ROI match jumped to a wrong disparity (a repeated pattern, a textureless top):
+            # the full-frame detection disparity, regularised over the whole image, decides
+            disp = np.where(det.mask, detection_disparity, np.nan).astype(np.float32)
+            m = measure_brick(det.mask, disp, rig, floor.plane, self.config, floor.height)
+            source = "detection"
         det.size = m.size
         t = Target(tid, det, m.status, m.reason, visible_fraction=m.visible_fraction,
                    extra={"roi_ms": 1000 * r.timings["total"], "valid_pixels": m.valid_pixels,
-                          "height_above_floor_m": m.height_above_floor_m, "thickness_m": m.thickness_m,
+                          "height_above_floor_m": m.height_above_floor_m, "disparity_source": source, "thickness_m": m.thickness_m,
                           "corners_px": None if m.corners_px is None else m.corners_px.tolist()})
         if m.status != Status.OK:  # no position unless it is sound (types.Target's contract)
             return t
@@ -136,3 +150,15 @@ class BrickLocator:
             t.yaw_base_rad = yaw_mod(math.atan2(ax[1], ax[0]), symmetry_rad(*m.footprint_m))
             t.top_height_m = float(t.centre_base_m[2])
         return t
+
+
+def _heights_agree(m, mask: np.ndarray, height: np.ndarray, cfg: PerceptionConfig) -> bool:
+    """Whether the measured top lies within ``top_band_mm`` + ``step_mm`` of the detection
+    disparity's top (80th percentile of its heights above the floor inside ``mask``)."""
+    if m.height_above_floor_m is None:
+        return True
+    h = height[mask]
+    h = h[np.isfinite(h)]
+    if len(h) < 12:
+        return True
+    return abs(m.height_above_floor_m - float(np.percentile(h, 80))) <= cfg.mm("top_band_mm") + cfg.mm("step_mm")
