@@ -29,6 +29,9 @@ from rapnet.perception.types import Status
 __all__ = ["Measurement", "brick_faces", "decide_size", "measure_brick", "yaw_mod", "symmetry_rad"]
 
 PITCH_M, PLAY_M, BRICK_H_M = 0.008, 0.0002, 0.0096
+#: Over a known floor, a top lower than this is a brick lying on the floor itself (the
+#: lowest brick on a brick, two 1xN on their sides, reaches 15.6 mm; a 2xN on its side 15.8).
+ON_FLOOR_M = 0.0135
 
 
 def brick_faces(size: str) -> list[tuple[float, float, float]]:
@@ -57,17 +60,20 @@ def yaw_mod(yaw: float, period: float) -> float:
     return (yaw + period / 2) % period - period / 2
 
 
-def decide_size(long_m: float, short_m: float, thickness_m: Optional[float], sizes, tol_m: float):
+def decide_size(long_m: float, short_m: float, thickness_m: Optional[float], sizes, tol_m: float,
+                thickness_weight: float = 0.5):
     """(size, face (long, short, thickness), footprint error m) of the best-fitting brick face.
 
-    Returns size None when even the best face is off by more than ``tol_m`` (mean of the
-    two sides' errors).
+    The cost of a face is the mean of the two sides' errors plus ``thickness_weight`` times
+    the thickness error (1.0 where the thickness is the exact height above a known floor,
+    0.5 for the noisier step to the surface around the brick). Returns size None when even
+    the best face is off by more than ``tol_m`` (mean of the two sides' errors).
     """
     best = (None, None, math.inf, math.inf)
     for s in sizes:
         for f in brick_faces(s):
             foot = 0.5 * (abs(long_m - f[0]) + abs(short_m - f[1]))
-            cost = foot + (0.5 * abs(thickness_m - f[2]) if thickness_m is not None else 0.0)
+            cost = foot + (thickness_weight * abs(thickness_m - f[2]) if thickness_m is not None else 0.0)
             if cost < best[3]:
                 best = (s, f, foot, cost)
     size, face, foot, _ = best
@@ -127,7 +133,8 @@ def _thickness(mask: np.ndarray, floor_height: Optional[np.ndarray], top_h: floa
 
 
 def measure_brick(mask: np.ndarray, disp: np.ndarray, rig: Rig, floor_plane, cfg: PerceptionConfig,
-                  floor_height: Optional[np.ndarray] = None, confidence: Optional[np.ndarray] = None) -> Measurement:
+                  floor_height: Optional[np.ndarray] = None, confidence: Optional[np.ndarray] = None,
+                  exact_floor: bool = False) -> Measurement:
     """Locate the top face of the brick under ``mask`` (see the module docstring).
 
     Args:
@@ -139,6 +146,9 @@ def measure_brick(mask: np.ndarray, disp: np.ndarray, rig: Rig, floor_plane, cfg
         floor_height: optional (H, W) heights above the floor from the detection disparity
             (for the brick's thickness above what it lies on).
         confidence: optional (H, W) disparity confidence in [0, 1].
+        exact_floor: ``floor_plane`` is known (a cell's tray), not estimated: a top lower
+            than ``ON_FLOOR_M`` is a brick lying on the floor, and its height above the floor
+            is its thickness (exact, where the step to the surface around it is noisy).
     """
     H, W = mask.shape
     m = fill_holes(mask)
@@ -165,11 +175,11 @@ def measure_brick(mask: np.ndarray, disp: np.ndarray, rig: Rig, floor_plane, cfg
         band = np.ones_like(band)
     coef, keep, spread_px = _plane_fit(u[band], v[band], dv[band])
     return _footprint(m, xs, ys, disp, coef, spread_px, int(keep.sum()), rig, floor_plane, cfg,
-                      floor_height, confidence, n_ok)
+                      floor_height, confidence, n_ok, exact_floor)
 
 
 def _footprint(m, xs, ys, disp, coef, spread_px, n_fit, rig: Rig, floor_plane, cfg, floor_height, confidence,
-               n_ok) -> Measurement:
+               n_ok, exact_floor: bool = False) -> Measurement:
     dp = coef[0] * xs + coef[1] * ys + coef[2]  # the plane's disparity at every mask pixel
     if not np.all(dp > 0):
         return Measurement(Status.NO_DISPARITY, "the top-face plane leaves the valid disparities", valid_pixels=n_ok)
@@ -202,8 +212,10 @@ def _footprint(m, xs, ys, disp, coef, spread_px, n_fit, rig: Rig, floor_plane, c
     long_m, short_m, long_ax = (w, hgt, axis_w) if w >= hgt else (hgt, w, axis_h)
     centre = centre0 + (qc[0] / 1000.0) * e1 + (qc[1] / 1000.0) * e2
     top_h = float(plane_height(centre, floor_plane))
-    thick = _thickness(m, floor_height, top_h)
-    size, face, err = decide_size(long_m, short_m, thick, cfg.sizes, cfg.mm("size_tolerance_mm"))
+    on_floor = exact_floor and top_h < ON_FLOOR_M
+    thick = top_h if on_floor else _thickness(m, floor_height, top_h)
+    size, face, err = decide_size(long_m, short_m, thick, cfg.sizes, cfg.mm("size_tolerance_mm"),
+                                  1.0 if on_floor else 0.5)
     period = symmetry_rad(face[0], face[1]) if face else math.pi
     yaw = yaw_mod(math.atan2(long_ax[1], long_ax[0]), period)
     vis = float(min(1.0, long_m * short_m / (face[0] * face[1]))) if face else 1.0
