@@ -132,6 +132,7 @@ def run_cell(methods, count: int = 4, seed: int = 2611, progress: bool = True) -
 
     from rapnet.perception.config import load_perception_config
     from rapnet.perception.pipeline import BrickLocator
+    from rapnet.perception.workspace import Workspace
     from rapnet.sim import SimCell
 
     cfg = load_perception_config()
@@ -141,7 +142,9 @@ def run_cell(methods, count: int = 4, seed: int = 2611, progress: bool = True) -
         with SimCell(seed=s) as sim:
             pair = sim.capture()
             sc = sim_scene(sim, pair.left, pair.right, f"cell_{s}")
-            locators = {m: BrickLocator(cfg, pair.calibration, m, T_base_cam=sim.T_base_cam) for m in methods}
+            ws = Workspace.from_cell(sim.cell)  # the cell knows its tray, as the pick loop does
+            locators = {m: BrickLocator(cfg, pair.calibration, m, T_base_cam=sim.T_base_cam, workspace=ws)
+                        for m in methods}
             first = next(iter(locators.values()))
             t0 = time.perf_counter()
             disp, _ = first.detection_disparity(pair.left, pair.right)

@@ -119,12 +119,14 @@ class Floor:
         region: bool (H, W), pixels inside the tray (the whole image when no walls were found).
         height: float32 (H, W) metres above the floor (NaN without disparity).
         tray_found: whether tray walls bounded the region.
+        known: the plane and region are given (a cell's tray), not estimated.
     """
 
     plane: tuple
     region: np.ndarray
     height: np.ndarray
     tray_found: bool
+    known: bool = False
 
 
 def _tray_walls(high: np.ndarray, height: np.ndarray, min_len: int, tol_m: float = 0.006) -> Optional[np.ndarray]:

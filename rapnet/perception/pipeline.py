@@ -99,8 +99,7 @@ class BrickLocator:
             detection_disparity, rng = self.detection_disparity(left, right)
         t1 = time.perf_counter()
         rig = Rig.from_calibration(self.calib)
-        exact = floor is None and self.workspace is not None and self.T_base_cam is not None
-        if exact:
+        if floor is None and self.workspace is not None and self.T_base_cam is not None:
             floor = known_floor(self.workspace, self.T_base_cam, rig, detection_disparity)
         if floor is None:
             d_max = rng[1] if rng is not None else int(np.nanmax(detection_disparity, initial=0.0))
@@ -111,7 +110,7 @@ class BrickLocator:
             return LocateResult([], detection_disparity, None, {"detection_disparity": t1 - t0}, rng)
         dets = ColourShapeDetector(self.config, floor).detect(left, detection_disparity)
         t2 = time.perf_counter()
-        targets = [self._target(i + 1, det, left, right, rig, floor, detection_disparity, exact)
+        targets = [self._target(i + 1, det, left, right, rig, floor, detection_disparity)
                    for i, det in enumerate(dets)]
         t3 = time.perf_counter()
         return LocateResult(targets, detection_disparity, floor,
@@ -119,7 +118,7 @@ class BrickLocator:
                              "total": t3 - t0}, rng)
 
     def _target(self, tid: int, det, left, right, rig: Rig, floor: Floor,
-                detection_disparity: Optional[np.ndarray] = None, exact_floor: bool = False) -> Target:
+                detection_disparity: Optional[np.ndarray] = None) -> Target:
         if det.status != Status.OK:
             return Target(tid, det, det.status, det.reason)
         H, W = left.shape[:2]
@@ -130,13 +129,13 @@ class BrickLocator:
         r = match_roi_depth(self.matcher, left, right, box, self.calib, z0, z1)
         disp = np.where(det.mask, r.disparity.data, np.nan).astype(np.float32)
         m = measure_brick(det.mask, disp, rig, floor.plane, self.config, floor.height, r.disparity.confidence,
-                          exact_floor)
+                          floor.known)
         source = "roi"
         if detection_disparity is not None and not _heights_agree(m, det.mask, floor.height, self.config):
             # the ROI match jumped to a wrong disparity (a repeated pattern, a textureless top):
             # the full-frame detection disparity, regularised over the whole image, decides
             disp = np.where(det.mask, detection_disparity, np.nan).astype(np.float32)
-            m = measure_brick(det.mask, disp, rig, floor.plane, self.config, floor.height, exact_floor=exact_floor)
+            m = measure_brick(det.mask, disp, rig, floor.plane, self.config, floor.height, exact_floor=floor.known)
             source = "detection"
         det.size = m.size
         t = Target(tid, det, m.status, m.reason, visible_fraction=m.visible_fraction,

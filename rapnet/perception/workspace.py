@@ -110,4 +110,4 @@ def known_floor(workspace: Workspace, T_base_cam: np.ndarray, rig: Rig, disp: np
     plane = workspace.floor_plane_cam(T_base_cam)
     region = workspace.region(T_base_cam, rig, disp.shape)
     height = plane_height(points_from_disparity(disp, rig), plane).astype(np.float32)
-    return Floor(plane, region, height, tray_found=bool(region.any()))
+    return Floor(plane, region, height, tray_found=bool(region.any()), known=True)

@@ -83,3 +83,26 @@ def test_mask_with_holes_is_filled(rig, floor_plane):
     mask[cy - 3:cy + 3, cx - 6:cx + 6] = False  # a hole (studs' glare, a failed pixel)
     m = measure_brick(mask, disp, rig, floor_plane, PerceptionConfig(), None)
     assert m.status == Status.OK and m.size == "2x4"
+
+
+def test_a_known_floor_gives_the_thickness_of_a_brick_on_it(rig, floor_plane):
+    """A 1x4 on its side (31.8 x 9.6 mm at 7.8 mm) whose surroundings read 8 mm too low (a
+    noisy floor around it) looks like a 2x4 on its side (15.8 mm thick) by the step to its
+    ring; over a known floor its height above the floor is its thickness."""
+    long_m, short_m, h = 0.0318, 0.0096, 0.0078
+    img, disp, masks = synthetic_scene([((0, 0, 200), (0.0, 0.0), long_m, short_m, 0.2, h)])
+    height = np.where(masks == 1, h, -0.008).astype(np.float32)
+    cfg = PerceptionConfig()
+    estimated = measure_brick(masks == 1, disp, rig, floor_plane, cfg, height)
+    assert estimated.size == "2x4"
+    known = measure_brick(masks == 1, disp, rig, floor_plane, cfg, height, exact_floor=True)
+    assert known.status == Status.OK and known.size == "1x4"
+    assert known.thickness_m == pytest.approx(h, abs=0.0005)
+
+
+def test_a_high_top_over_a_known_floor_still_uses_the_step_to_its_ring(rig, floor_plane):
+    """A 2x4 upright on another brick (top 19.2 mm): the height is not its thickness."""
+    img, disp, masks = synthetic_scene([((0, 0, 200), (0.0, 0.0), 0.0318, 0.0158, 0.0, 0.0192)])
+    height = np.where(masks == 1, 0.0192, 0.0096).astype(np.float32)
+    m = measure_brick(masks == 1, disp, rig, floor_plane, PerceptionConfig(), height, exact_floor=True)
+    assert m.size == "2x4" and m.thickness_m == pytest.approx(0.0096, abs=0.0005)
