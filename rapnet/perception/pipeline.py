@@ -23,7 +23,6 @@ from typing import Optional
 
 import numpy as np
 
-from rapnet.errors import CalibrationError, FormatError
 from rapnet.io.transform import load_transform
 from rapnet.perception.config import PerceptionConfig
 from rapnet.perception.detect import ColourShapeDetector
@@ -116,6 +115,12 @@ class BrickLocator:
         return LocateResult(targets, detection_disparity, floor,
                             {"detection_disparity": t1 - t0, "detect": t2 - t1, "localise": t3 - t2,
                              "total": t3 - t0}, rng)
+
+    def localise(self, tid: int, det, left: np.ndarray, right: np.ndarray, floor: Floor,
+                 detection_disparity: Optional[np.ndarray] = None) -> Target:
+        """One detection (e.g. a tracked box with its mask) located in 3D: ROI stereo in its
+        box over the reachable depths, then :func:`measure_brick` on the tray ``floor``."""
+        return self._target(tid, det, left, right, Rig.from_calibration(self.calib), floor, detection_disparity)
 
     def _target(self, tid: int, det, left, right, rig: Rig, floor: Floor,
                 detection_disparity: Optional[np.ndarray] = None) -> Target:
