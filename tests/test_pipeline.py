@@ -136,3 +136,16 @@ def test_a_failed_spot_is_passed_over_for_another_brick(sim):
         assert not (a == "missed" and b == "missed")
     assert res.picks[-1].result == "missed"
     assert res.stop_reason == "1 located brick(s) left, each where a pick has failed"
+
+
+def test_pick_command_chooses_its_own_opengl_backend(tmp_path):
+    """`rapnet pick` as the README runs it: no MUJOCO_GL in the environment."""
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
+    res = subprocess.run([sys.executable, "-m", "rapnet", "pick", "--method", "sad", "--bricks", "2", "--max-picks", "1",
+                          "--quiet", "--strip", str(tmp_path / "s.png"), "--json", str(tmp_path / "p.json")],
+                         env=env, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert (tmp_path / "s.png").is_file() and "sorted" in res.stdout

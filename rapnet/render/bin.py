@@ -181,7 +181,9 @@ def build_bin(b: SceneBuilder, cfg: BinConfig) -> dict:
 
 def settle(model, data, steps: int) -> dict:
     """Run ``steps`` physics steps; returns the final max body speed (m/s) and contacts."""
-    import mujoco
+    from rapnet.render.gl import import_mujoco
+
+    mujoco = import_mujoco()
 
     for _ in range(int(steps)):
         mujoco.mj_step(model, data)

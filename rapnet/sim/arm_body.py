@@ -46,7 +46,9 @@ def arm_qpos(q) -> np.ndarray:
 
 
 def _link(body, name, size, pos, mat, kind="box", quat=(1, 0, 0, 0)) -> None:
-    import mujoco
+    from rapnet.render.gl import import_mujoco
+
+    mujoco = import_mujoco()
 
     gtype = getattr(mujoco.mjtGeom, f"mjGEOM_{kind.upper()}")
     body.add_geom(name=name, type=gtype, size=[float(v) for v in size] + [0.0] * (3 - len(size)),
@@ -68,7 +70,9 @@ def add_arm(b, arm: ArmModel, tool: Tool, T_world_base: np.ndarray) -> dict:
     """
     from rapnet.render.rig import rotation_to_quat
 
-    import mujoco
+    from rapnet.render.gl import import_mujoco
+
+    mujoco = import_mujoco()
 
     dark = b.weak_material((0.12, 0.13, 0.15), specular=0.3, shininess=0.5)
     light = b.weak_material((0.85, 0.86, 0.88), specular=0.5, shininess=0.6)

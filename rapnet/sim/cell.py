@@ -83,12 +83,13 @@ class SimCell:
     def __init__(self, cell: Cell | str | os.PathLike | None = None, scene=None, rig=None, *, seed: int = 0,
                  bricks: Optional[int] = None, tool: Optional[str] = None,
                  handover: Optional[HandoverPath] = None, settle: bool = True) -> None:
-        import mujoco
-
         from rapnet.render.config import BinConfig
+        from rapnet.render.gl import import_mujoco
         from rapnet.render.rig import default_rig_path, load_rig
         from rapnet.render.sample import sample_rng
         from rapnet.render.sensor import draw_sensor
+
+        mujoco = import_mujoco()   # the OpenGL backend is chosen before mujoco loads
 
         self._mj = mujoco
         cell = cell if isinstance(cell, Cell) else load_cell(default_sim_cell_path() if cell is None else cell)

@@ -115,7 +115,9 @@ class World:
 
 def _add_bins(b, cell: Cell, T_world_base: np.ndarray) -> dict:
     """Static sorting bins (floor + four walls, colliding) at the cell's bin centres."""
-    import mujoco
+    from rapnet.render.gl import import_mujoco
+
+    mujoco = import_mujoco()
 
     out = {}
     for k, sb in enumerate(cell.bins):
