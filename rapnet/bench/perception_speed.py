@@ -2,7 +2,7 @@
 
     python -m rapnet.bench.perception_speed [--method A,B] [--targets 10] [--frames 20] [--json OUT]
 
-One capture of the simulated cell (640x480, its known tray) is detected once (full-frame
+One capture of the simulated cell (640x480, ``--bricks`` in the tray, its known tray) is detected once (full-frame
 detection disparity + colour/shape detection: the ``detect`` stage of frame 0); then the
 pair moves by one pixel a frame (both views alike, so disparities stay), each of up to
 ``--targets`` located bricks is followed by a KCF tracker (``track``), and every tracked box
@@ -31,7 +31,7 @@ def _shift(img: np.ndarray, k: int) -> np.ndarray:
     return shifted(img, k, 0)
 
 
-def perception_speed(methods, targets: int = 10, frames: int = 20, seed: int = 2611) -> dict:
+def perception_speed(methods, targets: int = 10, frames: int = 20, seed: int = 2611, bricks: int = 14) -> dict:
     """Stage timings per method (see the module docstring); JSON-ready."""
     from rapnet.perception.config import load_perception_config
     from rapnet.perception.pipeline import BrickLocator
@@ -40,10 +40,10 @@ def perception_speed(methods, targets: int = 10, frames: int = 20, seed: int = 2
     from rapnet.roi import Box
     from rapnet.sim import SimCell
 
-    with SimCell(seed=seed) as sim:
+    with SimCell(seed=seed, bricks=bricks) as sim:
         pair = sim.capture()
         T, ws, calib = sim.cell.T_base_cam, Workspace.from_cell(sim.cell), sim.rig.calibration()
-    out = {"frames": frames, "targets": targets, "seed": seed, "size": list(pair.left.shape[1::-1]), "methods": {}}
+    out = {"frames": frames, "targets": targets, "seed": seed, "bricks": bricks, "size": list(pair.left.shape[1::-1]), "methods": {}}
     for method in methods:
         loc = BrickLocator(load_perception_config(), calib, method=method, T_base_cam=T, workspace=ws)
         t0 = time.perf_counter()
@@ -93,9 +93,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--targets", type=int, default=10)
     ap.add_argument("--frames", type=int, default=20)
     ap.add_argument("--seed", type=int, default=2611)
+    ap.add_argument("--bricks", type=int, default=14)
     ap.add_argument("--json", default=None)
     a = ap.parse_args(argv)
-    res = perception_speed([m.strip() for m in a.method.split(",") if m.strip()], a.targets, a.frames, a.seed)
+    res = perception_speed([m.strip() for m in a.method.split(",") if m.strip()], a.targets, a.frames, a.seed, a.bricks)
     print(f"per frame, {res['size'][0]}x{res['size'][1]}, median of {a.frames} tracked frames (ms); load {res['load_average']}")
     print(f"{'method':<14} {'detect (frame 0)':>16} {'targets':>7} {'track':>7} {'roi stereo':>10} {'localise':>8} {'total':>7}")
     for m, r in res["methods"].items():
