@@ -21,7 +21,7 @@ alone.
 
 from __future__ import annotations
 
-from typing import Optional, Sequence
+from typing import Callable, Optional, Sequence
 
 import cv2
 import numpy as np
@@ -32,7 +32,10 @@ from rapnet.perception.geometry import Floor
 from rapnet.perception.types import Detection, Status
 from rapnet.roi import Box
 
-__all__ = ["ColourShapeDetector", "blob_box"]
+__all__ = ["ColourShapeDetector", "blob_box", "MAX_HEIGHT_WALLS"]
+
+#: Heights above this many tray-wall heights are a matcher's guesses, not objects in the tray.
+MAX_HEIGHT_WALLS = 3.0
 
 
 def blob_box(mask: np.ndarray) -> Box:
@@ -45,13 +48,27 @@ def _components(mask: np.ndarray, min_area: int) -> list[np.ndarray]:
     return [lab == k for k in range(1, n) if stats[k, cv2.CC_STAT_AREA] >= min_area]
 
 
-def _split_steps(blob: np.ndarray, height: Optional[np.ndarray], step_m: float) -> np.ndarray:
-    """``blob`` without its inner pixels at a height step (difference > step_m two pixels apart, median-filtered)."""
+def _plausible(h: np.ndarray, cfg: PerceptionConfig) -> np.ndarray:
+    """bool: heights above the floor an object in the tray can have (finite, no further below the
+    floor than ``min_height_mm``, at most ``MAX_HEIGHT_WALLS`` wall heights above it); the
+    rest are a matcher's guesses on a textureless surface."""
+    lo = cfg.mm("min_height_mm")
+    with np.errstate(invalid="ignore"):
+        return np.isfinite(h) & (h > -lo) & (h < MAX_HEIGHT_WALLS * cfg.mm("wall_height_mm"))
+
+
+def _split_steps(blob: np.ndarray, height: Optional[np.ndarray], step_m: float,
+                 cfg: Optional[PerceptionConfig] = None) -> np.ndarray:
+    """``blob`` without its inner pixels at a height step (difference > step_m two pixels apart,
+    median-filtered); implausible heights (``cfg`` given, :func:`_plausible`) make no steps."""
     if height is None:
         return blob
-    h = np.where(blob & np.isfinite(height), height, np.nan).astype(np.float32)
+    valid = np.isfinite(height) if cfg is None else _plausible(height, cfg)
+    h = np.where(blob & valid, height, np.nan).astype(np.float32)
     # a 5 x 5 median first: the detection disparity's speckles are not steps
-    hf = cv2.medianBlur(np.nan_to_num(h, nan=0.0), 5)
+    # (pixels of the blob without a plausible height take its median: they make no steps)
+    fill = float(np.nanmedian(h)) if np.isfinite(h).any() else 0.0
+    hf = cv2.medianBlur(np.where(blob & ~np.isfinite(h), fill, np.nan_to_num(h, nan=0.0)).astype(np.float32), 5)
     gx = np.abs(hf[:, 2:] - hf[:, :-2])
     gy = np.abs(hf[2:, :] - hf[:-2, :])
     edge = np.zeros(blob.shape, bool)
@@ -175,11 +192,18 @@ class ColourShapeDetector:
         config: colour models and thresholds.
         floor: the tray floor of this frame (from :func:`find_floor` on the same disparity),
             or None to search the whole image by colour alone.
+        recheck: optional; given a blob's mask (bool (H, W)) of a known colour that the
+            detection disparity puts on the floor, returns heights above the floor (float32
+            (H, W), metres, NaN invalid) from a finer match (e.g. ROI stereo), or None. A
+            plain brick's top is often beyond a full-frame matcher (its disparity there is
+            the floor's, propagated); the blob is kept when the finer heights lift it.
     """
 
-    def __init__(self, config: PerceptionConfig, floor: Optional[Floor] = None):
+    def __init__(self, config: PerceptionConfig, floor: Optional[Floor] = None,
+                 recheck: Optional[Callable[[np.ndarray], Optional[np.ndarray]]] = None):
         self.config = config
         self.floor = floor
+        self.recheck = recheck
 
     def detect(self, image: np.ndarray, disparity: Optional[np.ndarray] = None) -> Sequence[Detection]:
         cfg = self.config
@@ -202,22 +226,40 @@ class ColourShapeDetector:
         out: list[Detection] = []
         for blob in _components(cand, cfg.min_area_px):
             for piece in _colour_pieces(blob, labels, lab, cfg.merge_delta_e, cfg.min_area_px):
-                for sub in _regrow(piece, _split_steps(piece, height, cfg.mm("step_mm")), cfg.min_area_px):
+                for sub in _regrow(piece, _split_steps(piece, height, cfg.mm("step_mm"), cfg), cfg.min_area_px):
                     for part in _split_shape(sub, cfg.min_area_px):
-                        if self._above_floor(part, height):
-                            out.append(self._classified(part, lab))
+                        det = self._kept(part, height, lab)
+                        if det is not None:
+                            out.append(det)
         return out
+
+    def _kept(self, part: np.ndarray, height: Optional[np.ndarray], lab: np.ndarray) -> Optional[Detection]:
+        """The detection of ``part`` if it stands above the floor (rechecked where it seems not to)."""
+        if self._above_floor(part, height):
+            return self._classified(part, lab)
+        if self.recheck is None:
+            return None
+        det = self._classified(part, lab)
+        if det.colour == "unknown" or det.status != Status.OK:
+            return None
+        finer = self.recheck(part)
+        return det if finer is not None and self._above_floor(part, finer) else None
 
     def _above_floor(self, mask: np.ndarray, height: Optional[np.ndarray]) -> bool:
         """Whether the blob's median height above the floor is at least ``min_height_mm``.
 
         A brick's pixels (its top and the visible sides) have sound disparities and sit
         well above the floor; floor texture, shadows and the table around the tray do not.
+        Heights no object can have (further below the floor than ``min_height_mm``, or more
+        than ``MAX_HEIGHT_WALLS`` wall heights above it) are a matcher's guesses on a
+        textureless top, not measurements, and are left out of the median: otherwise a
+        plain brick whose top the full-frame matcher could not match is never detected.
         """
         if height is None:
             return True
         h = height[mask]
         h = h[np.isfinite(h)]
+        h = h[_plausible(h, self.config)]
         return len(h) > 0 and float(np.median(h)) >= self.config.mm("min_height_mm")
 
     def _classified(self, mask: np.ndarray, lab: np.ndarray) -> Detection:

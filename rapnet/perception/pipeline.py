@@ -33,7 +33,7 @@ from rapnet.perception.workspace import Workspace, known_floor
 from rapnet.roi import Box, match_roi_depth
 from rapnet.types import StereoCalibration
 
-__all__ = ["BrickLocator", "LocateResult", "load_transform"]
+__all__ = ["BrickLocator", "LocateResult", "load_transform", "fragment_pairs"]
 
 
 @dataclass
@@ -107,14 +107,63 @@ class BrickLocator:
                                tray_floor_m=tf)
         if floor is None:
             return LocateResult([], detection_disparity, None, {"detection_disparity": t1 - t0}, rng)
-        dets = ColourShapeDetector(self.config, floor).detect(left, detection_disparity)
+        dets = ColourShapeDetector(self.config, floor, self._recheck(left, right, rig, floor)).detect(
+            left, detection_disparity)
         t2 = time.perf_counter()
         targets = [self._target(i + 1, det, left, right, rig, floor, detection_disparity)
                    for i, det in enumerate(dets)]
+        targets = self._merge_fragments(targets, left, right, rig, floor, detection_disparity)
         t3 = time.perf_counter()
         return LocateResult(targets, detection_disparity, floor,
                             {"detection_disparity": t1 - t0, "detect": t2 - t1, "localise": t3 - t2,
                              "total": t3 - t0}, rng)
+
+    def _roi_box(self, b: Box, shape) -> Box:
+        H, W = shape[:2]
+        p = self.roi_pad
+        return Box(max(0, b.x - p), max(0, b.y - p), min(W, b.x + b.w + p) - max(0, b.x - p),
+                   min(H, b.y + b.h + p) - max(0, b.y - p))
+
+    def _merge_fragments(self, targets: list, left, right, rig: Rig, floor: Floor,
+                         detection_disparity: Optional[np.ndarray]) -> list:
+        """Touching targets of one colour whose tops lie at one height, joined where together they
+        make one known brick (pairs from :func:`fragment_pairs`): a plain top the detection disparity
+        cannot match shows false height steps, which cut one brick into pieces."""
+        from rapnet.perception.detect import blob_box
+        from rapnet.perception.types import Detection
+
+        merged = True
+        while merged:
+            merged = False
+            for a, b in fragment_pairs(targets, self.config.mm("top_band_mm")):
+                union = a.detection.mask | b.detection.mask
+                det = Detection(blob_box(union), a.detection.colour, score=max(a.detection.score, b.detection.score),
+                                mask=union)
+                t = self._target(a.id, det, left, right, rig, floor, detection_disparity)
+                if t.status == Status.OK:
+                    targets = [t if x is a else x for x in targets if x is not b]
+                    merged = True
+                    break
+        return targets
+
+    def _recheck(self, left, right, rig: Rig, floor: Floor):
+        """The detector's recheck: heights above ``floor`` from ROI stereo in a blob's box
+        (the localisation preset, over the reachable depths); None where it cannot match."""
+        from rapnet.errors import RapnetError
+        from rapnet.perception.detect import blob_box
+        from rapnet.perception.geometry import points_from_disparity, plane_height
+
+        def heights(mask: np.ndarray):
+            box = self._roi_box(blob_box(mask), left.shape)
+            z0, z1 = self.config.z_range_m
+            try:
+                r = match_roi_depth(self.matcher, left, right, box, self.calib, z0, z1)
+            except RapnetError:
+                return None
+            disp = np.where(mask, r.disparity.data, np.nan).astype(np.float32)
+            return plane_height(points_from_disparity(disp, rig), floor.plane).astype(np.float32)
+
+        return heights
 
     def localise(self, tid: int, det, left: np.ndarray, right: np.ndarray, floor: Floor,
                  detection_disparity: Optional[np.ndarray] = None) -> Target:
@@ -157,6 +206,32 @@ class BrickLocator:
             t.yaw_base_rad = yaw_mod(math.atan2(ax[1], ax[0]), symmetry_rad(*m.footprint_m))
             t.top_height_m = float(t.centre_base_m[2])
         return t
+
+
+def fragment_pairs(targets: list, band_m: float) -> list:
+    """Pairs (a, b) of targets that may be pieces of one brick, nearest in height first: one
+    colour, masks touching (within one pixel), both measured (a top height above the floor)
+    and their tops within ``band_m`` of each other."""
+    import cv2
+
+    pairs = []
+    kern = np.ones((3, 3), np.uint8)
+    for i, a in enumerate(targets):
+        ha = a.extra.get("height_above_floor_m")
+        if ha is None or a.detection.mask is None or a.detection.colour == "unknown":
+            continue
+        grown = None
+        for b in targets[i + 1:]:
+            hb = b.extra.get("height_above_floor_m")
+            if hb is None or b.detection.mask is None or b.detection.colour != a.detection.colour:
+                continue
+            if abs(ha - hb) > band_m:
+                continue
+            if grown is None:
+                grown = cv2.dilate(a.detection.mask.astype(np.uint8), kern).astype(bool)
+            if (grown & b.detection.mask).any():
+                pairs.append((abs(ha - hb), a, b))
+    return [(a, b) for _, a, b in sorted(pairs, key=lambda p: p[0])]
 
 
 def _heights_agree(m, mask: np.ndarray, height: np.ndarray, cfg: PerceptionConfig) -> bool:

@@ -121,3 +121,38 @@ def test_brick_coloured_patch_at_floor_level_is_not_a_brick():
     floor, noisy = _plain_floor(disp, 0.0)
     dets = ColourShapeDetector(config_for({"bright_red": RED}), floor).detect(img, noisy)
     assert len(dets) == 1 and (dets[0].mask & (masks == 1)).sum() > 0.8 * (masks == 1).sum()
+
+
+def _with_heights(floor, mask, values):
+    h = floor.height.copy()
+    h[mask] = values
+    return Floor(floor.plane, floor.region, h, floor.tray_found, floor.known)
+
+
+def test_impossible_heights_are_not_counted_against_a_brick():
+    # the matcher's guesses on a plain top: 60 % of it far below the floor, the rest at its true height
+    img, disp, masks = synthetic_scene([(RED, (0.0, 0.0), 0.0318, 0.0158, 0.3, 0.0096)])
+    floor, noisy = _plain_floor(disp, 0.0)
+    m = masks == 1
+    vals = np.where(np.random.default_rng(0).random(int(m.sum())) < 0.6, -0.08, 0.0096).astype(np.float32)
+    dets = ColourShapeDetector(config_for({"bright_red": RED}), _with_heights(floor, m, vals)).detect(img, noisy)
+    assert len(dets) == 1 and dets[0].colour == "bright_red"
+
+
+def test_recheck_keeps_a_brick_the_detection_disparity_puts_on_the_floor():
+    img, disp, masks = synthetic_scene([(RED, (0.02, 0.0), 0.0318, 0.0158, 0.4, 0.0096),
+                                        (RED, (-0.03, 0.02), 0.0318, 0.0158, -0.2, 0.0)])
+    floor, noisy = _plain_floor(disp, 0.0)
+    brick = masks == 1
+    flat = _with_heights(floor, brick, 0.0)  # the full-frame match has the floor's disparity on its top
+    cfg = config_for({"bright_red": RED})
+    assert ColourShapeDetector(cfg, flat).detect(img, noisy) == []
+    calls = []
+
+    def recheck(mask):  # a finer match: the true heights
+        calls.append(int(mask.sum()))
+        return floor.height
+
+    dets = ColourShapeDetector(cfg, flat, recheck).detect(img, noisy)
+    assert len(calls) == 2  # both blobs looked flat; only the brick is lifted by the finer heights
+    assert len(dets) == 1 and (dets[0].mask & brick).sum() > 0.8 * brick.sum()

@@ -30,3 +30,29 @@ def test_too_few_detection_heights_never_overrule():
     height[5, 5:10] = 0.01
     assert _heights_agree(m, mask, height, PerceptionConfig())
     assert _heights_agree(Measurement(Status.NO_DISPARITY), mask, height, PerceptionConfig())
+
+
+def _frag(tid, colour, mask, h):
+    from rapnet.perception.types import Detection, Target
+    from rapnet.perception.detect import blob_box
+
+    return Target(tid, Detection(blob_box(mask), colour, mask=mask), Status.OK,
+                  extra={"height_above_floor_m": h})
+
+
+def test_fragment_pairs_are_touching_pieces_of_one_colour_at_one_height():
+    from rapnet.perception.pipeline import fragment_pairs
+
+    m = np.zeros((40, 60), bool)
+    a, b, c, d, e = m.copy(), m.copy(), m.copy(), m.copy(), m.copy()
+    a[10:20, 5:15] = True
+    b[10:20, 15:25] = True      # touches a, same height
+    c[10:20, 25:35] = True      # touches b, 5 mm higher: another brick on top
+    d[10:20, 35:45] = True      # touches c at c's height, another colour
+    e[25:30, 5:15] = True       # apart from everything
+    ts = [_frag(1, "red", a, 0.0096), _frag(2, "red", b, 0.0100), _frag(3, "red", c, 0.015),
+          _frag(4, "blue", d, 0.015), _frag(5, "red", e, 0.0096)]
+    pairs = fragment_pairs(ts, 0.003)
+    assert [(p.id, q.id) for p, q in pairs] == [(1, 2)]
+    ts[3].detection.colour = "red"
+    assert [(p.id, q.id) for p, q in fragment_pairs(ts, 0.003)] == [(3, 4), (1, 2)]  # nearest in height first
