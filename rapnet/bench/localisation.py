@@ -126,6 +126,22 @@ def sim_scene(sim, left: np.ndarray, right: np.ndarray, name: str = "cell"):
     return scene
 
 
+def _score_methods(locators: dict, left, right, scene, name: str, rows: dict, secs: dict) -> None:
+    """Every method's targets of one scene, scored: one detection disparity (and floor) for
+    all of them, since detection is shared; each method's time includes that disparity."""
+    first = next(iter(locators.values()))
+    t0 = time.perf_counter()
+    disp, _ = first.detection_disparity(left, right)
+    t_det = time.perf_counter() - t0
+    floor = None
+    for m, loc in locators.items():
+        t0 = time.perf_counter()
+        res = loc.locate(left, right, disp, floor)
+        floor = res.floor
+        secs[m] += time.perf_counter() - t0 + t_det
+        rows[m] += [{"scene": name, **r} for r in score_scene(scene, res.targets)]
+
+
 def run_cell(methods, count: int = 4, seed: int = 2611, progress: bool = True) -> dict:
     """Every method on one capture of ``count`` simulated cells (seeds ``seed`` .. ``seed+count-1``)."""
     from tqdm import tqdm
@@ -145,17 +161,7 @@ def run_cell(methods, count: int = 4, seed: int = 2611, progress: bool = True) -
             ws = Workspace.from_cell(sim.cell)  # the cell knows its tray, as the pick loop does
             locators = {m: BrickLocator(cfg, pair.calibration, m, T_base_cam=sim.T_base_cam, workspace=ws)
                         for m in methods}
-            first = next(iter(locators.values()))
-            t0 = time.perf_counter()
-            disp, _ = first.detection_disparity(pair.left, pair.right)
-            t_det = time.perf_counter() - t0
-            floor = None
-            for m, loc in locators.items():
-                t0 = time.perf_counter()
-                res = loc.locate(pair.left, pair.right, disp, floor)
-                floor = res.floor
-                secs[m] += time.perf_counter() - t0 + t_det
-                rows[m] += [{"scene": f"cell_{s}", **r} for r in score_scene(sc, res.targets)]
+            _score_methods(locators, pair.left, pair.right, sc, f"cell_{s}", rows, secs)
     summary = {m: summarise(rows[m], secs[m], count) for m in methods}
     return {"suite": "localisation", "scenes_kind": "cell", "seed": seed, "scenes": count,
             "z_range_m": list(cfg.z_range_m), "detection_method": cfg.detection_method,
@@ -204,17 +210,7 @@ def run_localisation(methods, count: int = 12, seed: int = 2611, cache: Path | N
     secs = {m: 0.0 for m in methods}
     for d in tqdm(dirs, desc="localisation", unit="scene", disable=not progress):
         sc = load_rendered_scene(d)
-        first = next(iter(locators.values()))
-        t0 = time.perf_counter()
-        disp, _ = first.detection_disparity(sc.left, sc.right)
-        t_det = time.perf_counter() - t0
-        floor = None
-        for m, loc in locators.items():
-            t0 = time.perf_counter()
-            res = loc.locate(sc.left, sc.right, disp, floor)
-            floor = res.floor
-            secs[m] += time.perf_counter() - t0 + t_det
-            rows[m] += [{"scene": d.name, **r} for r in score_scene(sc, res.targets)]
+        _score_methods(locators, sc.left, sc.right, sc, d.name, rows, secs)
     summary = {m: summarise(rows[m], secs[m], len(dirs)) for m in methods}
     return {"suite": "localisation", "seed": seed, "scenes": len(dirs), "cache": str(cache),
             "z_range_m": list(cfg.z_range_m), "detection_method": cfg.detection_method,
