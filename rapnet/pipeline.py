@@ -29,7 +29,7 @@ import numpy as np
 from rapnet.arm.cell import Cell
 from rapnet.arm.driver import ArmDriver
 from rapnet.arm.kinematics import JOINTS, fk, ik
-from rapnet.arm.planner import PickPlan, Plan, execute, from_target, plan_picks
+from rapnet.arm.planner import PickPlan, Plan, execute, from_target, load_planner_config, plan_picks
 from rapnet.errors import ConfigError, RapnetError
 from rapnet.perception.report import draw_targets
 from rapnet.perception.workspace import Workspace
@@ -155,6 +155,7 @@ class PickLoop:
         self._step = 0
         self._failed: list[np.ndarray] = []
         self._passed_over = 0
+        self.planner_config = load_planner_config()
 
     # -- one look -------------------------------------------------------------------
     def look(self, result: EpisodeResult):
@@ -171,10 +172,10 @@ class PickLoop:
         t2 = time.perf_counter()
         located = self.locator.locate(pair.left, pair.right)
         t3 = time.perf_counter()
-        targets = [t for t in located.targets if t.ok and t.centre_base_m is not None]
-        self._passed_over = sum(self._near_a_failure(t.centre_base_m) for t in targets)
-        targets = [t for t in targets if not self._near_a_failure(t.centre_base_m)]
-        plan = plan_picks(self.cell, [from_target(t) for t in targets], start_q=q_view)
+        placed = [t for t in located.targets if t.ok and t.centre_base_m is not None]
+        targets = [t for t in placed if not self._near_a_failure(t.centre_base_m)]
+        self._passed_over = len(placed) - len(targets)
+        plan = plan_picks(self.cell, [from_target(t) for t in targets], start_q=q_view, config=self.planner_config)
         t4 = time.perf_counter()
         result.looks += 1
         for k, v in (("move_to_view", t1 - t0), ("capture", t2 - t1), ("perception", t3 - t2), ("plan", t4 - t3)):
@@ -234,6 +235,7 @@ class PickLoop:
         elif holding is not None and holding() is None:
             rec.result, rec.reason = "missed", "the vacuum sensor reads nothing held after the lift"
             self.driver.set_suction(False)
+            self._rise()
         else:
             second = execute(_half(pick, False, grasp_q), self.driver)
             self._wait()
@@ -246,15 +248,26 @@ class PickLoop:
         return rec
 
     def _recover(self) -> None:
-        """After an alarm: suction off, alarms cleared, back to the view pose."""
+        """After an alarm: alarms cleared first (an alarmed arm refuses queued commands,
+        suction included), suction off, straight up to the transfer height, then the view pose."""
         try:
-            self.driver.set_suction(False)
             self.driver.clear_alarms()
-            self.driver.move_joints(self.cell.view_pose)
-            self._wait()
+            self.driver.set_suction(False)
+            self._rise()
         except RapnetError as exc:
             self.log(f"could not recover after the alarm: {exc}")
             raise
+
+    def _rise(self) -> None:
+        """Straight up to the transfer height where the tool is, before any joint sweep
+        (a sweep at grasp height would drag the cup through the pile or a wall)."""
+        p, yaw = self.driver.pose()
+        if p[2] < self.cell.safe_height - 1e-3:
+            try:
+                self.driver.move_to([p[0], p[1], self.cell.safe_height], yaw, linear=True)
+            except RapnetError as exc:   # e.g. no straight path up: the view pose move still follows
+                self.log(f"could not rise straight up: {exc}")
+        self._wait()
 
     # -- an episode -----------------------------------------------------------------
     def run(self) -> EpisodeResult:
@@ -446,6 +459,8 @@ def run_handover(camera: Camera, driver: ArmDriver, cell: Cell, method: str = "l
         tracker.detector.set_right(pair.right)
         t1 = time.perf_counter()
         live = [t for t in tracker.update(pair.left).targets if t.ok]
+        if not live:   # nothing followed (not yet brought in, or lost): look for it afresh next frame
+            tracker.request_redetect()
         t2 = time.perf_counter()
         grasp = None
         if live:

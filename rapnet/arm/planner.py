@@ -201,6 +201,10 @@ def _plan_one(cell: Cell, t: PickTarget, q0: np.ndarray, cfg: PlannerConfig) -> 
     safe = max(cell.safe_height, c[2] + cell.approach)
     place = b.centre + [0.0, 0.0, cell.place_height]
     press = cfg.press_mm / 1000.0
+    if c[2] - press < cell.tray_centre[2]:
+        raise UnreachableError(f"pick {t.name}: the grasp at z = {1000 * (c[2] - press):.1f} mm would go below "
+                               f"the tray's base (z = {1000 * cell.tray_centre[2]:.1f} mm): a target under the tray "
+                               f"is a perception error, not a brick")
     steps = [("over", [c[0], c[1], safe], False, None), ("approach", c + [0, 0, cell.approach], True, "suction_on"),
              ("grasp", c - [0, 0, press], True, None), ("lift", c + [0, 0, cell.approach], True, None),
              ("up", [c[0], c[1], safe], True, None), ("transfer", [place[0], place[1], safe], False, None),

@@ -92,8 +92,10 @@ def _handover(args: argparse.Namespace, method: str) -> int:
             def truth():
                 return next(o.position for o in sim.truth() if o.id == hid)
 
-            res = run_handover(sim, driver, sim.cell, method=method, truth=truth)
-            driver.disconnect()
+            try:
+                res = run_handover(sim, driver, sim.cell, method=method, truth=truth)
+            finally:
+                driver.disconnect()
         errs = np.array(res.fix_errors_m) * 1000
         runs.append({"seed": args.seed + k, "grasped": bool(res.holding), "frames": res.frames,
                      "stop_reason": res.stop_reason,

@@ -4,9 +4,12 @@ Rerun (``rerun-sdk``, the optional extra ``viz``) is the viewer robotics people 
 ``rerun run.rrd``. The recorder writes a ``.rrd`` file; a run without ``--record`` makes
 no recorder, and asking for one without the package installed says how to install it.
 
-Entity paths: ``world/cam/left`` (image), ``world/cam/disparity`` (depth image, metres),
-``world/points`` (3D points, base frame), ``world/targets`` (brick centres and labels),
-``world/arm/tool`` (tool point), ``arm/joints/<name>`` (joint angles, degrees, over time).
+Entity paths: ``world/cam`` (pose and pinhole), ``world/cam/left`` (image),
+``world/cam/depth`` (depth image from the disparity, metres), ``world/targets`` (brick
+centres in the base frame, with labels), ``world/arm/tool`` (tool point),
+``arm/joints/<name>`` (joint angles, degrees, over time), ``log`` (text). The file is
+streamed as it is written (Rerun's own format), not written atomically: an interrupted
+run leaves the frames recorded so far.
 """
 
 from __future__ import annotations

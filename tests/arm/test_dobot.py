@@ -279,3 +279,43 @@ def test_an_alarm_mid_plan_stops_the_arm_with_suction_off():
             assert rep.picked == [] and [w for _, w, _ in rep.done][-1] == "up"
             _stopped(emu)                                  # force stop, queue cleared, suction off
         assert emu.errors == []
+
+
+def test_the_pick_loop_recovers_from_an_alarm_on_the_dobot(emu, dobot):
+    """An alarm mid-pick: the loop clears it (before suction off, which an alarmed arm
+    refuses), rises, looks again and picks on."""
+    import dataclasses
+
+    from rapnet.arm.cell import load_cell
+    from rapnet.perception.pipeline import LocateResult
+    from rapnet.perception.types import Detection, Status, Target
+    from rapnet.pipeline import PickLoop, PickLoopConfig
+    from rapnet.roi import Box
+    from rapnet.types import StereoCalibration, StereoPair
+
+    cell = dataclasses.replace(load_cell(), T_base_cam=np.eye(4))
+    calib = StereoCalibration.ideal(32, 24, 60.0, 0.06)
+
+    class Camera:
+        def capture(self):
+            img = np.zeros((24, 32, 3), np.uint8)
+            return StereoPair(img, img, rectified=True, calibration=calib)
+
+    class Locator:
+        T_base_cam, calls = None, 0
+
+        def locate(self, left, right):
+            self.calls += 1
+            if self.calls == 1:
+                emu.refuse_next_move()     # the pick's first motion will raise an alarm
+            if self.calls > 2:
+                return LocateResult([])
+            t = Target(1, Detection(Box(0, 0, 4, 4), "bright_red", "2x4"), Status.OK,
+                       centre_base_m=np.array([0.25, 0.0, 0.02]), yaw_base_rad=0.3, top_height_m=0.02)
+            return LocateResult([t])
+
+    loop = PickLoop(cell, Camera(), Locator(), dobot, PickLoopConfig(annotate=False, avoid_radius=0.0))
+    res = loop.run()
+    assert [p.result for p in res.picks] == ["alarm", "placed"], [p.reason for p in res.picks]
+    assert res.stop_reason == "no brick left to pick" and dobot.alarms() == []
+    assert emu.suction[1] == 0

@@ -47,7 +47,7 @@ def test_every_waypoint_is_checked_and_reaches_its_point(cell):
 
 
 def test_a_pick_with_one_unreachable_point_is_refused_whole(cell):
-    near = _t(0.16, 0.0, 0.0, i=7)   # over and approach are reachable, the tray floor that close is not
+    near = _t(0.16, 0.0, 0.005, i=7)   # over and approach are reachable, the tray floor that close is not
     plan = plan_picks(cell, [near, _t(0.25, 0.0, 0.02, i=8)])
     assert [p.target.id for p in plan.picks] == [8]
     (t, why), = plan.refused
@@ -113,3 +113,9 @@ def test_from_perception_target():
         from_target(_target("2x4", located=False))
     with pytest.raises(ValueRangeError, match="coverage"):
         PickTarget(np.zeros(3), 0.0, "x/1x2", coverage=1.5)
+
+
+def test_a_grasp_below_the_tray_is_refused(cell):
+    plan = plan_picks(cell, [_t(0.24, 0.03, 0.001, i=3)])
+    (t, why), = plan.refused
+    assert not plan.picks and "below the tray" in why
