@@ -106,7 +106,7 @@ class EpisodeResult:
     score: dict = field(default_factory=dict)                      # filled by a scorer
 
 
-def T_base_cam_for(cell: Cell, q_view: np.ndarray) -> np.ndarray:
+def T_base_cam_for(cell: Cell, q_view: np.ndarray, tool: Optional[str] = None) -> np.ndarray:
     """The camera pose in the base frame for the cell's mount: the fixed ``T_base_cam``, or
     ``T_base_tool(q) . T_tool_cam`` for cameras on the arm."""
     if cell.camera_mount == "fixed":
@@ -115,12 +115,9 @@ def T_base_cam_for(cell: Cell, q_view: np.ndarray) -> np.ndarray:
         return cell.T_base_cam
     if cell.T_tool_cam is None:
         raise ConfigError(f"{cell.path}: camera_mount 'on_arm' needs T_tool_cam")
-    p, yaw = fk(cell.arm, q_view)
-    T = np.eye(4)
-    c, s = math.cos(yaw), math.sin(yaw)
-    T[:3, :3] = [[c, -s, 0], [s, c, 0], [0, 0, 1]]
-    T[:3, 3] = p
-    return T @ cell.T_tool_cam
+    from rapnet.arm.handeye import T_base_cam_on_arm
+
+    return T_base_cam_on_arm(cell.arm, q_view, cell.T_tool_cam, tool=tool)
 
 
 def _half(pick: PickPlan, grasp: bool, start_q) -> Plan:
@@ -163,7 +160,7 @@ class PickLoop:
         t0 = time.perf_counter()
         q_view = self.driver.move_joints(self.cell.view_pose)
         self._wait()
-        T = T_base_cam_for(self.cell, q_view)
+        T = T_base_cam_for(self.cell, q_view, tool=self.driver.tool)
         self.locator.T_base_cam = T
         if self.known_tray and getattr(self.locator, "workspace", False) is None:
             self.locator.workspace = Workspace.from_cell(self.cell)
@@ -435,7 +432,7 @@ def run_handover(camera: Camera, driver: ArmDriver, cell: Cell, method: str = "l
     driver.set_gripper(False)
     q_view = driver.move_joints(cell.view_pose)
     _wait(driver)
-    T = T_base_cam_for(cell, q_view)
+    T = T_base_cam_for(cell, q_view, tool=driver.tool)
 
     def ignore(points_cam: np.ndarray) -> np.ndarray:
         """The arm's own points (within ``self_filter_m`` of its links up to the wrist)."""
