@@ -172,7 +172,8 @@ class PickLoop:
         placed = [t for t in located.targets if t.ok and t.centre_base_m is not None]
         targets = [t for t in placed if not self._near_a_failure(t.centre_base_m)]
         self._passed_over = len(placed) - len(targets)
-        plan = plan_picks(self.cell, [from_target(t) for t in targets], start_q=q_view, config=self.planner_config)
+        plan = plan_picks(self.cell, [from_target(t) for t in targets], start_q=q_view, config=self.planner_config,
+                          tool=self.driver.tool)
         t4 = time.perf_counter()
         result.looks += 1
         for k, v in (("move_to_view", t1 - t0), ("capture", t2 - t1), ("perception", t3 - t2), ("plan", t4 - t3)):

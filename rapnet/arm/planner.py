@@ -177,25 +177,25 @@ class Plan:
         return float(sum(p.time_s for p in self.picks))
 
 
-def _segment(cell: Cell, q_from, p_from, p_to, yaw, period, step, ratio, what) -> tuple[np.ndarray, float]:
+def _segment(cell: Cell, q_from, p_from, p_to, yaw, period, step, ratio, what, tool=None) -> tuple[np.ndarray, float]:
     """IK of every point of a straight segment; the end joints and the time along it."""
     n = max(1, int(math.ceil(np.linalg.norm(p_to - p_from) / step)))
     q_prev, t = q_from, 0.0
     for s in np.linspace(0.0, 1.0, n + 1)[1:]:
-        q = _solve(cell, p_from + s * (p_to - p_from), yaw, period, f"{what} (at {s:.0%} of the way)")
+        q = _solve(cell, p_from + s * (p_to - p_from), yaw, period, f"{what} (at {s:.0%} of the way)", tool)
         t += joint_time(cell.arm, q_prev, q) / ratio
         q_prev = q
     return q_prev, t
 
 
-def _solve(cell: Cell, p, yaw, period, what) -> np.ndarray:
+def _solve(cell: Cell, p, yaw, period, what, tool=None) -> np.ndarray:
     try:
-        return ik(cell.arm, p, yaw, yaw_period=period)
+        return ik(cell.arm, p, yaw, tool=tool, yaw_period=period)
     except UnreachableError as exc:
         raise UnreachableError(f"{what} at ({p[0] * 1000:.1f}, {p[1] * 1000:.1f}, {p[2] * 1000:.1f}) mm: {exc}") from None
 
 
-def _plan_one(cell: Cell, t: PickTarget, q0: np.ndarray, cfg: PlannerConfig) -> PickPlan:
+def _plan_one(cell: Cell, t: PickTarget, q0: np.ndarray, cfg: PlannerConfig, tool=None) -> PickPlan:
     b = cell.bin_for(t.label)
     c, step, ratio = t.centre, cfg.linear_step_mm / 1000.0, cfg.speed_ratio
     safe = max(cell.safe_height, c[2] + cell.approach)
@@ -215,9 +215,9 @@ def _plan_one(cell: Cell, t: PickTarget, q0: np.ndarray, cfg: PlannerConfig) -> 
         pos = np.asarray(pos, np.float64)
         what = f"pick {t.name}: waypoint {name!r}"
         if linear and p_prev is not None:
-            q, dt = _segment(cell, q_prev, p_prev, pos, t.yaw, t.yaw_period, step, ratio, what)
+            q, dt = _segment(cell, q_prev, p_prev, pos, t.yaw, t.yaw_period, step, ratio, what, tool)
         else:
-            q = _solve(cell, pos, t.yaw, t.yaw_period, what)
+            q = _solve(cell, pos, t.yaw, t.yaw_period, what, tool)
             dt = joint_time(cell.arm, q_prev, q) / ratio
         if action:
             dt += cfg.suction_dwell_s
@@ -227,7 +227,7 @@ def _plan_one(cell: Cell, t: PickTarget, q0: np.ndarray, cfg: PlannerConfig) -> 
 
 
 def plan_picks(cell: Cell, targets: Sequence[PickTarget], start_q=None, config: Optional[PlannerConfig] = None,
-               strict: bool = False) -> Plan:
+               strict: bool = False, tool: Optional[str] = None) -> Plan:
     """Order the targets and plan every pick, checking every waypoint before any motion.
 
     Args:
@@ -236,6 +236,8 @@ def plan_picks(cell: Cell, targets: Sequence[PickTarget], start_q=None, config: 
         start_q: (4,) joints the arm starts from (default: the arm's home pose).
         config: planner settings (default: ``configs/arm/planner.yaml``).
         strict: raise on the first refused pick instead of listing it in ``Plan.refused``.
+        tool: the tool whose point the targets are for (default the arm's default tool):
+            the driver that runs the plan must use the same one.
 
     Raises:
         UnreachableError / ConfigError (only with ``strict``): naming the pick, the
@@ -248,7 +250,7 @@ def plan_picks(cell: Cell, targets: Sequence[PickTarget], start_q=None, config: 
     picks, refused = [], []
     for t in order:
         try:
-            pp = _plan_one(cell, t, q, cfg)
+            pp = _plan_one(cell, t, q, cfg, tool)
         except (UnreachableError, ConfigError) as exc:
             if strict:
                 raise

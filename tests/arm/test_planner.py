@@ -119,3 +119,17 @@ def test_a_grasp_below_the_tray_is_refused(cell):
     plan = plan_picks(cell, [_t(0.24, 0.03, 0.001, i=3)])
     (t, why), = plan.refused
     assert not plan.picks and "below the tray" in why
+
+
+def test_plans_for_the_tool_it_is_given(cell):
+    import dataclasses
+
+    from rapnet.arm.kinematics import Tool
+
+    arm = dataclasses.replace(cell.arm, tools={**cell.arm.tools, "long": Tool(0.0597, 0.09)})
+    c2 = dataclasses.replace(cell, arm=arm)
+    t = [_t(0.25, 0.0, 0.03)]
+    a, b = plan_picks(c2, t), plan_picks(c2, t, tool="long")
+    wa, wb = a.picks[0].waypoints[2], b.picks[0].waypoints[2]
+    assert np.allclose(wa.position, wb.position) and not np.allclose(wa.q, wb.q)
+    assert np.abs(fk(arm, wb.q, tool="long")[0] - wb.position).max() < 1e-9
