@@ -98,6 +98,7 @@ class DobotDriver(ArmDriver):
         self._parser = P.FrameParser()
         self._lock = threading.RLock()
         self._last_q = np.asarray(arm.home, np.float64)
+        self._pending_s = 0.0   # expected seconds of motions queued without a wait
         self._halted = ""           # why the queue is stopped, until clear_alarms() restarts it
 
     # -- angles at the edge ---------------------------------------------------------------
@@ -221,6 +222,7 @@ class DobotDriver(ArmDriver):
     def _fail(self, exc: Exception) -> Exception:
         """Stop the arm (best effort) and hand back ``exc`` to raise."""
         self._halted = self._halted or str(exc).split(";")[0]
+        self._pending_s = 0.0   # the stop clears the queue
         self._emergency_stop()
         return exc
 
@@ -251,8 +253,11 @@ class DobotDriver(ArmDriver):
         d = self.to_dobot(q)
         what = f"{mode} to J = ({', '.join(f'{v:.1f}' for v in d)}) deg"
         idx = self._queue("ptp", P.pack("ptp", P.PTP_MODE[mode], *d), what)
+        # a wait covers every motion queued before it without waiting (wait=False) too
+        self._pending_s += self._move_time(q)
         if wait:
-            self._wait(idx, self._move_time(q), what)
+            self._wait(idx, self._pending_s, what)
+            self._pending_s = 0.0
         self._last_q = np.asarray(q, np.float64)
 
     def _move_joints(self, q: np.ndarray, wait: bool) -> None:
@@ -262,12 +267,16 @@ class DobotDriver(ArmDriver):
         self._ptp("movl_angle", q, wait)
 
     def _set_suction(self, on: bool) -> None:
-        what = f"suction {'on' if on else 'off'}"
-        self._wait(self._queue("suction", P.pack("suction", 1, int(on)), what), self.move_margin + 1.0, what)
+        self._queued_switch("suction", on, f"suction {'on' if on else 'off'}")
 
     def _set_gripper(self, closed: bool) -> None:
-        what = f"gripper {'closed' if closed else 'open'}"
-        self._wait(self._queue("gripper", P.pack("gripper", 1, int(closed)), what), self.move_margin + 1.0, what)
+        self._queued_switch("gripper", closed, f"gripper {'closed' if closed else 'open'}")
+
+    def _queued_switch(self, name: str, on: bool, what: str) -> None:
+        """A queued switch runs after the motions queued before it: its wait covers them."""
+        idx = self._queue(name, P.pack(name, 1, int(on)), what)
+        self._wait(idx, self._pending_s + self.move_margin + 1.0, what)
+        self._pending_s = 0.0
 
     def dobot_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """The arm's own report: (x, y, z, r) in mm/deg (origin at the shoulder) and J1..J4 in degrees."""

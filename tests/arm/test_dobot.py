@@ -319,3 +319,16 @@ def test_the_pick_loop_recovers_from_an_alarm_on_the_dobot(emu, dobot):
     assert [p.result for p in res.picks] == ["alarm", "placed"], [p.reason for p in res.picks]
     assert res.stop_reason == "no brick left to pick" and dobot.alarms() == []
     assert emu.suction[1] == 0
+
+
+def test_a_wait_covers_the_moves_queued_without_waiting():
+    """Two long moves queued with wait=False, then suction on: its wait must cover both
+    moves (their real duration here), not time out and stop the arm."""
+    with DobotEmulator(ARM, time_scale=1.0) as emu:
+        with DobotDriver(ARM, port=emu.port, **FAST) as d:
+            d.move_joints(np.radians([100, 30, 30, 0]), wait=False)   # 100 deg of base, ~0.3 s each
+            d.move_joints(np.radians([-100, 30, 30, 0]), wait=False)  # 200 deg, ~0.6 s
+            d.move_joints(np.radians([100, 30, 30, 0]), wait=False)
+            d.set_suction(True)
+            assert emu.suction[1] == 1 and d.alarms() == []
+        assert emu.errors == []
