@@ -56,14 +56,19 @@ class PickLoopConfig:
         annotate: keep an annotated frame of every look (for the strip / video).
         avoid_radius: after a failed pick, targets within this distance (metres) of it are
             passed over until a pick succeeds.
+        empty_looks: frames (each with fresh sensor noise) that must all find no brick before
+            the loop stops: a frame's detection can miss a brick the next one finds.
     """
 
     max_picks: int = 40
     max_failures: int = 3
     annotate: bool = True
     avoid_radius: float = 0.015
+    empty_looks: int = 2
 
     def __post_init__(self) -> None:
+        if self.empty_looks < 1:
+            raise ConfigError(f"empty_looks must be >= 1, got {self.empty_looks}")
         if self.max_picks < 1 or self.max_failures < 1:
             raise ConfigError(f"max_picks and max_failures must be >= 1, got {self.max_picks}, {self.max_failures}")
         if not self.avoid_radius >= 0:
@@ -275,6 +280,10 @@ class PickLoop:
             self.scorer.start()
         while len(result.picks) < self.config.max_picks:
             plan, located, perception_s = self.look(result)
+            for _ in range(self.config.empty_looks - 1):
+                if any(t.ok for t in located.targets):
+                    break
+                plan, located, perception_s = self.look(result)
             result.refused = [(t.name, why) for t, why in plan.refused]
             if not plan.picks:
                 n_ok = sum(t.ok for t in located.targets)

@@ -66,10 +66,34 @@ def test_loop_sorts_every_brick_it_is_shown(sim):
     assert res.score["sorted_fraction"] == 1.0, [(p.label, p.result, p.outcome) for p in res.picks]
     assert [p.outcome for p in res.picks] == ["sorted"] * 4
     assert all(p.position_error_m < 1e-6 for p in res.picks)
-    assert res.stop_reason == "no brick left to pick" and loc.calls == 5    # one look per pick, one to see it empty
-    assert all(p.cycle_s > 0 for p in res.picks) and len(res.frames) == 5
+    assert res.stop_reason == "no brick left to pick" and loc.calls == 6    # one look per pick, two to see it empty
+    assert all(p.cycle_s > 0 for p in res.picks) and len(res.frames) == 6
     regions = {o.region for o in sim.truth() if o.label}
     assert "tray" not in regions and drv.holding() is None
+
+
+class BlinkingLocator(TruthLocator):
+    """The truth, except that the ``blink``-th frame finds nothing (a detection that misses a brick)."""
+
+    def __init__(self, sim, blink):
+        super().__init__(sim)
+        self.blink = blink
+
+    def locate(self, left, right):
+        res = super().locate(left, right)
+        return LocateResult([]) if self.calls == self.blink else res
+
+
+@pytest.mark.parametrize("empty_looks, sorted_", [(1, 3), (2, 4)])
+def test_an_empty_frame_is_looked_at_again_before_the_loop_stops(sim, empty_looks, sorted_):
+    loop, _ = _loop(sim, BlinkingLocator(sim, blink=4), empty_looks=empty_looks)  # the 4th frame misses the last brick
+    res = loop.run()
+    assert res.score["sorted"] == sorted_ and res.stop_reason == "no brick left to pick"
+
+
+def test_empty_looks_below_one_is_refused():
+    with pytest.raises(ConfigError, match="empty_looks"):
+        PickLoopConfig(empty_looks=0)
 
 
 def test_missed_grasps_are_reported_and_stop_the_loop(sim):
