@@ -132,10 +132,13 @@ class BrickLocator:
         from rapnet.perception.detect import blob_box
         from rapnet.perception.types import Detection
 
+        failed: set[tuple[int, int]] = set()   # pairs already matched and measured in vain
         merged = True
         while merged:
             merged = False
             for a, b in fragment_pairs(targets, self.config.mm("top_band_mm")):
+                if (id(a), id(b)) in failed:
+                    continue
                 union = a.detection.mask | b.detection.mask
                 det = Detection(blob_box(union), a.detection.colour, score=max(a.detection.score, b.detection.score),
                                 mask=union)
@@ -144,6 +147,7 @@ class BrickLocator:
                     targets = [t if x is a else x for x in targets if x is not b]
                     merged = True
                     break
+                failed.add((id(a), id(b)))
         return targets
 
     def _recheck(self, left, right, rig: Rig, floor: Floor):
