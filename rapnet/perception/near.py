@@ -16,6 +16,7 @@ import cv2
 import numpy as np
 
 from rapnet.errors import ShapeError
+from rapnet.perception.geometry import Rig
 from rapnet.perception.types import Detection, Status
 from rapnet.roi import Box, disparity_search_range, match_roi
 from rapnet.types import StereoCalibration, check_pair_images
@@ -55,6 +56,7 @@ class NearObjectDetector:
         from rapnet.stereo import StereoMatcher
 
         self.calib, self.z_near, self.z_far = calib, tuple(z_near), float(z_far)
+        self.rig = Rig.from_calibration(calib)
         self.scale, self.min_area_px = float(scale), int(min_area_px)
         self.density_window_px, self.min_density = int(density_window_px), float(min_density)
         self.ignore, self.accept = ignore, accept
@@ -78,7 +80,7 @@ class NearObjectDetector:
         near = np.isfinite(disparity) & (disparity >= f * B / self.z_near[1])
         if self.ignore is not None and near.any():
             ys, xs = np.nonzero(near)
-            drop = self.ignore(_back_project(xs, ys, disparity[ys, xs], self.calib))
+            drop = self.ignore(self.rig.backproject(xs, ys, disparity[ys, xs]))
             near[ys[drop], xs[drop]] = False
         near = near.astype(np.float32)
         # a held object is a dense patch of near disparities; stray mismatches (on a plain
@@ -95,7 +97,7 @@ class NearObjectDetector:
             blob = lab == k
             if self.accept is not None:
                 ys, xs = np.nonzero(blob & np.isfinite(disparity))
-                if len(xs) == 0 or not self.accept(np.median(_back_project(xs, ys, disparity[ys, xs], self.calib), axis=0)):
+                if len(xs) == 0 or not self.accept(np.median(self.rig.backproject(xs, ys, disparity[ys, xs]), axis=0)):
                     continue
             x, y, w, h = (int(v) for v in stats[k, :4])
             border = x <= 0 or y <= 0 or x + w >= W or y + h >= H
@@ -129,14 +131,6 @@ class NearFix:
     depth_spread_m: float
 
 
-def _back_project(u: np.ndarray, v: np.ndarray, d: np.ndarray, calib: StereoCalibration) -> np.ndarray:
-    """Camera-frame points (N, 3) of pixels (u, v) with disparities d."""
-    f, B = calib.focal_px, calib.baseline_m
-    cx, cy = calib.principal_point
-    z = f * B / d
-    return np.stack([(u - cx) * z / f, (v - cy) * z / f, z], axis=1)
-
-
 def locate_near(matcher, left: np.ndarray, right: np.ndarray, box: Box, calib: StereoCalibration,
                 z_near=(0.12, 0.32), min_pixels: int = 30, ignore=None,
                 max_spread_m: float = 0.03) -> Optional[NearFix]:
@@ -156,7 +150,7 @@ def locate_near(matcher, left: np.ndarray, right: np.ndarray, box: Box, calib: S
     if ok.sum() < min_pixels:
         return None
     ys, xs = np.nonzero(ok)
-    pts = _back_project(xs + x0, ys + y0, d[ok], calib)
+    pts = Rig.from_calibration(calib).backproject(xs + x0, ys + y0, d[ok])
     if ignore is not None:
         pts = pts[~ignore(pts)]
     if len(pts) < min_pixels:
