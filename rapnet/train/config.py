@@ -84,13 +84,18 @@ class AugmentConfig:
     noise: float = 0.02  # std of Gaussian noise, drawn in [0, noise] per view
     blur_prob: float = 0.2  # probability of a Gaussian blur (sigma in [0.3, 1.2]) per view
     vflip_prob: float = 0.5  # probability of flipping both views upside down
+    # shortcut removers (0 = off; off draws no random numbers, so older recipes repeat exactly)
+    vshift: float = 0.0  # right view moved vertically by a sub-pixel shift in [-vshift, vshift] px
+    occlude_prob: float = 0.0  # probability of a flat box (the window's mean) pasted into the right view
     enabled: bool = True
 
     def __post_init__(self) -> None:
         _unit("augment", gain=self.gain, bias=self.bias, gamma=self.gamma,
-              blur_prob=self.blur_prob, vflip_prob=self.vflip_prob)
+              blur_prob=self.blur_prob, vflip_prob=self.vflip_prob, occlude_prob=self.occlude_prob)
         if not 0 <= self.noise <= 0.5:
             raise ConfigError(f"augment.noise must be in [0, 0.5], got {self.noise}")
+        if not 0 <= self.vshift <= 4:
+            raise ConfigError(f"augment.vshift must be in [0, 4] pixels, got {self.vshift}")
 
 
 @dataclass(frozen=True)

@@ -113,6 +113,20 @@ class Batch:
     inside: "object"
 
 
+def _occlude(win: np.ndarray, rng: np.random.Generator) -> None:
+    """Paste a flat box (the window's mean) into a normalised right window, in place.
+
+    The targets stay: the left pixels whose match it hides must be scored from what
+    surrounds them, as at a real occlusion (RAFT-Stereo's eraser; the issue's shortcut
+    remover against matching by one pixel's value).
+    """
+    h, w = win.shape
+    bh = int(rng.integers(max(2, h // 6), max(3, h // 2) + 1))
+    bw = int(rng.integers(max(2, w // 8), max(3, w // 3) + 1))
+    y0, x0 = int(rng.integers(0, h - bh + 1)), int(rng.integers(0, w - bw + 1))
+    win[y0:y0 + bh, x0:x0 + bw] = win.mean()
+
+
 class CropSampler:
     """Draws batches of dense crops from scenes with per-folder sampling weights.
 
@@ -173,7 +187,11 @@ class CropSampler:
         lx = np.arange(x0 - half, x0 + w + half)
         rx = np.arange(x0 - (D - 1) - half, x0 + w + half)
         left = self._view(scene.left, ys, lx, rng)
-        right = self._view(scene.right, ys, rx, rng)
+        cfg = self.augment
+        dy = float(rng.uniform(-cfg.vshift, cfg.vshift)) if cfg.enabled and cfg.vshift > 0 else 0.0
+        right = self._view(scene.right, ys, rx, rng, dy)
+        if cfg.enabled and cfg.occlude_prob > 0 and rng.random() < cfg.occlude_prob:
+            _occlude(right, rng)
         xs = x0 + np.arange(w)
         inside = (xs[:, None] - np.arange(D)[None, :]) >= 0  # (w, D)
         gt = scene.gt[y0:y0 + h, x0:x0 + w]
@@ -184,10 +202,24 @@ class CropSampler:
             left, right, t = left[::-1], right[::-1], t[::-1]  # rows stay epipolar lines
         return np.ascontiguousarray(left), np.ascontiguousarray(right), np.ascontiguousarray(t), inside
 
-    def _view(self, img: np.ndarray, ys: np.ndarray, xs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """Window ``ys x xs`` of one view: augmented, normalised, zero outside the image."""
+    def _view(self, img: np.ndarray, ys: np.ndarray, xs: np.ndarray, rng: np.random.Generator,
+              dy: float = 0.0) -> np.ndarray:
+        """Window ``ys x xs`` of one view: augmented, normalised, zero outside the image.
+
+        ``dy`` reads the rows ``ys + dy`` instead (linear between rows): the vertical
+        misalignment of a real rig, which the right view gets under ``augment.vshift``.
+        """
         H, W = img.shape
-        win = np.asarray(img[np.clip(ys, 0, H - 1)][:, np.clip(xs, 0, W - 1)], dtype=np.float32)
+        cols = np.clip(xs, 0, W - 1)
+        if dy:
+            y = ys + dy
+            y0 = np.floor(y).astype(np.int64)
+            f = (y - y0).astype(np.float32)[:, None]
+            lo = np.asarray(img[np.clip(y0, 0, H - 1)][:, cols], dtype=np.float32)
+            hi = np.asarray(img[np.clip(y0 + 1, 0, H - 1)][:, cols], dtype=np.float32)
+            win = lo * (1 - f) + hi * f
+        else:
+            win = np.asarray(img[np.clip(ys, 0, H - 1)][:, cols], dtype=np.float32)
         outside = ((ys < 0) | (ys >= H))[:, None] | ((xs < 0) | (xs >= W))[None, :]
         cfg = self.augment
         if not cfg.enabled:

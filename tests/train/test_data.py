@@ -88,3 +88,43 @@ def test_split_is_deterministic():
     paths = [f"s{i}" for i in range(20)]
     tr, va = split_scenes(paths, 0.1)
     assert va == ["s9", "s19"] and len(tr) == 18 and not set(tr) & set(va)
+
+
+def test_vshift_moves_the_right_view_by_subpixel_rows(rng):
+    """A right view shifted by dy is read at rows y + dy: an integer dy is a row shift, a half
+    pixel the mean of two rows; the left view and the targets do not move."""
+    scene, _, _ = _scene(rng, 30, 40)
+    flat = AugmentConfig(gain=0, bias=0, gamma=0, noise=0, blur_prob=0, vflip_prob=0)
+    img = np.asarray(scene.right, np.float32)
+    sampler = CropSampler([[scene]], None, 9, 8, 10, 6, flat)
+    ys, xs = np.arange(5, 15), np.arange(10, 20)
+    norm = lambda w: (w - img[::3, ::3].mean()) / img[::3, ::3].std()  # noqa: E731
+    one = sampler._view(img, ys, xs, np.random.default_rng(0), 1.0)
+    assert np.allclose(one, norm(img[6:16, 10:20]), atol=1e-5)
+    half = sampler._view(img, ys, xs, np.random.default_rng(0), 0.5)
+    assert np.allclose(half, norm((img[5:15, 10:20] + img[6:16, 10:20]) / 2), atol=1e-5)
+    a = CropSampler([[scene]], None, 9, 8, 10, 6, flat).crop(scene, np.random.default_rng(3))
+    b = CropSampler([[scene]], None, 9, 8, 10, 6, AugmentConfig(gain=0, bias=0, gamma=0, noise=0,
+                    blur_prob=0, vflip_prob=0, vshift=2.0)).crop(scene, np.random.default_rng(3))
+    assert np.array_equal(a[0], b[0]) and np.array_equal(a[2], b[2]) and not np.allclose(a[1], b[1])
+
+
+def test_occlusion_pastes_one_flat_box_into_the_right_view_only(rng):
+    scene, _, _ = _scene(rng, 30, 40)
+    kw = dict(gain=0, bias=0, gamma=0, noise=0, blur_prob=0, vflip_prob=0)
+    a = CropSampler([[scene]], None, 9, 8, 10, 6, AugmentConfig(**kw)).crop(scene, np.random.default_rng(3))
+    b = CropSampler([[scene]], None, 9, 8, 10, 6, AugmentConfig(occlude_prob=1.0, **kw)).crop(
+        scene, np.random.default_rng(3))
+    assert np.array_equal(a[0], b[0]) and np.array_equal(a[2], b[2])
+    changed = ~np.isclose(a[1], b[1])
+    rows, cols = np.nonzero(changed)
+    assert changed.any()
+    box = b[1][rows.min():rows.max() + 1, cols.min():cols.max() + 1]
+    assert np.allclose(box, box.flat[0])  # one flat box, one value
+
+
+def test_shortcut_removers_are_checked():
+    with pytest.raises(Exception, match="vshift"):
+        AugmentConfig(vshift=9)
+    with pytest.raises(Exception, match="occlude_prob"):
+        AugmentConfig(occlude_prob=1.5)
