@@ -255,7 +255,7 @@ def onnx_cost(matcher):
     p = dict(matcher.config.cost.params)
     return OnnxLuoCost(p.get("model"), p.get("preset", "luo9n"), p.get("threads"),
                        p.get("output", "neg_log_softmax"), p.get("scale", 1.0), p.get("block", 64),
-                       p.get("aggregate", 1))
+                       p.get("aggregate", 1), p.get("census", 0), p.get("census_weight", 1.0))
 
 
 def _onnx_region(matcher, left, right, box: Box, d_min: int, d_max: int, m: Margin):

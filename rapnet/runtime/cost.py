@@ -117,6 +117,62 @@ def _volume(cost: np.ndarray, d_min: int) -> CostVolume:
     return cv
 
 
+def _grey(img: np.ndarray) -> np.ndarray:
+    """float32 grey (H, W) of an image, as the census cost of a grey preset reads it."""
+    from rapnet.io.images import to_gray_float
+
+    return to_gray_float(img) if np.asarray(img).ndim == 3 else np.asarray(img, np.float32)
+
+
+def _census_window(img: np.ndarray, x0: int, x1: int, y0: int, y1: int, r: int) -> np.ndarray:
+    """Rows ``y0:y1``, columns ``x0:x1`` of ``img`` with ``r`` pixels of context on every side:
+    real pixels inside the image, its edge replicated beyond it, as the full frame's census
+    transform pads, so the window's census strings equal the full frame's."""
+    H, W = img.shape
+    rows = np.clip(np.arange(y0 - r, y1 + r), 0, H - 1)
+    cols = np.clip(np.arange(x0 - r, x1 + r), 0, W - 1)
+    return np.ascontiguousarray(img[rows][:, cols])
+
+
+def _add_census(cost: np.ndarray, left: np.ndarray, right: np.ndarray, window: int, weight: float,
+                d_min: int, right_x0: int, r: int, crop: bool = False) -> None:
+    """cost += weight * census Hamming bits where cost is finite (in place).
+
+    ``left`` and ``right`` are the images (``crop`` False) or, with ``crop``, windows that carry
+    ``r`` context pixels on every side (:func:`_census_window`), the right one starting at
+    column ``right_x0`` of the left one's frame. A right pixel outside ``right`` is left as it
+    is (the learned cost is already +inf there).
+    """
+    from rapnet.cost.census import census_transform
+
+    cl, cr = census_transform(left, window), census_transform(right, window)
+    if crop:
+        cl, cr = cl[r:-r or None, r:-r or None], cr[r:-r or None, r:-r or None]
+    _census_add_kernel(cost, np.ascontiguousarray(cl), np.ascontiguousarray(cr), int(d_min), int(right_x0),
+                       np.float32(weight))
+
+
+@numba.njit(cache=True, parallel=True)
+def _census_add_kernel(cost, cl, cr, d_min, right_x0, weight):  # pragma: no cover - compiled
+    H, W, D = cost.shape
+    wr, words = cr.shape[1], cr.shape[2]
+    for y in numba.prange(H):
+        for x in range(W):
+            for i in range(D):
+                c = cost[y, x, i]
+                xr = x - d_min - i - right_x0
+                if c == np.inf or xr < 0 or xr >= wr:
+                    continue
+                s = np.uint64(0)
+                for k in range(words):
+                    a = cl[y, x, k] ^ cr[y, xr, k]
+                    a = a - ((a >> np.uint64(1)) & np.uint64(0x5555555555555555))
+                    a = (a & np.uint64(0x3333333333333333)) + ((a >> np.uint64(2)) & np.uint64(0x3333333333333333))
+                    a = (a + (a >> np.uint64(4))) & np.uint64(0x0F0F0F0F0F0F0F0F)
+                    s += (a * np.uint64(0x0101010101010101)) >> np.uint64(56)
+                cost[y, x, i] = c + weight * np.float32(s)
+
+
 class OnnxLuoCost:
     """An ONNX feature model ready to turn image pairs into cost volumes.
 
@@ -130,13 +186,21 @@ class OnnxLuoCost:
         block: correlation block width in columns.
         aggregate: odd side of a box filter averaging the cost per disparity (1 = none),
             as :class:`rapnet.nets.cost.LuoCost`.
+        census: odd census window whose Hamming distances (grey, in bits) are added to the
+            learned cost (0 = none): the learned + census cost. The learned part is then
+            ``scale`` times the network's cost, the census part ``census_weight`` times the bits.
+        census_weight: weight of the census bits, >= 0.
     """
 
     def __init__(self, model: FeatureModel | str | os.PathLike | None = None, preset: str = "luo9n",
                  threads: Optional[int] = None, output: str = "neg_log_softmax", scale: float = 1.0,
-                 block: int = 64, aggregate: int = 1) -> None:
+                 block: int = 64, aggregate: int = 1, census: int = 0, census_weight: float = 1.0) -> None:
         if isinstance(aggregate, bool) or int(aggregate) != aggregate or aggregate < 1 or aggregate % 2 == 0:
             raise ValueRangeError(f"cost aggregate window must be odd and >= 1, got {aggregate}")
+        if isinstance(census, bool) or int(census) != census or census < 0 or (census and census % 2 == 0):
+            raise ValueRangeError(f"census window must be 0 (none) or odd and >= 1, got {census}")
+        if not census_weight >= 0:
+            raise ValueRangeError(f"census_weight must be >= 0, got {census_weight}")
         if output not in OUTPUTS:
             raise ValueRangeError(f"unknown cost output {output!r}; expected one of {', '.join(OUTPUTS)}")
         if not scale > 0:
@@ -146,6 +210,12 @@ class OnnxLuoCost:
         self.model = model
         self.output, self.scale, self.block = output, float(scale), int(block)
         self.aggregate = int(aggregate)
+        self.census, self.census_weight = int(census), float(census_weight)
+
+    @property
+    def census_cap(self) -> float:
+        """The largest cost the census part adds (weight times its bits; 0 without census)."""
+        return self.census_weight * (self.census * self.census - 1) if self.census else 0.0
 
     @property
     def half(self) -> int:
@@ -168,6 +238,8 @@ class OnnxLuoCost:
         fl = self.model.features(left, sl)
         fr = self.model.features(right, sr)
         cost = correlation_cost(fl, fr, d_min, d_max, self.output, self.scale, self.block, aggregate=self.aggregate)
+        if self.census:
+            _add_census(cost, _grey(left), _grey(right), self.census, self.census_weight, d_min, 0, 0)
         return _volume(cost, d_min)
 
     def region_volume(self, left: np.ndarray, right: np.ndarray, left_box: tuple[int, int, int, int],
@@ -208,6 +280,13 @@ class OnnxLuoCost:
         cost = correlation_cost(fl, fr, int(d_min), int(d_max), self.output, self.scale, self.block,
                                 right_x0=r0 - x, right_limits=(-x, W - x), aggregate=self.aggregate,
                                 row_max=row_max)
+        if self.census:
+            r = self.census // 2
+            lg = _census_window(_grey(left), x, x + w, y, y + h, r)
+            rg = _census_window(_grey(right), r0, r1, y, y + h, r)
+            _add_census(cost, lg, rg, self.census, self.census_weight, int(d_min), r0 - x, r, crop=True)
+            if row_max is not None:
+                row_max += np.float32(self.census_cap)  # a bound: the int16 SGM's scale only
         return _volume(cost, int(d_min))
 
     @staticmethod

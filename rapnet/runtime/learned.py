@@ -18,7 +18,8 @@ DEFAULT_PRESET = "luo9n"
 def luo_onnx_cost(left: np.ndarray, right: np.ndarray, d_min: int, d_max: int, *,
                   model: Optional[str] = None, preset: str = DEFAULT_PRESET,
                   output: str = "neg_log_softmax", scale: float = 1.0, threads: Optional[int] = None,
-                  block: int = 64, aggregate: int = 1, stats: Optional[Sequence[float]] = None):
+                  block: int = 64, aggregate: int = 1, stats: Optional[Sequence[float]] = None,
+                  census: int = 0, census_weight: float = 1.0):
     """Learned cost volume of a rectified pair from an exported ONNX feature model.
 
     Args:
@@ -34,11 +35,14 @@ def luo_onnx_cost(left: np.ndarray, right: np.ndarray, d_min: int, d_max: int, *
         aggregate: odd box-filter side averaging the cost per disparity (1 = none), as ``luo``.
         stats: (mean_l, std_l, mean_r, std_r) image normalisation instead of each image's
             own, e.g. the full frame's when the images are crops of it.
+        census: odd census window (grey) whose Hamming bits, times ``census_weight``, are
+            added to the learned cost (0 = none): the learned + census cost.
+        census_weight: weight of the census bits, >= 0.
 
     Returns:
         CostVolume (H, W, d_max - d_min), float32, lower is better, +inf outside the image.
     """
     from rapnet.runtime.cost import OnnxLuoCost
 
-    cost = OnnxLuoCost(model, preset, threads, output, scale, block, aggregate)
+    cost = OnnxLuoCost(model, preset, threads, output, scale, block, aggregate, census, census_weight)
     return cost(left, right, d_min, d_max, stats=tuple(stats) if stats is not None else None)

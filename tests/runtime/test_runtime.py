@@ -84,6 +84,42 @@ def test_region_volume_equals_full_frame(net_and_model):
         assert np.abs(reg[np.isfinite(reg)] - want[np.isfinite(want)]).max() < 1e-5
 
 
+def test_census_part_adds_the_census_bits(net_and_model):
+    """learned + census = the learned volume plus weight x the census cost's volume, +inf kept."""
+    from rapnet.cost import census
+
+    _, path = net_and_model
+    rng = np.random.default_rng(7)
+    left = rng.integers(0, 256, (30, 60), dtype=np.uint8)
+    right = np.roll(left, -5, axis=1)
+    learned = OnnxLuoCost(path, block=16, scale=0.5)(left, right, 2, 20).cost
+    both = OnnxLuoCost(path, block=16, scale=0.5, census=7, census_weight=0.25)(left, right, 2, 20).cost
+    bits = census(left.astype(np.float32), right.astype(np.float32), 2, 20, window=7).cost
+    assert np.array_equal(np.isinf(both), np.isinf(learned))
+    fin = np.isfinite(learned)
+    assert np.abs(both[fin] - (learned[fin] + 0.25 * bits[fin])).max() < 1e-4
+    assert OnnxLuoCost(path, census=7, census_weight=0.25).census_cap == 0.25 * 48
+    # and the winners move towards census's: the 5-pixel shift wins almost everywhere
+    assert (np.argmin(both[:, 25:], axis=2) + 2 == 5).mean() > 0.9
+
+
+def test_census_region_volume_equals_full_frame(net_and_model):
+    _, path = net_and_model
+    rng = np.random.default_rng(8)
+    left = rng.integers(0, 256, (40, 70), dtype=np.uint8)
+    right = np.roll(left, -3, axis=1)
+    cost = OnnxLuoCost(path, block=16, census=5, census_weight=0.5)
+    full = cost(left, right, 1, 17).cost
+    for x, y, w, h in ((0, 0, 20, 12), (30, 10, 25, 20), (50, 28, 20, 12)):
+        rm = np.empty(h, np.float32)
+        reg = cost.region_volume(left, right, (x, y, w, h), (max(0, x - 16), min(70, x + w - 1)), 1, 17,
+                                 row_max=rm).cost
+        want = full[y:y + h, x:x + w]
+        assert np.array_equal(np.isinf(reg), np.isinf(want))
+        assert np.abs(reg[np.isfinite(reg)] - want[np.isfinite(want)]).max() < 1e-4
+        assert (rm >= np.where(np.isfinite(reg), reg, -np.inf).max(axis=(1, 2))).all()  # still a bound
+
+
 def test_bad_arguments(net_and_model):
     _, path = net_and_model
     img = np.zeros((12, 20), np.uint8)
@@ -93,6 +129,10 @@ def test_bad_arguments(net_and_model):
         OnnxLuoCost(path, output="prob")
     with pytest.raises(ValueRangeError, match="scale"):
         OnnxLuoCost(path, scale=0.0)
+    with pytest.raises(ValueRangeError, match="census window"):
+        OnnxLuoCost(path, census=4)
+    with pytest.raises(ValueRangeError, match="census_weight"):
+        OnnxLuoCost(path, census=7, census_weight=-1)
 
 
 def test_metadata(net_and_model):
