@@ -21,6 +21,7 @@ name       layers                      channels  R
 =========  ==========================  ========  ===
 luo9       4 x 3x3                     64        9
 luo9n      4 x 3x3                     32        9
+luo9s      4 x 3x3                     16        9
 luo19      9 x 3x3                     64        19
 luo19n     9 x 3x3                     32        19
 luo29      5 x 5x5 + 4 x 3x3           64        29
@@ -30,7 +31,8 @@ luo37      9 x 5x5                     64        37
 ``luo19``/``luo29``/``luo37`` follow, to the best of our knowledge, the paper's KITTI
 networks (9 layers of 64 filters; the 37-pixel one all 5x5, the 19-pixel one all 3x3; the
 exact 5x5/3x3 split of the 29-pixel one is our choice). ``luo9`` is the 9x9 window of the
-seed experiments; ``luo9n`` is its narrow twin (about 4x fewer multiply-adds), and ``luo19n``
+seed experiments; ``luo9n`` is its narrow twin (about 4x fewer multiply-adds), ``luo9s`` the
+slim one (4x fewer again: the robot PC's speed budget), and ``luo19n``
 the narrow twin of ``luo19``: the 19-pixel window at 2.6x the cost of ``luo9n``, trainable on a CPU.
 
 The forward pass holds no data-dependent Python control flow, so it exports to ONNX
@@ -48,7 +50,7 @@ from torch import nn
 
 from rapnet.errors import ConfigError, ShapeError
 
-__all__ = ["LuoPreset", "PRESETS", "get_preset", "LuoNet", "prepare_image", "tower_flops"]
+__all__ = ["LuoPreset", "PRESETS", "get_preset", "LocalNorm", "LuoNet", "prepare_image", "tower_flops"]
 
 
 @dataclass(frozen=True)
@@ -63,6 +65,10 @@ class LuoPreset:
         normalize: if True, features are L2-normalised per pixel (cosine similarity)
             and scores are divided by ``temperature``; if False, plain dot products.
         temperature: softmax temperature of normalised features (ignored otherwise).
+        local_norm: odd window of a local normalisation of the input before the first
+            convolution, ``(x - local mean) / sqrt(local variance + eps^2)`` (0 = none): the
+            features then ignore a local gain and offset between the views, as census and
+            ZNCC do. The receptive field grows by ``local_norm - 1``.
     """
 
     name: str
@@ -71,6 +77,7 @@ class LuoPreset:
     in_channels: int = 1
     normalize: bool = False
     temperature: float = 0.05
+    local_norm: int = 0
 
     def __post_init__(self) -> None:
         if not self.kernels or any(int(k) < 1 or int(k) % 2 == 0 for k in self.kernels):
@@ -82,12 +89,15 @@ class LuoPreset:
             )
         if self.temperature <= 0:
             raise ConfigError(f"preset {self.name!r}: temperature must be > 0, got {self.temperature}")
+        if int(self.local_norm) < 0 or (self.local_norm and int(self.local_norm) % 2 == 0):
+            raise ConfigError(f"preset {self.name!r}: local_norm must be 0 or odd, got {self.local_norm}")
+        object.__setattr__(self, "local_norm", int(self.local_norm))
         object.__setattr__(self, "kernels", tuple(int(k) for k in self.kernels))
 
     @property
     def receptive_field(self) -> int:
         """Side of the square window one feature sees, pixels."""
-        return 1 + sum(k - 1 for k in self.kernels)
+        return 1 + sum(k - 1 for k in self.kernels) + max(0, self.local_norm - 1)
 
     @property
     def half(self) -> int:
@@ -103,6 +113,7 @@ class LuoPreset:
 PRESETS: dict[str, LuoPreset] = {
     "luo9": LuoPreset("luo9", (3, 3, 3, 3), 64),
     "luo9n": LuoPreset("luo9n", (3, 3, 3, 3), 32),
+    "luo9s": LuoPreset("luo9s", (3, 3, 3, 3), 16),
     "luo19": LuoPreset("luo19", (3,) * 9, 64),
     "luo19n": LuoPreset("luo19n", (3,) * 9, 32),
     "luo29": LuoPreset("luo29", (5,) * 5 + (3,) * 4, 64),
@@ -133,6 +144,26 @@ def tower_flops(preset: LuoPreset, height: int, width: int) -> float:
     return total
 
 
+class LocalNorm(nn.Module):
+    """Unpadded local normalisation of a ``k x k`` window: (B, C, H, W) -> (B, C, H - k + 1, W - k + 1).
+
+    ``(x - mean) / sqrt(var + eps^2)`` over each window, the centre pixel's value; ``eps`` is
+    in the units of the globally normalised input (unit std), so flat, noisy regions are not
+    blown up to unit contrast.
+    """
+
+    def __init__(self, k: int, eps: float = 0.1) -> None:
+        super().__init__()
+        self.k, self.eps = int(k), float(eps)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        r = self.k // 2
+        mean = F.avg_pool2d(x, self.k, stride=1)
+        var = (F.avg_pool2d(x * x, self.k, stride=1) - mean * mean).clamp_min(0.0)
+        centre = x[:, :, r:x.shape[2] - r, r:x.shape[3] - r]
+        return (centre - mean) / torch.sqrt(var + self.eps ** 2)
+
+
 class LuoNet(nn.Module):
     """One shared tower and the two ways to score disparities with it.
 
@@ -147,7 +178,7 @@ class LuoNet(nn.Module):
     def __init__(self, preset: LuoPreset | str) -> None:
         super().__init__()
         self.preset = get_preset(preset) if isinstance(preset, str) else preset
-        layers: list[nn.Module] = []
+        layers: list[nn.Module] = [LocalNorm(self.preset.local_norm)] if self.preset.local_norm else []
         cin = self.preset.in_channels
         n = len(self.preset.kernels)
         for i, k in enumerate(self.preset.kernels):

@@ -56,6 +56,7 @@ class ModelConfig:
     preset: str = "luo9n"
     normalize: bool = False
     temperature: float = 0.05
+    local_norm: int = 0  # odd window of the input's local normalisation (0 = the preset's)
     init: str = ""
 
     def __post_init__(self) -> None:
@@ -64,13 +65,18 @@ class ModelConfig:
         if self.preset not in PRESETS:
             raise ConfigError(f"model.preset {self.preset!r} unknown; known: {sorted(PRESETS)}")
         _positive("model", temperature=self.temperature)
+        if self.local_norm < 0 or (self.local_norm and self.local_norm % 2 == 0):
+            raise ConfigError(f"model.local_norm must be 0 or an odd window, got {self.local_norm}")
 
     def build_preset(self):
         from rapnet.nets.luo import get_preset
 
-        if not self.normalize:
-            return get_preset(self.preset)
-        return get_preset(self.preset, normalize=True, temperature=self.temperature)
+        over: dict = {}
+        if self.normalize:
+            over.update(normalize=True, temperature=self.temperature)
+        if self.local_norm:
+            over["local_norm"] = self.local_norm
+        return get_preset(self.preset, **over)
 
 
 @dataclass(frozen=True)

@@ -45,10 +45,11 @@ def test_narrow_is_about_four_times_cheaper():
     assert abs(tower_flops(PRESETS["luo9"], 480, 640) / 1e9 - 68.0) < 1.0
 
 
-@pytest.mark.parametrize("name", ["luo9n", "luo19"])
+@pytest.mark.parametrize("name", ["luo9n", "luo19", "luo9s+local7"])
 def test_full_image_equals_patch_mode(name):
     torch.manual_seed(0)
-    net = _trained_like(LuoNet(name))
+    base, _, local = name.partition("+local")
+    net = _trained_like(LuoNet(get_preset(base, local_norm=int(local)) if local else base))
     r, half = net.receptive_field, net.preset.half
     h, w, nd = 10, 14, 5
     img_l, img_r = torch.randn(1, 1, h, w), torch.randn(1, 1, h, w)
@@ -75,6 +76,23 @@ def test_normalized_features_have_fixed_norm():
     net = LuoNet(get_preset("luo9n", normalize=True, temperature=0.25)).eval()
     f = net(torch.randn(1, 1, 12, 12))
     assert torch.allclose(f.norm(dim=1), torch.full((1, 12, 12), 2.0), atol=1e-5)
+
+
+def test_local_norm_grows_the_window_and_ignores_offset_and_gain():
+    pr = get_preset("luo9s", local_norm=7)
+    assert pr.receptive_field == 15 and pr.half == 7
+    net = _trained_like(LuoNet(pr))
+    assert [type(m).__name__ for m in net.tower][:2] == ["LocalNorm", "Conv2d"]
+    g = torch.Generator().manual_seed(1)
+    x = torch.randn(1, 1, 30, 30, generator=g) * 3.0  # local std ~3 >> eps
+    with torch.no_grad():
+        f = net.features_valid(x)
+        assert torch.allclose(net.features_valid(x + 5.0), f, atol=1e-4)  # offset: exact
+        assert torch.allclose(net.features_valid(2.0 * x), f, atol=2e-2)  # gain: up to eps
+        plain = _trained_like(LuoNet("luo9s")).features_valid(x)
+        assert not torch.allclose(_trained_like(LuoNet("luo9s")).features_valid(2.0 * x), plain, atol=1e-2)
+    with pytest.raises(ConfigError, match="local_norm"):
+        get_preset("luo9s", local_norm=4)
 
 
 def test_bad_inputs():
