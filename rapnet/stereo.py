@@ -34,7 +34,7 @@ from rapnet.chain import refine_step, region_chain, volume_chain
 from rapnet.cost import call_cost, check_disparity_range
 from rapnet.cost.window import parse_window
 from rapnet.errors import ConfigError, ShapeError, ValueRangeError
-from rapnet.fused import census_sgm_applies, census_sgm_winners
+from rapnet.fused import census_sgm_applies, census_sgm_winners, sgm_winners_applies
 from rapnet.io.images import to_gray_float
 from rapnet.io.yamlfile import read_yaml_mapping
 from rapnet.stereo_config import StereoConfig
@@ -162,7 +162,14 @@ class StereoMatcher:
             return self._compute_fast(L, R, d_min, d_max, t0)
         cv = call_cost(cfg.cost.name, L, R, d_min, d_max, cfg.cost.params)
         t1 = time.perf_counter()
-        disp, t2 = volume_chain(cfg, cv, L, d_max)
+        if sgm_winners_applies(cfg, self.fast):
+            # a whole frame is the region that starts at column 0: the fused SGM + winners
+            # pass, without the aggregated float volume (same winners, subpixel within
+            # 1e-5 px); its map steps run inside, so "optimise" holds them too
+            disp = region_chain(cfg, True, cv, L, d_max, 0)
+            t2 = time.perf_counter()
+        else:
+            disp, t2 = volume_chain(cfg, cv, L, d_max)
         t3 = time.perf_counter()
         self.timings = {"cost": t1 - t0, "optimise": t2 - t1, "refine": t3 - t2, "total": t3 - t0}
         return Disparity(disp.astype(np.float32, copy=False))

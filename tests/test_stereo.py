@@ -160,6 +160,25 @@ def test_fused_census_sgm_agrees_with_the_general_chain(overrides):
     assert np.nanmean(np.abs(fast[:, 16:] - 6) < 1) > 0.95
 
 
+@pytest.mark.parametrize("overrides", [{}, {"optimise": {"paths": 4}}, {"optimise": {"p2_gamma": 20.0}}])
+def test_full_frame_fused_sgm_agrees_with_the_volume_chain(overrides):
+    """A non-census SGM chain on a whole frame takes the fused SGM + winners pass (the region
+    that starts at column 0): the same map as the float volume chain, subpixel within 1e-4 px."""
+    rng = np.random.default_rng(5)
+    base = rng.integers(0, 256, (40, 90), dtype=np.uint8)
+    left, right = base[:, :80], base[:, 6:86]
+    noisy = np.clip(right.astype(int) + rng.integers(-20, 21, right.shape), 0, 255).astype(np.uint8)
+    cfg = load_config("census-sgm", cost={"name": "sad", "window": 5}, **overrides)
+    from rapnet.fused import sgm_winners_applies
+
+    assert sgm_winners_applies(cfg)  # the fused branch is the one under test
+    fast = StereoMatcher(cfg).compute(left, noisy, 0, 16).data
+    slow = StereoMatcher(cfg, fast=False).compute(left, noisy, 0, 16).data
+    np.testing.assert_array_equal(np.isnan(fast), np.isnan(slow))
+    assert np.nanmax(np.abs(fast - slow)) < 1e-4
+    assert np.nanmean(np.abs(fast[:, 16:] - 6) < 1) > 0.95
+
+
 @pytest.mark.parametrize("preset,overrides", [
     ("sad", {}),
     ("census-sgm", {}),  # fast=False below: the general chain
