@@ -359,3 +359,30 @@ def test_row_max_and_finite_ranges_describe_the_volume(aggregate):
         assert np.array_equal(np.isfinite(c), np.broadcast_to((i >= lo[:, None]) & (i < hi[:, None]), c.shape))
     with pytest.raises(ValueRangeError, match="row_max"):
         correlation_cost(fl, fr, 0, 4, row_max=np.empty(3, np.float32))
+
+
+def test_local_norm_model_exports_and_matches_torch(tmp_path):
+    """A tower with a local input normalisation (receptive field 15) exports as one graph:
+    onnxruntime gives torch's costs, and its region volumes the full frame's."""
+    import torch
+
+    from rapnet.nets.cost import LuoCost
+    from rapnet.nets.luo import LuoNet, get_preset
+    from rapnet.nets.onnx_export import export_onnx
+
+    torch.manual_seed(0)
+    net = LuoNet(get_preset("luo9s", local_norm=7)).eval()
+    export_onnx(net, tmp_path / "ln.onnx", info={"steps": 0})
+    rng = np.random.default_rng(2)
+    left = rng.integers(0, 256, (40, 64), dtype=np.uint8)
+    right = np.roll(left, -3, axis=1)
+    ref = LuoCost(net, "neg_log_softmax")(left, right, 0, 16).cost
+    cost = OnnxLuoCost(tmp_path / "ln.onnx", block=16)
+    assert cost.half == 7
+    got = cost(left, right, 0, 16).cost
+    fin = np.isfinite(ref)
+    assert np.array_equal(np.isfinite(got), fin) and np.abs(got[fin] - ref[fin]).max() < 1e-4
+    reg = cost.region_volume(left, right, (20, 5, 20, 20), (4, 40), 0, 16).cost
+    want = got[5:25, 20:40]
+    assert np.array_equal(np.isinf(reg), np.isinf(want))
+    assert np.abs(reg[np.isfinite(reg)] - want[np.isfinite(want)]).max() < 1e-5
