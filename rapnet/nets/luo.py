@@ -69,6 +69,11 @@ class LuoPreset:
             convolution, ``(x - local mean) / sqrt(local variance + eps^2)`` (0 = none): the
             features then ignore a local gain and offset between the views, as census and
             ZNCC do. The receptive field grows by ``local_norm - 1``.
+        local_eps: ``eps`` of the local normalisation, in units of the globally normalised
+            input (its std is 1).
+        local_keep: feed the first convolution the globally normalised input beside the
+            locally normalised one (two channels per image channel), so the tower can use
+            either.
     """
 
     name: str
@@ -78,6 +83,8 @@ class LuoPreset:
     normalize: bool = False
     temperature: float = 0.05
     local_norm: int = 0
+    local_eps: float = 0.1
+    local_keep: bool = False
 
     def __post_init__(self) -> None:
         if not self.kernels or any(int(k) < 1 or int(k) % 2 == 0 for k in self.kernels):
@@ -92,6 +99,8 @@ class LuoPreset:
         if int(self.local_norm) < 0 or (self.local_norm and int(self.local_norm) % 2 == 0):
             raise ConfigError(f"preset {self.name!r}: local_norm must be 0 or odd, got {self.local_norm}")
         object.__setattr__(self, "local_norm", int(self.local_norm))
+        if not self.local_eps > 0:
+            raise ConfigError(f"preset {self.name!r}: local_eps must be > 0, got {self.local_eps}")
         object.__setattr__(self, "kernels", tuple(int(k) for k in self.kernels))
 
     @property
@@ -137,7 +146,7 @@ def get_preset(name: str, **overrides) -> LuoPreset:
 
 def tower_flops(preset: LuoPreset, height: int, width: int) -> float:
     """Floating-point operations (2 per multiply-add) of the full-image tower on one image."""
-    total, cin = 0.0, preset.in_channels
+    total, cin = 0.0, preset.in_channels * (2 if preset.local_norm and preset.local_keep else 1)
     for k in preset.kernels:
         total += 2.0 * k * k * cin * preset.channels * height * width
         cin = preset.channels
@@ -152,16 +161,17 @@ class LocalNorm(nn.Module):
     blown up to unit contrast.
     """
 
-    def __init__(self, k: int, eps: float = 0.1) -> None:
+    def __init__(self, k: int, eps: float = 0.1, keep: bool = False) -> None:
         super().__init__()
-        self.k, self.eps = int(k), float(eps)
+        self.k, self.eps, self.keep = int(k), float(eps), bool(keep)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         r = self.k // 2
         mean = F.avg_pool2d(x, self.k, stride=1)
         var = (F.avg_pool2d(x * x, self.k, stride=1) - mean * mean).clamp_min(0.0)
         centre = x[:, :, r:x.shape[2] - r, r:x.shape[3] - r]
-        return (centre - mean) / torch.sqrt(var + self.eps ** 2)
+        local = (centre - mean) / torch.sqrt(var + self.eps ** 2)
+        return torch.cat([centre, local], dim=1) if self.keep else local
 
 
 class LuoNet(nn.Module):
@@ -178,8 +188,9 @@ class LuoNet(nn.Module):
     def __init__(self, preset: LuoPreset | str) -> None:
         super().__init__()
         self.preset = get_preset(preset) if isinstance(preset, str) else preset
-        layers: list[nn.Module] = [LocalNorm(self.preset.local_norm)] if self.preset.local_norm else []
-        cin = self.preset.in_channels
+        pr = self.preset
+        layers: list[nn.Module] = [LocalNorm(pr.local_norm, pr.local_eps, pr.local_keep)] if pr.local_norm else []
+        cin = pr.in_channels * (2 if pr.local_norm and pr.local_keep else 1)
         n = len(self.preset.kernels)
         for i, k in enumerate(self.preset.kernels):
             last = i == n - 1

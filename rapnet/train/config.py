@@ -57,6 +57,8 @@ class ModelConfig:
     normalize: bool = False
     temperature: float = 0.05
     local_norm: int = 0  # odd window of the input's local normalisation (0 = the preset's)
+    local_eps: float = 0.1  # its floor (units of the globally normalised input)
+    local_keep: bool = False  # the global input beside the local one
     init: str = ""
 
     def __post_init__(self) -> None:
@@ -75,7 +77,7 @@ class ModelConfig:
         if self.normalize:
             over.update(normalize=True, temperature=self.temperature)
         if self.local_norm:
-            over["local_norm"] = self.local_norm
+            over.update(local_norm=self.local_norm, local_eps=self.local_eps, local_keep=self.local_keep)
         return get_preset(self.preset, **over)
 
 

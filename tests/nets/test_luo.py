@@ -93,6 +93,23 @@ def test_local_norm_grows_the_window_and_ignores_offset_and_gain():
         assert not torch.allclose(_trained_like(LuoNet("luo9s")).features_valid(2.0 * x), plain, atol=1e-2)
     with pytest.raises(ConfigError, match="local_norm"):
         get_preset("luo9s", local_norm=4)
+    with pytest.raises(ConfigError, match="local_eps"):
+        get_preset("luo9s", local_norm=7, local_eps=0.0)
+
+
+def test_local_norm_can_keep_the_global_input_beside():
+    """local_keep: two channels into the first convolution, the global one the centre crop."""
+    from rapnet.nets.luo import LocalNorm
+
+    x = torch.randn(2, 1, 12, 14)
+    both = LocalNorm(5, 0.02, keep=True)(x)
+    assert both.shape == (2, 2, 8, 10)
+    assert torch.equal(both[:, :1], x[:, :, 2:-2, 2:-2])
+    assert torch.allclose(both[:, 1:], LocalNorm(5, 0.02)(x))
+    pr = get_preset("luo9s", local_norm=5, local_eps=0.02, local_keep=True)
+    net = _trained_like(LuoNet(pr))
+    assert net.tower[1].in_channels == 2 and pr.receptive_field == 13
+    assert net.features_valid(torch.randn(1, 1, 13, 13)).shape == (1, 16, 1, 1)
 
 
 def test_bad_inputs():
