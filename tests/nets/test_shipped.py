@@ -12,7 +12,7 @@ needs_weights = pytest.mark.skipif(not SHIPPED.is_file(), reason="no shipped luo
 
 
 @needs_weights
-@pytest.mark.parametrize("name", ["luo9n", "luo9", "luo19n"])
+@pytest.mark.parametrize("name", ["luo9n", "luo9", "luo19n", "luo9s"])
 def test_shipped_weights_load_with_their_card(name):
     net = load_weights(WEIGHTS_DIR / f"{name}.safetensors", preset=name)
     assert net.info.get("steps", 0) > 0
