@@ -177,8 +177,7 @@ class PickLoop:
         placed = [t for t in located.targets if t.ok and t.centre_base_m is not None]
         targets = [t for t in placed if not self._near_a_failure(t.centre_base_m)]
         self._passed_over = len(placed) - len(targets)
-        plan = plan_picks(self.cell, [from_target(t) for t in targets], start_q=q_view, config=self.planner_config,
-                          tool=self.driver.tool)
+        plan = self._plan(targets, q_view)
         t4 = time.perf_counter()
         result.looks += 1
         for k, v in (("move_to_view", t1 - t0), ("capture", t2 - t1), ("perception", t3 - t2), ("plan", t4 - t3)):
@@ -187,6 +186,22 @@ class PickLoop:
             result.frames.append(draw_targets(pair.left, located.targets))
         self._record_look(pair, located, T)
         return plan, located, t3 - t2
+
+    def _plan(self, targets: list, q_view: np.ndarray) -> Plan:
+        """The plan of the sure targets; of every target only when no sure one can be picked.
+
+        A doubtful target (``Target.doubt``: e.g. its ROI match and the detection disparity
+        disagree on its height) is often a piece of a brick (a shaded face, a fragment) whose
+        size, and so its bin, is a guess; a sure pick first often clears the view of it.
+        """
+        sure = [t for t in targets if not t.doubt]
+        if sure:
+            plan = plan_picks(self.cell, [from_target(t) for t in sure], start_q=q_view, config=self.planner_config,
+                              tool=self.driver.tool)
+            if plan.picks or len(sure) == len(targets):
+                return plan
+        return plan_picks(self.cell, [from_target(t) for t in targets], start_q=q_view, config=self.planner_config,
+                          tool=self.driver.tool)
 
     def _record_look(self, pair, located, T) -> None:
         if self.recorder is None:

@@ -173,3 +173,26 @@ def test_pick_command_chooses_its_own_opengl_backend(tmp_path):
                          env=env, capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr[-2000:]
     assert (tmp_path / "s.png").is_file() and "sorted" in res.stdout
+
+
+def test_a_doubtful_target_is_picked_only_when_no_sure_one_is_left(sim):
+    """The brick the loop would take first is marked doubtful: it is taken last instead."""
+    from rapnet.pipeline import EpisodeResult
+
+    probe, _ = _loop(sim, TruthLocator(sim))
+    plan, located, _ = probe.look(EpisodeResult())
+    first = next(t for t in located.targets if t.id == plan.picks[0].target.id).extra["true_id"]
+    top = next(o.top for o in sim.truth() if o.id == first)
+
+    class OneDoubtful(TruthLocator):
+        def locate(self, left, right):
+            res = super().locate(left, right)
+            for t in res.targets:
+                if t.extra["true_id"] == first:
+                    t.doubt = "its ROI match and the detection disparity disagree"
+            return res
+
+    loop, _ = _loop(sim, OneDoubtful(sim))
+    res = loop.run()
+    assert res.score["sorted"] == 4 and len(res.picks) == 4
+    assert [bool(np.allclose(p.position, top)) for p in res.picks] == [False, False, False, True]

@@ -188,15 +188,20 @@ class BrickLocator:
         disp = np.where(det.mask, r.disparity.data, np.nan).astype(np.float32)
         m = measure_brick(det.mask, disp, rig, floor.plane, self.config, floor.height, r.disparity.confidence,
                           floor.known)
-        source = "roi"
+        source, doubt = "roi", ""
         if detection_disparity is not None and not _heights_agree(m, det.mask, floor.height, self.config):
-            # the ROI match jumped to a wrong disparity (a repeated pattern, a textureless top):
-            # the full-frame detection disparity, regularised over the whole image, decides
+            # the ROI match jumped to a wrong disparity (a repeated pattern, a textureless top), or
+            # the detection disparity is wrong there (a shaded face or a fragment of a brick): the
+            # full-frame detection disparity, regularised over the whole image, decides, but the
+            # target stays doubtful (picked only when no sure target is left)
+            roi_h = m.height_above_floor_m
             disp = np.where(det.mask, detection_disparity, np.nan).astype(np.float32)
             m = measure_brick(det.mask, disp, rig, floor.plane, self.config, floor.height, exact_floor=floor.known)
             source = "detection"
+            doubt = (f"the ROI match puts its top {1000 * roi_h:.1f} mm above the floor, the detection disparity "
+                     "elsewhere; measured on the detection disparity")
         det.size = m.size
-        t = Target(tid, det, m.status, m.reason, visible_fraction=m.visible_fraction,
+        t = Target(tid, det, m.status, m.reason, visible_fraction=m.visible_fraction, doubt=doubt,
                    extra={"roi_ms": 1000 * r.timings["total"], "valid_pixels": m.valid_pixels,
                           "height_above_floor_m": m.height_above_floor_m, "disparity_source": source, "thickness_m": m.thickness_m,
                           "corners_px": None if m.corners_px is None else m.corners_px.tolist()})

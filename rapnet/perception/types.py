@@ -90,6 +90,9 @@ class Target:
         top_height_m: height of the top face above the base frame's z = 0, or None.
         visible_fraction: fraction of the expected top face that the mask covers.
         status / reason: as in :class:`Detection`.
+        doubt: why a located (OK) target's measurement is less sure than usual, e.g. its ROI
+            match and the detection disparity disagree on its height; '' when there is no
+            such reason. A pick loop takes doubtful targets only when no sure one is left.
     """
 
     id: int
@@ -105,6 +108,7 @@ class Target:
     top_height_m: Optional[float] = None
     visible_fraction: float = 1.0
     extra: dict = field(default_factory=dict)
+    doubt: str = ""
 
     @property
     def label(self) -> str:

@@ -56,3 +56,44 @@ def test_fragment_pairs_are_touching_pieces_of_one_colour_at_one_height():
     assert [(p.id, q.id) for p, q in pairs] == [(1, 2)]
     ts[3].detection.colour = "red"
     assert [(p.id, q.id) for p, q in fragment_pairs(ts, 0.003)] == [(3, 4), (1, 2)]  # nearest in height first
+
+
+def _located(monkeypatch, roi_top_m: float):
+    """A BrickLocator target whose ROI match puts the top ``roi_top_m`` above the floor while the
+    detection disparity's heights put it ~11 mm above it (matching and measuring stubbed)."""
+    from types import SimpleNamespace
+
+    import rapnet.perception.pipeline as pl
+    from rapnet.perception.detect import blob_box
+    from rapnet.perception.types import Detection
+
+    roi_disp = np.full((20, 20), 7.0, np.float32)
+    det_disp = np.full((20, 20), 3.0, np.float32)
+
+    def match(matcher, left, right, box, calib, z0, z1):
+        return SimpleNamespace(disparity=SimpleNamespace(data=roi_disp, confidence=None), timings={"total": 0.001})
+
+    def measure(mask, disp, rig, plane, cfg, height, confidence=None, exact_floor=False):
+        roi = np.nanmax(disp) == 7.0
+        return Measurement(Status.OK, centre_cam_m=np.array([0.0, 0.0, 0.4]), yaw_cam_rad=0.0,
+                           long_axis_cam=np.array([1.0, 0.0, 0.0]), footprint_m=(0.0318, 0.0158),
+                           sigma_m=np.full(3, 1e-3), size="2x4", height_above_floor_m=roi_top_m if roi else 0.0105)
+
+    monkeypatch.setattr(pl, "match_roi_depth", match)
+    monkeypatch.setattr(pl, "measure_brick", measure)
+    _, mask, height = _case(0.0)
+    loc = pl.BrickLocator(PerceptionConfig(), None, method="sad")
+    floor = SimpleNamespace(plane=(np.array([0.0, 0.0, -1.0]), 0.4), height=height, known=True)
+    img = np.zeros((20, 20, 3), np.uint8)
+    return loc._target(1, Detection(blob_box(mask), "red", mask=mask), img, img, None, floor, det_disp)
+
+
+def test_a_target_whose_roi_and_detection_heights_disagree_is_doubtful(monkeypatch):
+    t = _located(monkeypatch, 0.085)          # the ROI top 85 mm up, the detection's ~11 mm
+    assert t.ok and t.extra["disparity_source"] == "detection"
+    assert t.extra["height_above_floor_m"] == 0.0105 and "85.0 mm" in t.doubt
+
+
+def test_a_target_whose_heights_agree_is_sure(monkeypatch):
+    t = _located(monkeypatch, 0.0105)
+    assert t.ok and t.extra["disparity_source"] == "roi" and t.doubt == ""
