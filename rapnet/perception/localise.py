@@ -8,7 +8,9 @@ mask pixels on that plane (measured disparity within the band, or none), lifted 
 plane by ray intersection; its minimum-area rectangle *in metric plane coordinates*
 gives the top face's centre, long and short side and yaw. The size is the brick whose
 face (two of its dimensions) best fits the footprint and whose third dimension fits the
-measured thickness (top height above the surface around the mask). The uncertainty comes
+measured thickness (top height above the surface around the mask). Over a known floor, a
+brick lying on it whose measured top is below its decided thickness has its top face moved
+up along the viewing ray onto that thickness (a smooth face measured low). The uncertainty comes
 from the plane fit's residual spread (disparity), the pixel quantisation of the outline
 and the disparity confidence where the matcher gives one.
 """
@@ -216,6 +218,12 @@ def _footprint(m, xs, ys, disp, coef, spread_px, n_fit, rig: Rig, floor_plane, c
     thick = top_h if on_floor else _thickness(m, floor_height, top_h)
     size, face, err = decide_size(long_m, short_m, thick, cfg.sizes, cfg.mm("size_tolerance_mm"),
                                   1.0 if on_floor else 0.5)
+    if on_floor and size is not None and top_h < face[2]:
+        # a brick lying on the floor has its top at its thickness above it: a lower top is the
+        # matcher filling a smooth face in from the floor around it (a brick on its side), so
+        # the top face is moved up along its viewing ray onto the height the brick must have
+        centre = _on_height(centre, floor_plane, face[2])
+        top_h = thick = face[2]
     period = symmetry_rad(face[0], face[1]) if face else math.pi
     yaw = yaw_mod(math.atan2(long_ax[1], long_ax[0]), period)
     vis = float(min(1.0, long_m * short_m / (face[0] * face[1]))) if face else 1.0
@@ -231,6 +239,12 @@ def _footprint(m, xs, ys, disp, coef, spread_px, n_fit, rig: Rig, floor_plane, c
     elif vis < cfg.min_visible_fraction:
         meas.status, meas.reason = Status.OCCLUDED, f"only {100 * vis:.0f} % of the top face is visible"
     return meas
+
+
+def _on_height(p: np.ndarray, floor_plane, height_m: float) -> np.ndarray:
+    """The point of the viewing ray through ``p`` (camera frame) at ``height_m`` above the floor."""
+    n, c = floor_plane
+    return p * ((height_m - c) / float(p @ n))
 
 
 def _sigma(centre, spread_px, n_fit, rig: Rig, confidence, m) -> np.ndarray:

@@ -106,3 +106,22 @@ def test_a_high_top_over_a_known_floor_still_uses_the_step_to_its_ring(rig, floo
     height = np.where(masks == 1, 0.0192, 0.0096).astype(np.float32)
     m = measure_brick(masks == 1, disp, rig, floor_plane, PerceptionConfig(), height, exact_floor=True)
     assert m.size == "2x4" and m.thickness_m == pytest.approx(0.0096, abs=0.0005)
+
+
+def test_a_top_below_its_thickness_over_a_known_floor_is_raised_onto_it(rig, floor_plane):
+    """A 1x4 on its side (31.8 x 9.6 mm, 7.8 mm thick) whose smooth face the matcher puts
+    4 mm above the floor: over a known floor its top face is moved up to 7.8 mm, along the
+    viewing ray; an estimated floor leaves the measured top alone."""
+    from rapnet.perception.geometry import plane_height
+
+    img, disp, masks = synthetic_scene([((0, 0, 200), (0.01, 0.005), 0.0318, 0.0096, 0.3, 0.004)])
+    cfg = PerceptionConfig()
+    known = measure_brick(masks == 1, disp, rig, floor_plane, cfg, exact_floor=True)
+    assert known.status == Status.OK and known.size == "1x4"
+    assert float(plane_height(known.centre_cam_m, floor_plane)) == pytest.approx(0.0078, abs=1e-6)
+    assert known.height_above_floor_m == pytest.approx(0.0078) and known.thickness_m == pytest.approx(0.0078)
+    est = measure_brick(masks == 1, disp, rig, floor_plane, cfg)
+    assert float(plane_height(est.centre_cam_m, floor_plane)) == pytest.approx(0.004, abs=0.0005)
+    ray = est.centre_cam_m / np.linalg.norm(est.centre_cam_m)     # the same viewing ray, nearer the camera
+    assert known.centre_cam_m / np.linalg.norm(known.centre_cam_m) == pytest.approx(ray, abs=1e-9)
+    assert np.linalg.norm(known.centre_cam_m) < np.linalg.norm(est.centre_cam_m)
