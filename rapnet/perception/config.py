@@ -35,6 +35,11 @@ class PerceptionConfig:
         z_range_m: reachable depths (metres); gives the disparity search range d = f*B/z.
         detection_method: stereo preset of the full-frame disparity used for detection.
         min_height_mm: pixels at least this far above the tray floor are objects.
+        recheck_height_mm: a blob of a known brick colour that the detection disparity puts on
+            the floor is kept when the median of its finer (ROI stereo) heights reaches this
+            (None: ``min_height_mm``). Lower than ``min_height_mm``: a brick lying on its side
+            shows a smooth face whose ROI heights come out low (the matcher fills it in from the
+            floor around it), where a shadow or a floor mark matches the floor itself.
         wall_height_mm: pixels this far above the dominant plane are tray walls.
         floor_colour_distance: where the tray floor is plain (its Lab spread below
             ``floor_max_std`` on every axis), candidates must also be at least this many
@@ -62,6 +67,7 @@ class PerceptionConfig:
     z_range_m: tuple = (0.3, 0.5)
     detection_method: str = "census-sgm"
     min_height_mm: float = 4.5
+    recheck_height_mm: Optional[float] = None
     wall_height_mm: float = 18.0
     tray_floor_mm: Optional[float] = 6.0
     step_mm: float = 4.0
@@ -96,6 +102,9 @@ class PerceptionConfig:
         for k in ("min_area_px", "open_px", "border_margin_px"):
             if int(getattr(self, k)) < 0:
                 raise ConfigError(f"{k}: expected a non-negative integer, got {getattr(self, k)}")
+        if self.recheck_height_mm is not None and not 0 < float(self.recheck_height_mm) <= float(self.min_height_mm):
+            raise ConfigError(f"recheck_height_mm: expected null or a height in (0, min_height_mm] mm, "
+                              f"got {self.recheck_height_mm}")
         if self.tray_floor_mm is not None and not 0 <= float(self.tray_floor_mm) < 100:
             raise ConfigError(f"tray_floor_mm: expected null or a height in [0, 100) mm, got {self.tray_floor_mm}")
         bad = [s for s in self.sizes if s not in BRICK_SIZES]

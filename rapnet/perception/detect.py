@@ -13,6 +13,8 @@
    than ``step_mm`` between neighbours (a brick on a brick, or two at different heights),
    and a blob whose outline is far from a rectangle is cut by a watershed on its distance
    transform (two bricks side by side).
+   A blob of a known colour that the detection disparity puts on the floor is rechecked
+   with finer (ROI) heights, against ``recheck_height_mm``.
 4. Blobs mostly without a known colour become ``unknown_colour`` detections.
 
 Without a disparity (no rectified calibration) the whole image is searched by colour
@@ -243,10 +245,13 @@ class ColourShapeDetector:
         if det.colour == "unknown" or det.status != Status.OK:
             return None
         finer = self.recheck(part)
-        return det if finer is not None and self._above_floor(part, finer) else None
+        cfg = self.config
+        least = cfg.mm("min_height_mm") if cfg.recheck_height_mm is None else cfg.mm("recheck_height_mm")
+        return det if finer is not None and self._above_floor(part, finer, least) else None
 
-    def _above_floor(self, mask: np.ndarray, height: Optional[np.ndarray]) -> bool:
-        """Whether the blob's median height above the floor is at least ``min_height_mm``.
+    def _above_floor(self, mask: np.ndarray, height: Optional[np.ndarray], least: Optional[float] = None) -> bool:
+        """Whether the blob's median height above the floor is at least ``least`` (metres;
+        default ``min_height_mm``).
 
         A brick's pixels (its top and the visible sides) have sound disparities and sit
         well above the floor; floor texture, shadows and the table around the tray do not.
@@ -260,7 +265,8 @@ class ColourShapeDetector:
         h = height[mask]
         h = h[np.isfinite(h)]
         h = h[_plausible(h, self.config)]
-        return len(h) > 0 and float(np.median(h)) >= self.config.mm("min_height_mm")
+        least = self.config.mm("min_height_mm") if least is None else least
+        return len(h) > 0 and float(np.median(h)) >= least
 
     def _classified(self, mask: np.ndarray, lab: np.ndarray) -> Detection:
         """A detection of ``mask`` with the colour nearest to its median Lab (or unknown)."""

@@ -156,3 +156,35 @@ def test_recheck_keeps_a_brick_the_detection_disparity_puts_on_the_floor():
     dets = ColourShapeDetector(cfg, flat, recheck).detect(img, noisy)
     assert len(calls) == 2  # both blobs looked flat; only the brick is lifted by the finer heights
     assert len(dets) == 1 and (dets[0].mask & brick).sum() > 0.8 * brick.sum()
+
+
+def test_recheck_height_keeps_a_smooth_side_face_measured_low():
+    """A brick on its side whose ROI heights come out ~3 mm (its smooth face filled in from the
+    floor) is kept at recheck_height_mm 2; a red mark on the floor (heights ~0.5 mm) is not."""
+    import dataclasses
+
+    img, disp, masks = synthetic_scene([(RED, (0.02, 0.0), 0.0318, 0.0096, 0.4, 0.0078),
+                                        (RED, (-0.03, 0.02), 0.0318, 0.0158, -0.2, 0.0)])
+    floor, noisy = _plain_floor(disp, 0.0)
+    brick, mark = masks == 1, masks == 2
+    flat = _with_heights(floor, brick, 0.0)
+
+    def recheck(mask):
+        h = np.full(mask.shape, np.nan, np.float32)
+        h[brick], h[mark] = 0.003, 0.0005
+        return h
+
+    cfg = config_for({"bright_red": RED})
+    assert cfg.recheck_height_mm is None and ColourShapeDetector(cfg, flat, recheck).detect(img, noisy) == []
+    dets = ColourShapeDetector(dataclasses.replace(cfg, recheck_height_mm=2.0), flat, recheck).detect(img, noisy)
+    assert len(dets) == 1 and (dets[0].mask & brick).sum() > 0.8 * brick.sum()
+
+
+def test_recheck_height_above_min_height_is_refused():
+    import pytest
+
+    from rapnet.errors import ConfigError
+    from rapnet.perception.config import PerceptionConfig
+
+    with pytest.raises(ConfigError, match="recheck_height_mm"):
+        PerceptionConfig(recheck_height_mm=6.0)

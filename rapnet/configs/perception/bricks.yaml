@@ -4,6 +4,7 @@ max_colour_distance: 5.0
 z_range_m: [0.3, 0.5]
 detection_method: census-sgm
 min_height_mm: 4.5
+recheck_height_mm: 2.0           # ROI heights of a smooth side face come out low (see PerceptionConfig)
 wall_height_mm: 18.0
 tray_floor_mm: 6.0
 step_mm: 8.0
