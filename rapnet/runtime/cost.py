@@ -18,6 +18,7 @@ from typing import Optional
 import numba
 import numpy as np
 
+from rapnet.cost.census import _popcount
 from rapnet.errors import ModelError, ShapeError, ValueRangeError
 from rapnet.runtime.correlation import OUTPUTS, correlation_cost, finite_ranges
 from rapnet.runtime.session import FeatureModel, open_model
@@ -165,11 +166,7 @@ def _census_add_kernel(cost, cl, cr, d_min, right_x0, weight):  # pragma: no cov
                     continue
                 s = np.uint64(0)
                 for k in range(words):
-                    a = cl[y, x, k] ^ cr[y, xr, k]
-                    a = a - ((a >> np.uint64(1)) & np.uint64(0x5555555555555555))
-                    a = (a & np.uint64(0x3333333333333333)) + ((a >> np.uint64(2)) & np.uint64(0x3333333333333333))
-                    a = (a + (a >> np.uint64(4))) & np.uint64(0x0F0F0F0F0F0F0F0F)
-                    s += (a * np.uint64(0x0101010101010101)) >> np.uint64(56)
+                    s += _popcount(cl[y, x, k] ^ cr[y, xr, k])
                 cost[y, x, i] = c + weight * np.float32(s)
 
 
