@@ -194,14 +194,16 @@ class PickLoop:
         disagree on its height) is often a piece of a brick (a shaded face, a fragment) whose
         size, and so its bin, is a guess; a sure pick first often clears the view of it.
         """
+        def plan(ts):
+            return plan_picks(self.cell, [from_target(t) for t in ts], start_q=q_view, config=self.planner_config,
+                              tool=self.driver.tool)
+
         sure = [t for t in targets if not t.doubt]
         if sure:
-            plan = plan_picks(self.cell, [from_target(t) for t in sure], start_q=q_view, config=self.planner_config,
-                              tool=self.driver.tool)
-            if plan.picks or len(sure) == len(targets):
-                return plan
-        return plan_picks(self.cell, [from_target(t) for t in targets], start_q=q_view, config=self.planner_config,
-                          tool=self.driver.tool)
+            first = plan(sure)
+            if first.picks or len(sure) == len(targets):
+                return first
+        return plan(targets)
 
     def _record_look(self, pair, located, T) -> None:
         if self.recorder is None:

@@ -109,6 +109,11 @@ class LuoPreset:
         return 1 + sum(k - 1 for k in self.kernels) + max(0, self.local_norm - 1)
 
     @property
+    def first_channels(self) -> int:
+        """Channels into the first convolution: the image's, twice with ``local_keep``."""
+        return self.in_channels * (2 if self.local_norm and self.local_keep else 1)
+
+    @property
     def half(self) -> int:
         """Padding of the full-image mode: ``receptive_field // 2``."""
         return self.receptive_field // 2
@@ -146,7 +151,7 @@ def get_preset(name: str, **overrides) -> LuoPreset:
 
 def tower_flops(preset: LuoPreset, height: int, width: int) -> float:
     """Floating-point operations (2 per multiply-add) of the full-image tower on one image."""
-    total, cin = 0.0, preset.in_channels * (2 if preset.local_norm and preset.local_keep else 1)
+    total, cin = 0.0, preset.first_channels
     for k in preset.kernels:
         total += 2.0 * k * k * cin * preset.channels * height * width
         cin = preset.channels
@@ -190,7 +195,7 @@ class LuoNet(nn.Module):
         self.preset = get_preset(preset) if isinstance(preset, str) else preset
         pr = self.preset
         layers: list[nn.Module] = [LocalNorm(pr.local_norm, pr.local_eps, pr.local_keep)] if pr.local_norm else []
-        cin = pr.in_channels * (2 if pr.local_norm and pr.local_keep else 1)
+        cin = pr.first_channels
         n = len(self.preset.kernels)
         for i, k in enumerate(self.preset.kernels):
             last = i == n - 1

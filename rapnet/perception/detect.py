@@ -245,8 +245,7 @@ class ColourShapeDetector:
         if det.colour == "unknown" or det.status != Status.OK:
             return None
         finer = self.recheck(part)
-        cfg = self.config
-        least = cfg.mm("min_height_mm") if cfg.recheck_height_mm is None else cfg.mm("recheck_height_mm")
+        least = None if self.config.recheck_height_mm is None else self.config.mm("recheck_height_mm")
         return det if finer is not None and self._above_floor(part, finer, least) else None
 
     def _above_floor(self, mask: np.ndarray, height: Optional[np.ndarray], least: Optional[float] = None) -> bool:

@@ -20,6 +20,7 @@ import numpy as np
 
 from rapnet.cost.census import _popcount
 from rapnet.errors import ModelError, ShapeError, ValueRangeError
+from rapnet.io.images import to_gray_float
 from rapnet.runtime.correlation import OUTPUTS, correlation_cost, finite_ranges
 from rapnet.runtime.session import FeatureModel, open_model
 from rapnet.types import CostVolume, check_pair_images
@@ -116,13 +117,6 @@ def _volume(cost: np.ndarray, d_min: int) -> CostVolume:
     cv = CostVolume.__new__(CostVolume)
     cv.cost, cv.d_min = cost, int(d_min)
     return cv
-
-
-def _grey(img: np.ndarray) -> np.ndarray:
-    """float32 grey (H, W) of an image, as the census cost of a grey preset reads it."""
-    from rapnet.io.images import to_gray_float
-
-    return to_gray_float(img) if np.asarray(img).ndim == 3 else np.asarray(img, np.float32)
 
 
 def _census_window(img: np.ndarray, x0: int, x1: int, y0: int, y1: int, r: int) -> np.ndarray:
@@ -236,7 +230,7 @@ class OnnxLuoCost:
         fr = self.model.features(right, sr)
         cost = correlation_cost(fl, fr, d_min, d_max, self.output, self.scale, self.block, aggregate=self.aggregate)
         if self.census:
-            _add_census(cost, _grey(left), _grey(right), self.census, self.census_weight, d_min, 0, 0)
+            _add_census(cost, to_gray_float(left), to_gray_float(right), self.census, self.census_weight, d_min, 0, 0)
         return _volume(cost, d_min)
 
     def region_volume(self, left: np.ndarray, right: np.ndarray, left_box: tuple[int, int, int, int],
@@ -279,8 +273,8 @@ class OnnxLuoCost:
                                 row_max=row_max)
         if self.census:
             r = self.census // 2
-            lg = _census_window(_grey(left), x, x + w, y, y + h, r)
-            rg = _census_window(_grey(right), r0, r1, y, y + h, r)
+            lg = _census_window(to_gray_float(left), x, x + w, y, y + h, r)
+            rg = _census_window(to_gray_float(right), r0, r1, y, y + h, r)
             _add_census(cost, lg, rg, self.census, self.census_weight, int(d_min), r0 - x, r, crop=True)
             if row_max is not None:
                 row_max += np.float32(self.census_cap)  # a bound: the int16 SGM's scale only
