@@ -45,6 +45,10 @@ class PerceptionConfig:
             ``floor_max_std`` on every axis), candidates must also be at least this many
             sigma from the floor's colour (weakly textured floors give noisy heights).
         floor_max_std: see ``floor_colour_distance``.
+        floor_edge: on a plain floor, a brick of the floor's own colour shows only its outline:
+            its studs and shaded sides. Lab gradients (Sobel, largest over L, a, b) above this
+            on the floor, closed into groups, become candidate blobs (their convex hulls). These
+            are kept only when ROI stereo lifts them by ``recheck_height_mm``. None: off.
         tray_floor_mm: the tray floor's height above the surface the tray stands on (the
             bundled trays: 6 mm); the floor plane is then that surface's (textured, well
             matched) plane raised by it. None: fit the floor to the disparities inside the
@@ -74,6 +78,7 @@ class PerceptionConfig:
     merge_delta_e: float = 14.0
     floor_colour_distance: float = 4.0
     floor_max_std: float = 8.0
+    floor_edge: Optional[float] = None
     min_area_px: int = 60
     open_px: int = 1
     border_margin_px: int = 2
@@ -105,6 +110,8 @@ class PerceptionConfig:
         if self.recheck_height_mm is not None and not 0 < float(self.recheck_height_mm) <= float(self.min_height_mm):
             raise ConfigError(f"recheck_height_mm: expected null or a height in (0, min_height_mm] mm, "
                               f"got {self.recheck_height_mm}")
+        if self.floor_edge is not None and not float(self.floor_edge) > 0:
+            raise ConfigError(f"floor_edge: expected null or a positive Lab gradient, got {self.floor_edge}")
         if self.tray_floor_mm is not None and not 0 <= float(self.tray_floor_mm) < 100:
             raise ConfigError(f"tray_floor_mm: expected null or a height in [0, 100) mm, got {self.tray_floor_mm}")
         bad = [s for s in self.sizes if s not in BRICK_SIZES]

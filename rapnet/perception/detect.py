@@ -233,11 +233,50 @@ class ColourShapeDetector:
                         det = self._kept(part, height, lab)
                         if det is not None:
                             out.append(det)
+        if height is not None and floor_like is not None and cfg.floor_edge is not None and self.recheck is not None:
+            for part in self._floor_coloured(lab, out):
+                det = self._kept(part, height, lab, always_recheck=True)
+                if det is not None:
+                    out.append(det)
         return out
 
-    def _kept(self, part: np.ndarray, height: Optional[np.ndarray], lab: np.ndarray) -> Optional[Detection]:
-        """The detection of ``part`` if it stands above the floor (rechecked where it seems not to)."""
-        if self._above_floor(part, height):
+    def _floor_coloured(self, lab: np.ndarray, found: Sequence[Detection]) -> list[np.ndarray]:
+        """Candidate blobs of bricks of the floor's own colour on a plain floor: groups of strong
+        Lab gradients (a brick's studs and shaded sides; the plain floor has none) inside the
+        floor's area and away from the blobs found already, each as its convex hull."""
+        cfg = self.config
+        g = np.zeros(lab.shape[:2], np.float32)
+        for c in range(3):
+            ch = np.ascontiguousarray(lab[..., c], dtype=np.float32)
+            g = np.maximum(g, cv2.magnitude(cv2.Sobel(ch, cv2.CV_32F, 1, 0, ksize=3),
+                                            cv2.Sobel(ch, cv2.CV_32F, 0, 1, ksize=3)))
+        inner = cv2.erode(self._floor_hull.astype(np.uint8), np.ones((9, 9), np.uint8)).astype(bool)
+        strong = (g > cfg.floor_edge) & inner
+        if found:
+            taken = np.zeros(strong.shape, np.uint8)
+            for d in found:
+                taken[d.mask] = 1
+            strong &= ~cv2.dilate(taken, np.ones((7, 7), np.uint8)).astype(bool)
+        if not strong.any():
+            return []
+        kern = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (7, 7))
+        groups = cv2.morphologyEx(strong.astype(np.uint8), cv2.MORPH_CLOSE, kern)
+        out = []
+        for comp in _components(groups, max(8, cfg.min_area_px // 4)):
+            hull = cv2.convexHull(np.argwhere(comp)[:, ::-1].astype(np.int32))
+            img = np.zeros(comp.shape, np.uint8)
+            cv2.fillConvexPoly(img, hull, 1)
+            # a 3 x 3 gradient reaches a pixel beyond the outline it marks
+            part = cv2.erode(img, np.ones((3, 3), np.uint8)).astype(bool) & inner
+            if part.sum() >= cfg.min_area_px:
+                out.append(part)
+        return out
+
+    def _kept(self, part: np.ndarray, height: Optional[np.ndarray], lab: np.ndarray,
+              always_recheck: bool = False) -> Optional[Detection]:
+        """The detection of ``part`` if it stands above the floor (rechecked where it seems not to,
+        or always with ``always_recheck``)."""
+        if not always_recheck and self._above_floor(part, height):
             return self._classified(part, lab)
         if self.recheck is None:
             return None

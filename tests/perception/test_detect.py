@@ -188,3 +188,70 @@ def test_recheck_height_above_min_height_is_refused():
 
     with pytest.raises(ConfigError, match="recheck_height_mm"):
         PerceptionConfig(recheck_height_mm=6.0)
+
+
+def _floor_coloured_brick_scene():
+    """A grey floor with a red brick and a brick of the floor's own grey, whose studs and shaded
+    side are the only things that set it apart, and a thin dark scratch on the floor."""
+    from .conftest import Z_FLOOR, brick_poly
+
+    grey = (200, 200, 200)
+    img, disp, masks = synthetic_scene([(RED, (0.03, 0.02), 0.0318, 0.0158, 0.4, 0.0096),
+                                        (grey, (-0.03, -0.01), 0.0318, 0.0158, 0.2, 0.0096)], floor_bgr=grey)
+    z = Z_FLOOR - 0.0096
+    poly = brick_poly((-0.03, -0.01), 0.0318, 0.0158, 0.2, z)
+    cv2.line(img, tuple(np.round(poly[2]).astype(int)), tuple(np.round(poly[3]).astype(int)), (120, 120, 120), 2)
+    centre = poly.mean(axis=0)
+    for a in (-0.375, -0.125, 0.125, 0.375):  # the 2 x 4 studs of the top face
+        for b in (-0.25, 0.25):
+            p = centre + a * (poly[1] - poly[0]) + b * (poly[2] - poly[1])
+            cv2.circle(img, tuple(np.round(p).astype(int)), 2, (150, 150, 150), 1)
+    cv2.line(img, (40, 200), (90, 204), (150, 150, 150), 1)  # a scratch on the floor
+    return img, disp, masks, grey
+
+
+def test_a_brick_of_the_floor_colour_is_found_by_its_outline():
+    import dataclasses
+
+    img, disp, masks, grey = _floor_coloured_brick_scene()
+    floor, noisy = _plain_floor(disp, 0.0)
+    cfg = config_for({"bright_red": RED, "light_grey": grey})
+
+    def recheck(mask):  # finer heights: the true ones
+        return floor.height
+
+    base = ColourShapeDetector(cfg, floor, recheck).detect(img, noisy)
+    assert [d.colour for d in base] == ["bright_red"]  # the grey brick is floor-coloured: not seen
+    dets = ColourShapeDetector(dataclasses.replace(cfg, floor_edge=45.0), floor, recheck).detect(img, noisy)
+    assert sorted(d.colour for d in dets) == ["bright_red", "light_grey"]
+    grey_det = next(d for d in dets if d.colour == "light_grey")
+    brick = masks == 2
+    assert (grey_det.mask & brick).sum() > 0.6 * brick.sum()
+    assert (grey_det.mask & ~brick).sum() < 0.2 * grey_det.mask.sum()
+
+
+def test_floor_edges_without_height_are_not_bricks():
+    """The outline candidates need the finer heights: the same scene with the grey brick at floor
+    level (a print on the floor) and the scratch give no extra detection, nor without a recheck."""
+    import dataclasses
+
+    img, disp, masks, grey = _floor_coloured_brick_scene()
+    floor, noisy = _plain_floor(disp, 0.0)
+    cfg = dataclasses.replace(config_for({"bright_red": RED, "light_grey": grey}), floor_edge=45.0)
+    flat = _with_heights(floor, masks == 2, 0.0)
+
+    def recheck(mask):
+        return flat.height
+
+    assert [d.colour for d in ColourShapeDetector(cfg, flat, recheck).detect(img, noisy)] == ["bright_red"]
+    assert [d.colour for d in ColourShapeDetector(cfg, floor).detect(img, noisy)] == ["bright_red"]
+
+
+def test_floor_edge_must_be_positive():
+    import pytest
+
+    from rapnet.errors import ConfigError
+    from rapnet.perception.config import PerceptionConfig
+
+    with pytest.raises(ConfigError, match="floor_edge"):
+        PerceptionConfig(floor_edge=0.0)

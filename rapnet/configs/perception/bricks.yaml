@@ -10,6 +10,7 @@ tray_floor_mm: 6.0
 step_mm: 8.0
 merge_delta_e: 25.0
 floor_colour_distance: 4.0
+floor_edge: 45.0                 # Lab gradient of a floor-coloured brick's studs and sides (see PerceptionConfig)
 floor_max_std: 8.0
 min_area_px: 60
 open_px: 1
