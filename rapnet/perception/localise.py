@@ -8,7 +8,8 @@ mask pixels on that plane (measured disparity within the band, or none), lifted 
 plane by ray intersection; its minimum-area rectangle *in metric plane coordinates*
 gives the top face's centre, long and short side and yaw. The size is the brick whose
 face (two of its dimensions) best fits the footprint and whose third dimension fits the
-measured thickness (top height above the surface around the mask). Over a known floor, a
+measured thickness (top height above the surface around the mask; over a known floor, at
+most the top's height above it). Over a known floor, a
 brick lying on it whose measured top is below its decided thickness has its top face moved
 up along the viewing ray onto that thickness (a smooth face measured low). The uncertainty comes
 from the plane fit's residual spread (disparity), the pixel quantisation of the outline
@@ -216,6 +217,10 @@ def _footprint(m, xs, ys, disp, coef, spread_px, n_fit, rig: Rig, floor_plane, c
     top_h = float(plane_height(centre, floor_plane))
     on_floor = exact_floor and top_h < ON_FLOOR_M
     thick = top_h if on_floor else _thickness(m, floor_height, top_h)
+    if exact_floor and thick is not None:
+        # nothing lies below a known floor: a ring read lower than it (a plain floor's guessed
+        # disparities) cannot make the brick thicker than its top's height above the floor
+        thick = min(thick, top_h)
     size, face, err = decide_size(long_m, short_m, thick, cfg.sizes, cfg.mm("size_tolerance_mm"),
                                   1.0 if on_floor else 0.5)
     if on_floor and size is not None and top_h < face[2]:

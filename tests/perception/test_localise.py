@@ -108,6 +108,21 @@ def test_a_high_top_over_a_known_floor_still_uses_the_step_to_its_ring(rig, floo
     assert m.size == "2x4" and m.thickness_m == pytest.approx(0.0096, abs=0.0005)
 
 
+def test_a_known_floor_bounds_the_thickness_by_the_height_above_it(rig, floor_plane):
+    """A 1x2 standing on its end (9.6 x 7.8 mm face, top 15.8 mm above the floor) whose
+    surroundings read 10 mm below the floor (a plain floor's guessed disparities): by the
+    step to its ring it is 25.8 mm thick and looks like a 2x4 on its end; over a known floor
+    nothing lies below the floor, so it is at most 15.8 mm thick."""
+    img, disp, masks = synthetic_scene([((0, 0, 200), (0.0, 0.0), 0.0096, 0.0078, 0.4, 0.0158)])
+    height = np.where(masks == 1, 0.0158, -0.010).astype(np.float32)
+    cfg = PerceptionConfig()
+    estimated = measure_brick(masks == 1, disp, rig, floor_plane, cfg, height)
+    assert estimated.thickness_m == pytest.approx(0.0258, abs=0.0005)
+    known = measure_brick(masks == 1, disp, rig, floor_plane, cfg, height, exact_floor=True)
+    assert known.status == Status.OK and known.size == "1x2"
+    assert known.thickness_m == pytest.approx(0.0158, abs=0.0005)
+
+
 def test_a_top_below_its_thickness_over_a_known_floor_is_raised_onto_it(rig, floor_plane):
     """A 1x4 on its side (31.8 x 9.6 mm, 7.8 mm thick) whose smooth face the matcher puts
     4 mm above the floor: over a known floor its top face is moved up to 7.8 mm, along the
