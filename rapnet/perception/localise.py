@@ -63,20 +63,24 @@ def yaw_mod(yaw: float, period: float) -> float:
     return (yaw + period / 2) % period - period / 2
 
 
-def decide_size(long_m: float, short_m: float, thickness_m: Optional[float], sizes, tol_m: float,
+def decide_size(long_m: float, short_m: float, thickness_m, sizes, tol_m: float,
                 thickness_weight: float = 0.5):
     """(size, face (long, short, thickness), footprint error m) of the best-fitting brick face.
 
     The cost of a face is the mean of the two sides' errors plus ``thickness_weight`` times
     the thickness error (1.0 where the thickness is the exact height above a known floor,
-    0.5 for the noisier step to the surface around the brick). Returns size None when even
-    the best face is off by more than ``tol_m`` (mean of the two sides' errors).
+    0.5 for the noisier step to the surface around the brick). ``thickness_m`` may be None
+    (unknown) or a sequence of alternatives, of which the one nearest each face counts (over
+    a known floor: the step to the ring, or the whole height if the brick stands on the
+    floor). Returns size None when even the best face is off by more than ``tol_m`` (mean of
+    the two sides' errors).
     """
+    alts = () if thickness_m is None else tuple(np.atleast_1d(np.asarray(thickness_m, np.float64)))
     best = (None, None, math.inf, math.inf)
     for s in sizes:
         for f in brick_faces(s):
             foot = 0.5 * (abs(long_m - f[0]) + abs(short_m - f[1]))
-            cost = foot + (thickness_weight * abs(thickness_m - f[2]) if thickness_m is not None else 0.0)
+            cost = foot + (thickness_weight * min(abs(t - f[2]) for t in alts) if alts else 0.0)
             if cost < best[3]:
                 best = (s, f, foot, cost)
     size, face, foot, _ = best
@@ -221,8 +225,14 @@ def _footprint(m, xs, ys, disp, coef, spread_px, n_fit, rig: Rig, floor_plane, c
         # nothing lies below a known floor: a ring read lower than it (a plain floor's guessed
         # disparities) cannot make the brick thicker than its top's height above the floor
         thick = min(thick, top_h)
-    size, face, err = decide_size(long_m, short_m, thick, cfg.sizes, cfg.mm("size_tolerance_mm"),
+    # over a known floor a high top is a brick on something (the step to its ring) or a brick
+    # standing on its end on the floor (its whole height): a ring of other bricks around a
+    # standing brick reads a step far short of its height
+    alts = (thick, top_h) if exact_floor and not on_floor and thick is not None else thick
+    size, face, err = decide_size(long_m, short_m, alts, cfg.sizes, cfg.mm("size_tolerance_mm"),
                                   1.0 if on_floor else 0.5)
+    if face is not None and alts is not thick:
+        thick = min(alts, key=lambda t: abs(t - face[2]))
     if on_floor and size is not None and top_h < face[2]:
         # a brick lying on the floor has its top at its thickness above it: a lower top is the
         # matcher filling a smooth face in from the floor around it (a brick on its side), so

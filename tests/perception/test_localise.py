@@ -123,6 +123,19 @@ def test_a_known_floor_bounds_the_thickness_by_the_height_above_it(rig, floor_pl
     assert known.thickness_m == pytest.approx(0.0158, abs=0.0005)
 
 
+def test_a_brick_standing_on_its_end_among_others_takes_its_whole_height(rig, floor_plane):
+    """A 2x6 standing on its end (15.8 x 9.6 mm face, top 47.8 mm above the floor) amid a ring of
+    bricks 16 mm high: the step to the ring (31.8 mm) makes it a 2x4 on its end; over a known
+    floor its whole height is the other reading, and the 2x6 fits it exactly."""
+    img, disp, masks = synthetic_scene([((0, 0, 200), (0.0, 0.0), 0.0158, 0.0096, 0.4, 0.0478)])
+    height = np.where(masks == 1, 0.0478, 0.016).astype(np.float32)
+    cfg = PerceptionConfig()
+    assert measure_brick(masks == 1, disp, rig, floor_plane, cfg, height).size == "2x4"
+    known = measure_brick(masks == 1, disp, rig, floor_plane, cfg, height, exact_floor=True)
+    assert known.status == Status.OK and known.size == "2x6"
+    assert known.thickness_m == pytest.approx(0.0478, abs=0.0005)
+
+
 def test_a_top_below_its_thickness_over_a_known_floor_is_raised_onto_it(rig, floor_plane):
     """A 1x4 on its side (31.8 x 9.6 mm, 7.8 mm thick) whose smooth face the matcher puts
     4 mm above the floor: over a known floor its top face is moved up to 7.8 mm, along the
