@@ -38,6 +38,9 @@ __all__ = ["ColourShapeDetector", "blob_box", "MAX_HEIGHT_WALLS"]
 
 #: Heights above this many tray-wall heights are a matcher's guesses, not objects in the tray.
 MAX_HEIGHT_WALLS = 3.0
+#: How much darker and lighter (CIE L*) than a plain floor a pixel of its chroma may be and
+#: still be floor (see ``ColourShapeDetector._floor_model``).
+FLOOR_DARKER, FLOOR_LIGHTER = 40.0, 20.0
 
 
 def blob_box(mask: np.ndarray) -> Box:
@@ -331,8 +334,10 @@ class ColourShapeDetector:
         least 45 % of the middle (a textured floor's largest plain patch does not; the hull
         of all large floor pieces is kept in ``self._floor_hull``). A pixel
         is floor-coloured when its chroma is within ``floor_colour_distance`` sigma of the
-        floor's and its lightness within 40 of it: shading (the walls' inner faces, the
-        floor near them) changes lightness far more than chroma.
+        floor's and its lightness at most ``FLOOR_DARKER`` below and ``FLOOR_LIGHTER`` above
+        it: shading (the walls' shadows, the floor near them) darkens far more than it
+        changes chroma, and seldom lightens; a lighter brick of a like chroma (tan on olive)
+        is no floor.
         """
         cfg = self.config
         dist = cv2.distanceTransform(self.floor.region.astype(np.uint8), cv2.DIST_L2, 3)
@@ -354,7 +359,8 @@ class ColourShapeDetector:
             return None
         diff = lab[..., 1:].reshape(-1, 2).astype(np.float64) - centre[1:]
         d2 = np.einsum("ni,ij,nj->n", diff, np.linalg.inv(cov), diff).reshape(lab.shape[:2])
-        like = (d2 < cfg.floor_colour_distance ** 2) & (np.abs(lab[..., 0] - centre[0]) < 40.0)
+        dl = lab[..., 0] - centre[0]
+        like = (d2 < cfg.floor_colour_distance ** 2) & (dl > -FLOOR_DARKER) & (dl < FLOOR_LIGHTER)
         largest, hull = _floor_hull(like & self.floor.region)
         if largest[core].mean() < 0.45:  # a textured floor: its largest plain patch is not the tray's middle
             return None

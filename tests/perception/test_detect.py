@@ -255,3 +255,14 @@ def test_floor_edge_must_be_positive():
 
     with pytest.raises(ConfigError, match="floor_edge"):
         PerceptionConfig(floor_edge=0.0)
+
+
+def test_a_lighter_brick_of_the_floor_chroma_is_not_floor():
+    """A light grey brick on a mid grey floor (the same chroma, 29 L* lighter, as a tan brick on
+    an olive floor): shading darkens a floor, it does not light it up, so the brick is a brick."""
+    floor_bgr, light = (100, 100, 100), (175, 175, 175)
+    img, disp, masks = synthetic_scene([(light, (0.0, 0.0), 0.0318, 0.0158, 0.3, 0.0096)], floor_bgr=floor_bgr)
+    floor, noisy = _plain_floor(disp, 0.0)
+    dets = ColourShapeDetector(config_for({"light_grey": light}), floor).detect(img, noisy)
+    brick = masks == 1
+    assert len(dets) == 1 and (dets[0].mask & brick).sum() > 0.9 * brick.sum()
