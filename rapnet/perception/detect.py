@@ -10,7 +10,8 @@
    (:mod:`rapnet.perception.colour`); each colour's pixels are opened and split into
    connected blobs.
 3. Touching bricks of one colour are cut where the height above the floor steps by more
-   than ``step_mm`` between neighbours (a brick on a brick, or two at different heights),
+   than ``step_mm`` between neighbours (a brick on a brick, or two at different heights;
+   where the detector has a recheck, the step must show in the blob's finer heights too),
    and a blob whose outline is far from a rectangle is cut by a watershed on its distance
    transform (two bricks side by side).
    A blob of a known colour that the detection disparity puts on the floor is rechecked
@@ -231,7 +232,7 @@ class ColourShapeDetector:
         out: list[Detection] = []
         for blob in _components(cand, cfg.min_area_px):
             for piece in _colour_pieces(blob, labels, lab, cfg.merge_delta_e, cfg.min_area_px):
-                for sub in _regrow(piece, _split_steps(piece, height, cfg.mm("step_mm"), cfg), cfg.min_area_px):
+                for sub in self._steps(piece, height):
                     for part in _split_shape(sub, cfg.min_area_px):
                         det = self._kept(part, height, lab)
                         if det is not None:
@@ -242,6 +243,18 @@ class ColourShapeDetector:
                 if det is not None:
                     out.append(det)
         return out
+
+    def _steps(self, piece: np.ndarray, height: Optional[np.ndarray]) -> list[np.ndarray]:
+        """``piece`` cut at its height steps; with a recheck, only at steps its finer heights
+        show too (the full-frame match makes false steps on a smooth top, which cut one brick
+        into pieces of wrong sizes)."""
+        cfg = self.config
+        subs = _regrow(piece, _split_steps(piece, height, cfg.mm("step_mm"), cfg), cfg.min_area_px)
+        if len(subs) > 1 and self.recheck is not None:
+            finer = self.recheck(piece)
+            if finer is not None:
+                subs = _regrow(piece, _split_steps(piece, finer, cfg.mm("step_mm"), cfg), cfg.min_area_px)
+        return subs
 
     def _floor_coloured(self, lab: np.ndarray, found: Sequence[Detection]) -> list[np.ndarray]:
         """Candidate blobs of bricks of the floor's own colour on a plain floor: groups of strong

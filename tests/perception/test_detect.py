@@ -266,3 +266,33 @@ def test_a_lighter_brick_of_the_floor_chroma_is_not_floor():
     dets = ColourShapeDetector(config_for({"light_grey": light}), floor).detect(img, noisy)
     brick = masks == 1
     assert len(dets) == 1 and (dets[0].mask & brick).sum() > 0.9 * brick.sum()
+
+
+def test_a_step_the_finer_heights_do_not_show_does_not_cut_a_brick():
+    """A plain 2x6 top where the detection disparity shows a false 10 mm step on a patch of it
+    (a smooth face it cannot match) stays one brick when the ROI heights are flat; a 1x2 really
+    on a 2x4 is cut where both show the step."""
+    img, disp, masks = synthetic_scene([(RED, (0.0, 0.0), 0.0478, 0.0158, 0.2, 0.0096)])
+    floor = _floor(disp)
+    brick = masks == 1
+    ys, xs = np.nonzero(brick)
+    inner = cv2.erode(brick.astype(np.uint8), np.ones((9, 9), np.uint8)).astype(bool)
+    false_step = inner & (np.abs(np.arange(brick.shape[1]) - xs.mean()) < 8)[None, :]  # a patch inside the top
+    stepped = _with_heights(floor, false_step, 0.0196)
+    cfg = config_for({"bright_red": RED})
+
+    def flat(mask):
+        return floor.height
+
+    assert len(ColourShapeDetector(cfg, stepped).detect(img, disp)) == 2
+    dets = ColourShapeDetector(cfg, stepped, flat).detect(img, disp)
+    assert len(dets) == 1 and (dets[0].mask & brick).sum() > 0.9 * brick.sum()
+
+    img, disp, masks = synthetic_scene([(RED, (0.0, 0.0), 0.0318, 0.0158, 0.0, 0.0096),
+                                        (RED, (0.006, 0.0), 0.0158, 0.0078, 0.0, 0.0192)])
+    floor = _floor(disp)
+
+    def true(mask):
+        return floor.height
+
+    assert len(ColourShapeDetector(cfg, floor, true).detect(img, disp)) == 2
