@@ -120,6 +120,9 @@ class Floor:
         height: float32 (H, W) metres above the floor (NaN without disparity).
         tray_found: whether tray walls bounded the region.
         known: the plane and region are given (a cell's tray), not estimated.
+        from_table: the plane is the well-matched surface around the tray raised by the
+            floor's known thickness (:func:`find_floor` with ``tray_floor_m``): sound enough
+            to measure heights against as a known floor's.
     """
 
     plane: tuple
@@ -127,6 +130,12 @@ class Floor:
     height: np.ndarray
     tray_found: bool
     known: bool = False
+    from_table: bool = False
+
+    @property
+    def exact(self) -> bool:
+        """Whether heights above this floor are measurements (a known floor, or one from the table)."""
+        return self.known or self.from_table
 
 
 def _tray_walls(high: np.ndarray, height: np.ndarray, min_len: int, tol_m: float = 0.006) -> Optional[np.ndarray]:
@@ -205,16 +214,16 @@ def find_floor(disp: np.ndarray, rig: Rig, wall_height_m: float = 0.018, step: i
             tray_found = bool(region.any())
             if not tray_found:
                 region = np.ones(disp.shape, bool)
-    floor = None
+    floor, from_table = None, False
     if tray_found and tray_floor_m is not None:
         out = ~cv2.dilate(filled, np.ones((15, 15), np.uint8)).astype(bool)
         out[:, :max(0, int(invalid_left_px))] = False
         table = fit_plane(pts[::step, ::step][out[::step, ::step]].reshape(-1, 3), 0.002)
         if table is not None and table[2].sum() > 200:
-            floor = (table[0], table[1] - float(tray_floor_m), None)
+            floor, from_table = (table[0], table[1] - float(tray_floor_m), None), True
     if floor is None and tray_found:
         floor = fit_plane(pts[::step, ::step][region[::step, ::step]].reshape(-1, 3), 0.002)
     if floor is None:
         floor = first
     plane = floor[:2]
-    return Floor(plane, region, plane_height(pts, plane).astype(np.float32), tray_found)
+    return Floor(plane, region, plane_height(pts, plane).astype(np.float32), tray_found, from_table=from_table)

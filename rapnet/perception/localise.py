@@ -153,7 +153,8 @@ def measure_brick(mask: np.ndarray, disp: np.ndarray, rig: Rig, floor_plane, cfg
         floor_height: optional (H, W) heights above the floor from the detection disparity
             (for the brick's thickness above what it lies on).
         confidence: optional (H, W) disparity confidence in [0, 1].
-        exact_floor: ``floor_plane`` is known (a cell's tray), not estimated: a top lower
+        exact_floor: ``floor_plane`` is a measurement (a cell's known tray, or the table around the
+            tray raised by the floor's thickness: :attr:`Floor.exact`), not a fit to the floor: a top lower
             than ``ON_FLOOR_M`` is a brick lying on the floor, and its height above the floor
             is its thickness (exact, where the step to the surface around it is noisy).
     """

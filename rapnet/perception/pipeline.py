@@ -187,7 +187,7 @@ class BrickLocator:
         r = match_roi_depth(self.matcher, left, right, box, self.calib, z0, z1)
         disp = np.where(det.mask, r.disparity.data, np.nan).astype(np.float32)
         m = measure_brick(det.mask, disp, rig, floor.plane, self.config, floor.height, r.disparity.confidence,
-                          floor.known)
+                          floor.exact)
         source, doubt = "roi", ""
         if detection_disparity is not None and not _heights_agree(m, det.mask, floor.height, self.config):
             # the ROI match jumped to a wrong disparity (a repeated pattern, a textureless top), or
@@ -196,7 +196,7 @@ class BrickLocator:
             # target stays doubtful (picked only when no sure target is left)
             roi_h = m.height_above_floor_m
             disp = np.where(det.mask, detection_disparity, np.nan).astype(np.float32)
-            m = measure_brick(det.mask, disp, rig, floor.plane, self.config, floor.height, exact_floor=floor.known)
+            m = measure_brick(det.mask, disp, rig, floor.plane, self.config, floor.height, exact_floor=floor.exact)
             source = "detection"
             doubt = (f"the ROI match puts its top {1000 * roi_h:.1f} mm above the floor, the detection disparity "
                      "elsewhere; measured on the detection disparity")

@@ -46,12 +46,14 @@ def test_floor_is_the_table_raised_by_tray_floor():
     f = find_floor(disp, Rig(F, B, CX, CY), 0.018, tray_floor_m=0.006)
     n, c = f.plane
     assert abs(abs(n[2]) - 1.0) < 1e-3 and abs(c - (Z_TABLE - 0.006)) < 5e-4
+    assert f.from_table and f.exact and not f.known  # a measured plane: heights above it are exact
     # without tray_floor_m the floor is fitted inside the tray: here (exact disparities) the same plane
     g = find_floor(disp, Rig(F, B, CX, CY), 0.018)
     assert abs(g.plane[1] - (Z_TABLE - 0.006)) < 5e-4
+    assert not g.exact  # a fit to a (maybe plain) floor's own disparities
 
 
 def test_no_walls_no_tray():
     disp = np.full((240, 320), F * B / Z_TABLE, np.float32)
     f = find_floor(disp, Rig(F, B, CX, CY), 0.018, tray_floor_m=0.006)
-    assert f is not None and not f.tray_found and f.region.all()
+    assert f is not None and not f.tray_found and f.region.all() and not f.exact

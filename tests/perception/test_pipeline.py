@@ -83,7 +83,7 @@ def _located(monkeypatch, roi_top_m: float):
     monkeypatch.setattr(pl, "measure_brick", measure)
     _, mask, height = _case(0.0)
     loc = pl.BrickLocator(PerceptionConfig(), None, method="sad")
-    floor = SimpleNamespace(plane=(np.array([0.0, 0.0, -1.0]), 0.4), height=height, known=True)
+    floor = SimpleNamespace(plane=(np.array([0.0, 0.0, -1.0]), 0.4), height=height, known=True, exact=True)
     img = np.zeros((20, 20, 3), np.uint8)
     return loc._target(1, Detection(blob_box(mask), "red", mask=mask), img, img, None, floor, det_disp)
 
@@ -97,3 +97,41 @@ def test_a_target_whose_roi_and_detection_heights_disagree_is_doubtful(monkeypat
 def test_a_target_whose_heights_agree_is_sure(monkeypatch):
     t = _located(monkeypatch, 0.0105)
     assert t.ok and t.extra["disparity_source"] == "roi" and t.doubt == ""
+
+
+def test_a_floor_measured_from_the_table_counts_as_exact(monkeypatch):
+    """Heights above a floor taken from the table around the tray (Floor.from_table) are
+    measurements, as a known tray's are: the locator measures bricks on it as on a known floor."""
+    import math
+
+    import numpy as np
+
+    import rapnet.perception.pipeline as P
+    from rapnet.perception.geometry import Floor
+    from rapnet.perception.types import Detection
+    from rapnet.roi import Box
+    from rapnet.types import StereoCalibration
+
+    from .conftest import B, F, config_for, synthetic_scene
+
+    img, disp, masks = synthetic_scene([((20, 20, 200), (0.0, 0.0), 0.0318, 0.0158, 0.0, 0.0096)])
+    H, W = disp.shape
+    calib = StereoCalibration.ideal(W, H, 2 * math.degrees(math.atan(W / 2 / F)), B)
+    loc = P.BrickLocator(config_for({"bright_red": (20, 20, 200)}), calib, "sad")
+    seen = []
+    real = P.measure_brick
+
+    def spy(*args, **kw):
+        seen.append(kw.get("exact_floor", args[7] if len(args) > 7 else None))
+        return real(*args, **kw)
+
+    monkeypatch.setattr(P, "measure_brick", spy)
+    mask = masks == 1
+    ys, xs = np.nonzero(mask)
+    det = Detection(Box(int(xs.min()), int(ys.min()), int(np.ptp(xs)) + 1, int(np.ptp(ys)) + 1), "bright_red", 1.0,
+                    mask=mask)
+    plane = (np.array([0.0, 0.0, -1.0]), 0.4)
+    h = np.zeros(disp.shape, np.float32)
+    for from_table in (True, False):
+        loc.localise(1, det, img, img, Floor(plane, np.ones(disp.shape, bool), h, True, from_table=from_table))
+    assert seen == [True, False]
