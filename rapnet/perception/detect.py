@@ -5,7 +5,9 @@
    disparities are guesses, so candidates are the pixels not of the floor's chroma inside
    the floor's convex area; on a textured floor, the pixels at least ``min_height_mm``
    above it. Either way a blob's median height above the floor must reach
-   ``min_height_mm`` (floor texture, shadows and the table are not bricks).
+   ``min_height_mm`` (floor texture, shadows and the table are not bricks). Over a known
+   tray, a blob of the floor grows into the pixels of its colour over the walls' inner faces
+   (a brick standing against a wall; the faces themselves are the floor's plastic in shade).
 2. Each candidate pixel takes its colour by Mahalanobis distance in Lab
    (:mod:`rapnet.perception.colour`); each colour's pixels are opened and split into
    connected blobs.
@@ -42,6 +44,8 @@ MAX_HEIGHT_WALLS = 3.0
 #: How much darker and lighter (CIE L*) than a plain floor a pixel of its chroma may be and
 #: still be floor (see ``ColourShapeDetector._floor_model``).
 FLOOR_DARKER, FLOOR_LIGHTER = 40.0, 20.0
+#: Chromaticity (each of r, g, b over their sum) within this of the floor's is the tray's plastic.
+WALL_CHROMATICITY = 0.03
 
 
 def blob_box(mask: np.ndarray) -> Box:
@@ -140,6 +144,31 @@ def _floor_hull(floor_like: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return out[0], out[1]
 
 
+def _tray_plastic(image: np.ndarray, floor: np.ndarray) -> np.ndarray:
+    """Pixels of the floor's plastic, lit or in shade: their chromaticity (r, g, b over their sum)
+    within ``WALL_CHROMATICITY`` of the floor's. The walls' inner faces are the floor's plastic in
+    shade: 40 L* darker and more, their Lab chroma shrunk with it, their chromaticity the floor's."""
+    rgb = image.astype(np.float32)
+    ch = rgb / np.maximum(rgb.sum(axis=2, keepdims=True), 1.0)
+    ref = np.median(ch[floor], axis=0) if floor.any() else np.full(3, np.inf, np.float32)
+    return np.all(np.abs(ch - ref) < WALL_CHROMATICITY, axis=2)
+
+
+def _over_wall(piece: np.ndarray, wall: np.ndarray, labels: np.ndarray) -> np.ndarray:
+    """``piece`` grown into the ``wall`` pixels of its colour label that connect to it: a brick
+    standing against a wall shows its upper part and top over the wall's inner face."""
+    ks = labels[piece]
+    ks = ks[ks >= 0]
+    if not len(ks):
+        return piece
+    grow = wall & (labels == np.bincount(ks).argmax())
+    if not grow.any():
+        return piece
+    _, comp = cv2.connectedComponents((piece | grow).astype(np.uint8), connectivity=8)
+    keep = np.unique(comp[piece])
+    return np.isin(comp, keep[keep > 0])
+
+
 def _mode_filter(labels: np.ndarray, n: int, size: int) -> np.ndarray:
     """Each labelled pixel takes the most frequent label of its ``size`` x ``size`` window."""
     best = np.full(labels.shape, -1, np.int16)
@@ -216,10 +245,13 @@ class ColourShapeDetector:
         lab = to_lab(image)
         H, W = lab.shape[:2]
         height = self.floor.height if self.floor is not None else None
+        wall = None  # the walls' inner faces in view, less the tray's plastic (a known tray only)
         if height is not None:
             floor_like = self._floor_model(lab)
             if floor_like is not None:  # a plain floor: its disparities are guesses, its colour is known
                 cand = self._floor_hull & ~floor_like
+                if self.floor.inside is not None:  # bricks standing against a wall show over its inner face
+                    wall = self.floor.inside & ~self._floor_hull & ~_tray_plastic(image, floor_like & self._floor_hull)
             else:
                 cand = self.floor.region & np.isfinite(height) & (height > cfg.mm("min_height_mm"))
         else:
@@ -227,11 +259,15 @@ class ColourShapeDetector:
         k = 2 * cfg.open_px + 1
         kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))
         cand = cv2.morphologyEx(cand.astype(np.uint8), cv2.MORPH_OPEN, kernel).astype(bool)
-        labels, _ = classify_pixels(lab, list(cfg.colours), np.inf, cand)
+        if wall is not None:
+            wall = cv2.morphologyEx(wall.astype(np.uint8), cv2.MORPH_OPEN, kernel).astype(bool) & ~cand
+        labels, _ = classify_pixels(lab, list(cfg.colours), np.inf, cand if wall is None else cand | wall)
         labels = _mode_filter(labels, len(cfg.colours), 7)
         out: list[Detection] = []
         for blob in _components(cand, cfg.min_area_px):
             for piece in _colour_pieces(blob, labels, lab, cfg.merge_delta_e, cfg.min_area_px):
+                if wall is not None:
+                    piece = _over_wall(piece, wall, labels)
                 for sub in self._steps(piece, height):
                     for part in _split_shape(sub, cfg.min_area_px):
                         det = self._kept(part, height, lab)

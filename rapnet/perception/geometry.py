@@ -123,6 +123,10 @@ class Floor:
         from_table: the plane is the well-matched surface around the tray raised by the
             floor's known thickness (:func:`find_floor` with ``tray_floor_m``): sound enough
             to measure heights against as a known floor's.
+        inside: optional bool (H, W), the pixels that see into the tray up to its walls' tops
+            (``region`` and the walls' inner faces; a known tray's
+            :meth:`~rapnet.perception.workspace.Workspace.inside`): where a brick standing
+            against a wall shows, beyond ``region``.
     """
 
     plane: tuple
@@ -131,6 +135,7 @@ class Floor:
     tray_found: bool
     known: bool = False
     from_table: bool = False
+    inside: Optional[np.ndarray] = None
 
     @property
     def exact(self) -> bool:

@@ -81,25 +81,40 @@ class Workspace:
             n, c = -n, -c
         return n, c
 
-    def region(self, T_base_cam: np.ndarray, rig: Rig, shape: tuple[int, int]) -> np.ndarray:
-        """bool (H, W): pixels that see the tray floor inside the walls (the floor rectangle and the
-        wall tops' rectangle, both inset by ``margin``, intersected in the image)."""
+    def _polygons(self, T_base_cam: np.ndarray, rig: Rig) -> list[np.ndarray]:
+        """Image polygons (4, 2) of the floor rectangle and the wall tops' rectangle, inset by ``margin``."""
         T = np.asarray(T_base_cam, np.float64)
         R, t = T[:3, :3], T[:3, 3]
-        out = np.ones(shape, bool)
+        polys = []
         for z in (self.floor_z, self.floor_z + self.wall_height):
             p_cam = (self.corners_base(z, self.margin) - t) @ R
             if np.any(p_cam[:, 2] <= 0):
                 raise ValueRangeError("the tray is (partly) behind the camera: check T_base_cam and the cell's tray")
-            poly = np.round(rig.project(p_cam)).astype(np.int32)
+            polys.append(np.round(rig.project(p_cam)).astype(np.int32))
+        return polys
+
+    def region(self, T_base_cam: np.ndarray, rig: Rig, shape: tuple[int, int]) -> np.ndarray:
+        """bool (H, W): pixels that see the tray floor inside the walls (the floor rectangle and the
+        wall tops' rectangle, both inset by ``margin``, intersected in the image)."""
+        out = np.ones(shape, bool)
+        for poly in self._polygons(T_base_cam, rig):
             img = np.zeros(shape, np.uint8)
             cv2.fillConvexPoly(img, poly, 1)
             out &= img.astype(bool)
         return out
 
+    def inside(self, T_base_cam: np.ndarray, rig: Rig, shape: tuple[int, int]) -> np.ndarray:
+        """bool (H, W): pixels that see into the tray up to its walls' tops: the floor and the walls'
+        inner faces (the convex hull of both rectangles in the image). A brick standing against a
+        wall shows its sides and top in front of the wall's inner face, outside :meth:`region`."""
+        img = np.zeros(shape, np.uint8)
+        cv2.fillConvexPoly(img, cv2.convexHull(np.concatenate(self._polygons(T_base_cam, rig))), 1)
+        return img.astype(bool)
+
 
 def known_floor(workspace: Workspace, T_base_cam: np.ndarray, rig: Rig, disp: np.ndarray) -> Floor:
-    """The :class:`Floor` of a frame from the known tray: exact plane, tray region, heights of ``disp``.
+    """The :class:`Floor` of a frame from the known tray: exact plane, tray region (and the view into
+    the tray up to the walls' tops), heights of ``disp``.
 
     Args:
         workspace: the tray.
@@ -110,4 +125,5 @@ def known_floor(workspace: Workspace, T_base_cam: np.ndarray, rig: Rig, disp: np
     plane = workspace.floor_plane_cam(T_base_cam)
     region = workspace.region(T_base_cam, rig, disp.shape)
     height = plane_height(points_from_disparity(disp, rig), plane).astype(np.float32)
-    return Floor(plane, region, height, tray_found=bool(region.any()), known=True)
+    return Floor(plane, region, height, tray_found=bool(region.any()), known=True,
+                 inside=workspace.inside(T_base_cam, rig, disp.shape))

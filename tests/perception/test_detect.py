@@ -296,3 +296,31 @@ def test_a_step_the_finer_heights_do_not_show_does_not_cut_a_brick():
         return floor.height
 
     assert len(ColourShapeDetector(cfg, floor, true).detect(img, disp)) == 2
+
+
+def test_a_brick_standing_against_a_wall_is_found_over_the_walls_inner_face():
+    """A known tray's region stops at the floor's edge; a brick standing against the far wall shows
+    its top over the wall's inner face, in the view into the tray (``Floor.inside``). The inner
+    face (the floor's plastic in shade, 10 mm up the wall) is no brick; the brick is found whole."""
+    tan = (80, 141, 177)
+    img, disp, masks = synthetic_scene([(RED, (0.0, -0.025), 0.0158, 0.0096, 0.0, 0.0318)], floor_bgr=tan)
+    floor, _ = _plain_floor(disp, 0.0)
+    brick = masks == 1
+    ys = np.nonzero(brick)[0]
+    edge = int(ys.mean())                    # the floor's far edge in the image runs through the brick
+    wall = np.zeros(brick.shape, bool)
+    wall[edge - 40:edge] = True
+    img[wall & ~brick] = (np.array(tan) * 0.4).astype(np.uint8)   # the inner face, in shade
+    h = floor.height.copy()
+    h[wall & ~brick] = 0.010
+    region = np.zeros(brick.shape, bool)
+    region[edge:] = True
+    inside = region | wall
+    cfg = config_for({"bright_red": RED})
+    cut = Floor(floor.plane, region, h, True, known=True)
+    dets = ColourShapeDetector(cfg, cut).detect(img, disp)
+    assert len(dets) == 1 and (dets[0].mask & brick).sum() < 0.7 * brick.sum()
+    whole = Floor(floor.plane, region, h, True, known=True, inside=inside)
+    dets = ColourShapeDetector(cfg, whole).detect(img, disp)
+    assert len(dets) == 1 and dets[0].colour == "bright_red"
+    assert (dets[0].mask & brick).sum() > 0.9 * brick.sum() and not (dets[0].mask & wall & ~brick).any()

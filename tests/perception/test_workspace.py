@@ -85,3 +85,15 @@ def test_from_cell_takes_the_cells_tray():
     ws = Workspace.from_cell(cell)
     assert np.allclose(ws.centre, cell.tray_centre) and np.allclose(ws.inner, cell.tray_inner)
     assert ws.floor_z == pytest.approx(cell.tray_centre[2] + 0.006)
+
+
+def test_inside_adds_the_walls_inner_faces_to_the_region(rig, ws):
+    H, W = 240, 320
+    for T in (_down(ws), _down(ws, dx=0.2)):
+        region, inside = ws.region(T, rig, (H, W)), ws.inside(T, rig, (H, W))
+        assert np.all(inside[region]) and inside.sum() > region.sum()
+    # seen from the side, the far wall's inner face lies beyond the floor's edge in the image
+    T = _down(ws, dx=0.2)
+    region, inside = ws.region(T, rig, (H, W)), ws.inside(T, rig, (H, W))
+    fl = known_floor(ws, T, rig, np.full((H, W), F * B / Z_FLOOR, np.float32))
+    assert np.array_equal(fl.inside, inside) and (inside & ~region).sum() > 0.1 * region.sum()
