@@ -247,7 +247,7 @@ class ColourShapeDetector:
         height = self.floor.height if self.floor is not None else None
         wall = None  # the walls' inner faces in view, less the tray's plastic (a known tray only)
         if height is not None:
-            floor_like = self._floor_model(lab)
+            floor_like = self._floor_model(lab, image)
             if floor_like is not None:  # a plain floor: its disparities are guesses, its colour is known
                 cand = self._floor_hull & ~floor_like
                 if self.floor.inside is not None:  # bricks standing against a wall show over its inner face
@@ -373,7 +373,7 @@ class ColourShapeDetector:
         i = int(np.argmin(d))
         return self._detection(mask, cfg.colours[i].name, float(np.exp(-0.5 * (d[i] / cfg.max_colour_distance) ** 2)))
 
-    def _floor_model(self, lab: np.ndarray) -> Optional[np.ndarray]:
+    def _floor_model(self, lab: np.ndarray, image: Optional[np.ndarray] = None) -> Optional[np.ndarray]:
         """Pixels of the plain floor's colour, or None when the floor is textured (or unknown).
 
         The floor's colour is the most populous chroma (a, b) in the middle of the tray
@@ -410,6 +410,9 @@ class ColourShapeDetector:
         d2 = np.einsum("ni,ij,nj->n", diff, np.linalg.inv(cov), diff).reshape(lab.shape[:2])
         dl = lab[..., 0] - centre[0]
         like = (d2 < cfg.floor_colour_distance ** 2) & (dl > -FLOOR_DARKER) & (dl < FLOOR_LIGHTER)
+        if image is not None:  # shade shrinks the chroma with the lightness: a darker pixel of the
+            # floor's chromaticity is the floor in shade (a brick's shadow), within FLOOR_DARKER too
+            like |= _tray_plastic(image, like & core) & (dl < 0) & (dl > -FLOOR_DARKER)
         largest, hull = _floor_hull(like & self.floor.region)
         if largest[core].mean() < 0.45:  # a textured floor: its largest plain patch is not the tray's middle
             return None

@@ -324,3 +324,19 @@ def test_a_brick_standing_against_a_wall_is_found_over_the_walls_inner_face():
     dets = ColourShapeDetector(cfg, whole).detect(img, disp)
     assert len(dets) == 1 and dets[0].colour == "bright_red"
     assert (dets[0].mask & brick).sum() > 0.9 * brick.sum() and not (dets[0].mask & wall & ~brick).any()
+
+
+def test_a_bricks_shadow_on_a_plain_floor_is_floor():
+    """Shade shrinks the floor's Lab chroma with its lightness (tan: b* 37 lit, 25 in shade), so a
+    shadow fails the chroma test; its chromaticity is the floor's, and it stays out of the brick."""
+    tan = (80, 141, 177)
+    img, disp, masks = synthetic_scene([(RED, (0.0, 0.0), 0.0318, 0.0158, 0.3, 0.0096)], floor_bgr=tan)
+    brick = masks == 1
+    shadow = np.roll(brick, (10, -12), axis=(0, 1)) & ~brick
+    img[shadow] = (np.array(tan) * 0.6).astype(np.uint8)
+    floor, noisy = _plain_floor(disp, 0.0)
+    h = floor.height.copy()
+    h[shadow] = 0.0096   # a plain floor's guessed disparities: the shadow read at the brick's height
+    dets = ColourShapeDetector(config_for({"bright_red": RED}), Floor(floor.plane, floor.region, h, True)).detect(img, disp)
+    assert len(dets) == 1 and (dets[0].mask & brick).sum() > 0.9 * brick.sum()
+    assert (dets[0].mask & shadow).sum() < 0.05 * shadow.sum()
