@@ -386,7 +386,9 @@ class ColourShapeDetector:
         floor's and its lightness at most ``FLOOR_DARKER`` below and ``FLOOR_LIGHTER`` above
         it: shading (the walls' shadows, the floor near them) darkens far more than it
         changes chroma, and seldom lightens; a lighter brick of a like chroma (tan on olive)
-        is no floor.
+        is no floor. With ``image``, a darker pixel (by at most ``FLOOR_DARKER``) of the floor's
+        chromaticity is floor too: shade shrinks the Lab chroma with the lightness, so deep
+        shadows fail the chroma test (:func:`_tray_plastic`).
         """
         cfg = self.config
         dist = cv2.distanceTransform(self.floor.region.astype(np.uint8), cv2.DIST_L2, 3)
