@@ -128,7 +128,9 @@ def sim_scene(sim, left: np.ndarray, right: np.ndarray, name: str = "cell"):
 
 def _score_methods(locators: dict, left, right, scene, name: str, rows: dict, secs: dict) -> None:
     """Every method's targets of one scene, scored: one detection disparity (and floor) for
-    all of them, since detection is shared; each method's time includes that disparity."""
+    all of them, since detection is shared; each method's time includes that disparity. Where
+    the shared disparity shows no tray, each method looks again with its own full frame
+    (:meth:`BrickLocator.locate`)."""
     first = next(iter(locators.values()))
     t0 = time.perf_counter()
     disp, _ = first.detection_disparity(left, right)
@@ -137,7 +139,8 @@ def _score_methods(locators: dict, left, right, scene, name: str, rows: dict, se
     for m, loc in locators.items():
         t0 = time.perf_counter()
         res = loc.locate(left, right, disp, floor)
-        floor = res.floor
+        if floor is None and res.floor is not None and res.floor.tray_found and res.detection_disparity is disp:
+            floor = res.floor  # a tray found in the shared disparity; else each method may look again
         secs[m] += time.perf_counter() - t0 + t_det
         rows[m] += [{"scene": name, **r} for r in score_scene(scene, res.targets)]
 
@@ -243,8 +246,8 @@ def main(methods, count: int, seed: int, out: str, quiet: bool = False, scenes: 
         what = f"{res['scenes']} bin_robot scenes, seed {seed}"
     res["machine"] = machine_info(load)
     atomic_write_text(out, json.dumps(res, indent=1, default=str))
-    text = (f"localisation suite: {what}, detection by "
-            f"{res['detection_method']}, z {res['z_range_m']} m\n\n" + table(res))
+    text = (f"localisation suite: {what}, detection by {res['detection_method']} (each method's own "
+            f"full frame where that shows no tray), z {res['z_range_m']} m\n\n" + table(res))
     atomic_write_text(str(Path(out).with_suffix(".md")), text + "\n")
     if not quiet:
         print(text)

@@ -72,12 +72,16 @@ class BrickLocator:
         self.det_matcher = (self.matcher if config.detection_method == method
                             else StereoMatcher.from_preset(config.detection_method))
 
-    def detection_disparity(self, left: np.ndarray, right: np.ndarray) -> tuple[np.ndarray, tuple[int, int]]:
-        """Full-frame disparity of the detection preset over the reachable depths."""
+    def _search_range(self, width: int) -> tuple[int, int]:
+        """The disparities of the config's reachable depths."""
         from rapnet.roi import disparity_search_range
 
         z0, z1 = self.config.z_range_m
-        d0, d1 = disparity_search_range(self.calib, z0, z1, width=left.shape[1])
+        return disparity_search_range(self.calib, z0, z1, width=width)
+
+    def detection_disparity(self, left: np.ndarray, right: np.ndarray) -> tuple[np.ndarray, tuple[int, int]]:
+        """Full-frame disparity of the detection preset over the reachable depths."""
+        d0, d1 = self._search_range(left.shape[1])
         return self.det_matcher.compute(left, right, d0, d1).data, (d0, d1)
 
     def locate(self, left: np.ndarray, right: np.ndarray, detection_disparity: Optional[np.ndarray] = None,
@@ -101,10 +105,16 @@ class BrickLocator:
         if floor is None and self.workspace is not None and self.T_base_cam is not None:
             floor = known_floor(self.workspace, self.T_base_cam, rig, detection_disparity)
         if floor is None:
-            d_max = rng[1] if rng is not None else int(np.nanmax(detection_disparity, initial=0.0))
-            tf = None if self.config.tray_floor_mm is None else self.config.mm("tray_floor_mm")
-            floor = find_floor(detection_disparity, rig, self.config.mm("wall_height_mm"), invalid_left_px=d_max,
-                               tray_floor_m=tf)
+            floor = self._find_floor(detection_disparity, rig, rng)
+            if (floor is None or not floor.tray_found) and self.matcher is not self.det_matcher:
+                # the tray unseen in the detection disparity (a table texture that preset cannot
+                # match): the localisation preset's own full frame, where it may show the walls
+                rng = rng or self._search_range(left.shape[1])
+                alt = self.matcher.compute(left, right, *rng).data
+                alt_floor = self._find_floor(alt, rig, rng)
+                if alt_floor is not None and alt_floor.tray_found:
+                    detection_disparity, floor = alt, alt_floor
+                t1 = time.perf_counter()  # the second full frame counts as detection disparity
         if floor is None:
             return LocateResult([], detection_disparity, None, {"detection_disparity": t1 - t0}, rng)
         dets = ColourShapeDetector(self.config, floor, self._recheck(left, right, rig, floor)).detect(
@@ -117,6 +127,11 @@ class BrickLocator:
         return LocateResult(targets, detection_disparity, floor,
                             {"detection_disparity": t1 - t0, "detect": t2 - t1, "localise": t3 - t2,
                              "total": t3 - t0}, rng)
+
+    def _find_floor(self, disp: np.ndarray, rig: Rig, rng) -> Optional[Floor]:
+        d_max = rng[1] if rng is not None else int(np.nanmax(disp, initial=0.0))
+        tf = None if self.config.tray_floor_mm is None else self.config.mm("tray_floor_mm")
+        return find_floor(disp, rig, self.config.mm("wall_height_mm"), invalid_left_px=d_max, tray_floor_m=tf)
 
     def _roi_box(self, b: Box, shape) -> Box:
         H, W = shape[:2]

@@ -135,3 +135,41 @@ def test_a_floor_measured_from_the_table_counts_as_exact(monkeypatch):
     for from_table in (True, False):
         loc.localise(1, det, img, img, Floor(plane, np.ones(disp.shape, bool), h, True, from_table=from_table))
     assert seen == [True, False]
+
+
+def test_a_tray_the_detection_disparity_misses_is_looked_for_in_the_own_full_frame(monkeypatch):
+    """A table texture the detection preset cannot match hides the tray's walls in its disparity;
+    the locator then looks with its own preset's full frame, and takes that frame where it shows
+    the tray. A locator whose presets are one (nothing else to look with) keeps what it has."""
+    import math
+    from types import SimpleNamespace
+
+    import rapnet.perception.pipeline as P
+    from rapnet.types import StereoCalibration
+
+    from .conftest import B, F, config_for
+    from .test_geometry import Z_TABLE, _tray_disparity
+
+    walls = _tray_disparity()
+    H, W = walls.shape
+    flat = np.full((H, W), F * B / Z_TABLE, np.float32)
+    calib = StereoCalibration.ideal(W, H, 2 * math.degrees(math.atan(W / 2 / F)), B)
+    img = np.zeros((H, W, 3), np.uint8)
+    cfg = config_for({"bright_red": (20, 20, 200)})
+    loc = P.BrickLocator(cfg, calib, "census-sgm")              # detection by sad (the config's)
+    calls = []
+
+    def own(left, right, d0, d1):
+        calls.append((d0, d1))
+        return SimpleNamespace(data=walls)
+
+    monkeypatch.setattr(loc.matcher, "compute", own)
+    res = loc.locate(img, img, flat)
+    assert len(calls) == 1 and res.floor.tray_found and res.detection_disparity is walls
+    assert res.floor.region.sum() < 0.6 * H * W
+
+    same = P.BrickLocator(cfg, calib, "sad")
+    assert same.matcher is same.det_matcher
+    res = same.locate(img, img, flat)
+    assert res.floor is None or not res.floor.tray_found
+    assert res.detection_disparity is flat
