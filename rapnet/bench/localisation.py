@@ -127,20 +127,17 @@ def sim_scene(sim, left: np.ndarray, right: np.ndarray, name: str = "cell"):
 
 
 def _score_methods(locators: dict, left, right, scene, name: str, rows: dict, secs: dict) -> None:
-    """Every method's targets of one scene, scored: one detection disparity (and floor) for
-    all of them, since detection is shared; each method's time includes that disparity. Where
-    the shared disparity shows no tray, each method looks again with its own full frame
+    """Every method's targets of one scene, scored: one detection disparity for all of them,
+    since detection is shared; each method's time includes that disparity. Where the shared
+    disparity shows no tray, or an empty one, a method looks again with its own full frame
     (:meth:`BrickLocator.locate`)."""
     first = next(iter(locators.values()))
     t0 = time.perf_counter()
     disp, _ = first.detection_disparity(left, right)
     t_det = time.perf_counter() - t0
-    floor = None
     for m, loc in locators.items():
         t0 = time.perf_counter()
-        res = loc.locate(left, right, disp, floor)
-        if floor is None and res.floor is not None and res.floor.tray_found and res.detection_disparity is disp:
-            floor = res.floor  # a tray found in the shared disparity; else each method may look again
+        res = loc.locate(left, right, disp)  # each finds the tray itself: it may look again (below)
         secs[m] += time.perf_counter() - t0 + t_det
         rows[m] += [{"scene": name, **r} for r in score_scene(scene, res.targets)]
 

@@ -104,21 +104,24 @@ class BrickLocator:
         rig = Rig.from_calibration(self.calib)
         if floor is None and self.workspace is not None and self.T_base_cam is not None:
             floor = known_floor(self.workspace, self.T_base_cam, rig, detection_disparity)
-        if floor is None:
+        searched = floor is None
+        if searched:
             floor = self._find_floor(detection_disparity, rig, rng)
-            if (floor is None or not floor.tray_found) and self.matcher is not self.det_matcher:
-                # the tray unseen in the detection disparity (a table texture that preset cannot
-                # match): the localisation preset's own full frame, where it may show the walls
-                rng = rng or self._search_range(left.shape[1])
-                alt = self.matcher.compute(left, right, *rng).data
-                alt_floor = self._find_floor(alt, rig, rng)
-                if alt_floor is not None and alt_floor.tray_found:
-                    detection_disparity, floor = alt, alt_floor
-                t1 = time.perf_counter()  # the second full frame counts as detection disparity
+        dets = self._detect(left, right, rig, floor, detection_disparity)
+        if searched and self.matcher is not self.det_matcher and (floor is None or not floor.tray_found or not dets):
+            # no tray, or a tray with nothing in it, in the detection disparity (a table texture that
+            # preset cannot match makes walls vanish or appear): the localisation preset's own full
+            # frame, taken where it shows a tray and, if the first showed one, something in it (its
+            # time counts in the "detect" stage)
+            rng = rng or self._search_range(left.shape[1])
+            alt = self.matcher.compute(left, right, *rng).data
+            alt_floor = self._find_floor(alt, rig, rng)
+            if alt_floor is not None and alt_floor.tray_found:
+                alt_dets = self._detect(left, right, rig, alt_floor, alt)
+                if alt_dets or floor is None or not floor.tray_found:
+                    detection_disparity, floor, dets = alt, alt_floor, alt_dets
         if floor is None:
             return LocateResult([], detection_disparity, None, {"detection_disparity": t1 - t0}, rng)
-        dets = ColourShapeDetector(self.config, floor, self._recheck(left, right, rig, floor)).detect(
-            left, detection_disparity)
         t2 = time.perf_counter()
         targets = [self._target(i + 1, det, left, right, rig, floor, detection_disparity)
                    for i, det in enumerate(dets)]
@@ -127,6 +130,12 @@ class BrickLocator:
         return LocateResult(targets, detection_disparity, floor,
                             {"detection_disparity": t1 - t0, "detect": t2 - t1, "localise": t3 - t2,
                              "total": t3 - t0}, rng)
+
+    def _detect(self, left: np.ndarray, right: np.ndarray, rig: Rig, floor: Optional[Floor], disp: np.ndarray) -> list:
+        """The detector's detections on ``floor`` (none without one)."""
+        if floor is None:
+            return []
+        return list(ColourShapeDetector(self.config, floor, self._recheck(left, right, rig, floor)).detect(left, disp))
 
     def _find_floor(self, disp: np.ndarray, rig: Rig, rng) -> Optional[Floor]:
         d_max = rng[1] if rng is not None else int(np.nanmax(disp, initial=0.0))

@@ -173,3 +173,34 @@ def test_a_tray_the_detection_disparity_misses_is_looked_for_in_the_own_full_fra
     res = same.locate(img, img, flat)
     assert res.floor is None or not res.floor.tray_found
     assert res.detection_disparity is flat
+
+
+def test_an_empty_tray_in_the_detection_disparity_is_looked_at_again(monkeypatch):
+    """A tray the detection disparity shows with nothing in it may be a false one (walls made of a
+    table texture's guesses): the own full frame is taken when it shows a tray with something in
+    it, and the first tray kept when the second is empty too (an empty tray is empty)."""
+    import math
+    from types import SimpleNamespace
+
+    import rapnet.perception.pipeline as P
+    from rapnet.types import StereoCalibration
+
+    from .conftest import B, F, config_for
+    from .test_geometry import _tray_disparity
+
+    first, second = _tray_disparity(seed=1), _tray_disparity(seed=2)
+    H, W = first.shape
+    calib = StereoCalibration.ideal(W, H, 2 * math.degrees(math.atan(W / 2 / F)), B)
+    img = np.zeros((H, W, 3), np.uint8)
+    loc = P.BrickLocator(config_for({"bright_red": (20, 20, 200)}), calib, "census-sgm")
+    monkeypatch.setattr(loc.matcher, "compute", lambda left, right, d0, d1: SimpleNamespace(data=second))
+    found = {}
+    monkeypatch.setattr(loc, "_detect", lambda left, right, rig, floor, disp: found.get(id(disp), []))
+    monkeypatch.setattr(loc, "_target", lambda tid, det, *a: SimpleNamespace(id=tid, det=det))
+    monkeypatch.setattr(loc, "_merge_fragments", lambda targets, *a: targets)
+
+    res = loc.locate(img, img, first)
+    assert res.detection_disparity is first and res.floor.tray_found and res.targets == []
+    found[id(second)] = ["brick"]
+    res = loc.locate(img, img, first)
+    assert res.detection_disparity is second and [t.det for t in res.targets] == ["brick"]
