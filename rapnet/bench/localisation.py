@@ -137,7 +137,7 @@ def _score_methods(locators: dict, left, right, scene, name: str, rows: dict, se
     t_det = time.perf_counter() - t0
     for m, loc in locators.items():
         t0 = time.perf_counter()
-        res = loc.locate(left, right, disp)  # each finds the tray itself: it may look again (below)
+        res = loc.locate(left, right, disp)  # each finds (and may look again for) the tray itself
         secs[m] += time.perf_counter() - t0 + t_det
         rows[m] += [{"scene": name, **r} for r in score_scene(scene, res.targets)]
 
@@ -244,7 +244,7 @@ def main(methods, count: int, seed: int, out: str, quiet: bool = False, scenes: 
     res["machine"] = machine_info(load)
     atomic_write_text(out, json.dumps(res, indent=1, default=str))
     text = (f"localisation suite: {what}, detection by {res['detection_method']} (each method's own "
-            f"full frame where that shows no tray), z {res['z_range_m']} m\n\n" + table(res))
+            f"full frame where that shows no tray or an empty one), z {res['z_range_m']} m\n\n" + table(res))
     atomic_write_text(str(Path(out).with_suffix(".md")), text + "\n")
     if not quiet:
         print(text)

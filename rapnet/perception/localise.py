@@ -229,10 +229,11 @@ def _footprint(m, xs, ys, disp, coef, spread_px, n_fit, rig: Rig, floor_plane, c
     # over a known floor a high top is a brick on something (the step to its ring) or a brick
     # standing on its end on the floor (its whole height): a ring of other bricks around a
     # standing brick reads a step far short of its height
-    alts = (thick, top_h) if exact_floor and not on_floor and thick is not None else thick
+    standing = exact_floor and not on_floor and thick is not None
+    alts = (thick, top_h) if standing else thick
     size, face, err = decide_size(long_m, short_m, alts, cfg.sizes, cfg.mm("size_tolerance_mm"),
                                   1.0 if on_floor else 0.5)
-    if face is not None and alts is not thick:
+    if face is not None and standing:
         thick = min(alts, key=lambda t: abs(t - face[2]))
     if on_floor and size is not None and top_h < face[2]:
         # a brick lying on the floor has its top at its thickness above it: a lower top is the

@@ -104,11 +104,13 @@ class BrickLocator:
         rig = Rig.from_calibration(self.calib)
         if floor is None and self.workspace is not None and self.T_base_cam is not None:
             floor = known_floor(self.workspace, self.T_base_cam, rig, detection_disparity)
-        searched = floor is None
-        if searched:
+        can_look_again = floor is None and self.matcher is not self.det_matcher
+        if floor is None:
             floor = self._find_floor(detection_disparity, rig, rng)
-        dets = self._detect(left, right, rig, floor, detection_disparity)
-        if searched and self.matcher is not self.det_matcher and (floor is None or not floor.tray_found or not dets):
+        # no tray in the detection disparity: its detections are needed only if no other frame shows one
+        dets = None if can_look_again and (floor is None or not floor.tray_found) else \
+            self._detect(left, right, rig, floor, detection_disparity)
+        if can_look_again and not dets:
             # no tray, or a tray with nothing in it, in the detection disparity (a table texture that
             # preset cannot match makes walls vanish or appear): the localisation preset's own full
             # frame, taken where it shows a tray and, if the first showed one, something in it (its
@@ -118,8 +120,10 @@ class BrickLocator:
             alt_floor = self._find_floor(alt, rig, rng)
             if alt_floor is not None and alt_floor.tray_found:
                 alt_dets = self._detect(left, right, rig, alt_floor, alt)
-                if alt_dets or floor is None or not floor.tray_found:
+                if alt_dets or dets is None:
                     detection_disparity, floor, dets = alt, alt_floor, alt_dets
+        if dets is None:
+            dets = self._detect(left, right, rig, floor, detection_disparity)
         if floor is None:
             return LocateResult([], detection_disparity, None, {"detection_disparity": t1 - t0}, rng)
         t2 = time.perf_counter()
