@@ -46,6 +46,9 @@ MAX_HEIGHT_WALLS = 3.0
 FLOOR_DARKER, FLOOR_LIGHTER = 40.0, 20.0
 #: Chromaticity (each of r, g, b over their sum) within this of the floor's is the tray's plastic.
 WALL_CHROMATICITY = 0.03
+#: On a known plain floor a blob this far (Lab a*, b*) from the floor's chroma is an object even
+#: where stereo cannot lift it (see ``ColourShapeDetector._unlike_floor``).
+FLOOR_CHROMA_APART = 20.0
 
 
 def blob_box(mask: np.ndarray) -> Box:
@@ -239,6 +242,7 @@ class ColourShapeDetector:
         self.config = config
         self.floor = floor
         self.recheck = recheck
+        self._floor_lab: Optional[np.ndarray] = None   # a plain floor's Lab, once _floor_model found one
 
     def detect(self, image: np.ndarray, disparity: Optional[np.ndarray] = None) -> Sequence[Detection]:
         cfg = self.config
@@ -337,7 +341,20 @@ class ColourShapeDetector:
             return None
         finer = self.recheck(part)
         least = None if self.config.recheck_height_mm is None else self.config.mm("recheck_height_mm")
-        return det if finer is not None and self._above_floor(part, finer, least) else None
+        if finer is not None and self._above_floor(part, finer, least):
+            return det
+        return det if not always_recheck and self._unlike_floor(part, lab) else None
+
+    def _unlike_floor(self, part: np.ndarray, lab: np.ndarray) -> bool:
+        """Whether ``part`` lies on a known plain floor (:attr:`Floor.exact`) and its chroma is at
+        least ``FLOOR_CHROMA_APART`` from the floor's: no shading of the floor has that colour, so
+        it is an object, even where neither match lifts it (a plain brick lying across the rows,
+        its long edges along them: only its two short ends carry disparity, and the floor around
+        it fills its top in)."""
+        if self._floor_lab is None or not self.floor.exact:
+            return False
+        ab = np.median(lab[part][:, 1:].astype(np.float64), axis=0)
+        return float(np.linalg.norm(ab - self._floor_lab[1:])) >= FLOOR_CHROMA_APART
 
     def _above_floor(self, mask: np.ndarray, height: Optional[np.ndarray], least: Optional[float] = None) -> bool:
         """Whether the blob's median height above the floor is at least ``least`` (metres;
@@ -418,7 +435,7 @@ class ColourShapeDetector:
         largest, hull = _floor_hull(like & self.floor.region)
         if largest[core].mean() < 0.45:  # a textured floor: its largest plain patch is not the tray's middle
             return None
-        self._floor_hull = hull
+        self._floor_hull, self._floor_lab = hull, centre
         return like
 
     def _detection(self, mask: np.ndarray, colour: str, score: float) -> Detection:

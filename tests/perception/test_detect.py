@@ -340,3 +340,28 @@ def test_a_bricks_shadow_on_a_plain_floor_is_floor():
     dets = ColourShapeDetector(config_for({"bright_red": RED}), Floor(floor.plane, floor.region, h, True)).detect(img, disp)
     assert len(dets) == 1 and (dets[0].mask & brick).sum() > 0.9 * brick.sum()
     assert (dets[0].mask & shadow).sum() < 0.05 * shadow.sum()
+
+
+def test_a_brick_unlike_a_known_plain_floor_is_kept_where_no_match_lifts_it():
+    """A plain red brick on its side whose detection disparity and ROI heights both read the floor
+    (its long edges along the rows): over an estimated floor it cannot be told from a print and is
+    dropped; over a known floor its chroma, far from the floor's, keeps it. A lit patch of the
+    floor's chroma (28 L* lighter, white by its colour model) stays floor-level noise on both."""
+    import dataclasses
+
+    grey, white = (150, 150, 150), (230, 230, 230)
+    img, disp, masks = synthetic_scene([(RED, (0.02, 0.0), 0.0318, 0.0096, 0.05, 0.0078),
+                                        (white, (-0.03, 0.02), 0.0318, 0.0158, -0.2, 0.0)], floor_bgr=grey)
+    floor, noisy = _plain_floor(disp, 0.0)
+    brick = masks == 1
+    flat = _with_heights(floor, brick, 0.0)
+
+    def recheck(mask):  # the finer match reads the floor too
+        return flat.height
+
+    cfg = config_for({"bright_red": RED, "white": white})
+    assert ColourShapeDetector(cfg, flat, recheck).detect(img, noisy) == []
+    known = dataclasses.replace(flat, known=True)
+    dets = ColourShapeDetector(cfg, known, recheck).detect(img, noisy)
+    assert [d.colour for d in dets] == ["bright_red"]
+    assert (dets[0].mask & brick).sum() > 0.8 * brick.sum()
