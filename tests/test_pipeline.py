@@ -139,6 +139,37 @@ def test_handover_takes_a_held_brick_by_what_the_cameras_see():
         assert next(o.region for o in sim.truth() if o.id == hid) == "held"
 
 
+@pytest.mark.slow
+def test_handover_finds_a_brick_brought_in_after_empty_frames():
+    """The first frames show nothing near (the hand not there yet: blank views); the loop keeps
+    looking afresh and takes the brick once it shows, instead of tracking nothing for ever."""
+    from rapnet.pipeline import run_handover
+    from rapnet.sim import HandoverPath
+    from rapnet.types import StereoPair
+
+    class LateHand:
+        def __init__(self, sim, empty):
+            self.sim, self.empty, self.n = sim, empty, 0
+
+        def capture(self):
+            pair = self.sim.capture()
+            self.n += 1
+            if self.n > self.empty:
+                return pair
+            blank = np.full_like(pair.left, 90)
+            return StereoPair(blank, blank.copy(), True, pair.calibration)
+
+    path = HandoverPath(centre_m=(0.22, 0.02, 0.13), amplitude_m=(0.003, 0.004, 0.002), period_s=2.5)
+    with SimCell(seed=0, bricks=4, tool="gripper", handover=path) as sim:
+        drv = make_driver("sim", sim.cell.arm, cell=sim, tool="gripper")
+        drv.connect()
+        hid = sim.handover_id
+        res = run_handover(LateHand(sim, 4), drv, sim.cell, method="sad", max_frames=60)
+        assert res.decisions[:4] == ["wait"] * 4
+        assert res.holding is True and res.closed_at_frame is not None and res.closed_at_frame >= 4
+        assert next(o.region for o in sim.truth() if o.id == hid) == "held"
+
+
 def test_a_failed_spot_is_passed_over_for_another_brick(sim):
     """One brick is always located 3 cm too high: after its miss the loop takes the others."""
 
