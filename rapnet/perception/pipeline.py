@@ -66,6 +66,7 @@ class BrickLocator:
         from rapnet.stereo import StereoMatcher
 
         self.config, self.calib, self.roi_pad, self.workspace = config, calib, int(roi_pad), workspace
+        self._roi_cache: Optional[dict] = None   # ROI matches by box while locate() runs (see _match_box)
         self.T_base_cam = None if T_base_cam is None else np.asarray(T_base_cam, np.float64)
         self.rectified = calib is not None and calib.is_rectified
         self.matcher = StereoMatcher.from_preset(method)
@@ -87,6 +88,13 @@ class BrickLocator:
     def locate(self, left: np.ndarray, right: np.ndarray, detection_disparity: Optional[np.ndarray] = None,
                floor: Optional[Floor] = None) -> LocateResult:
         """Targets in ``left``/``right`` (BGR uint8, rectified); ``detection_disparity``/``floor`` reuse earlier ones."""
+        self._roi_cache = {}
+        try:
+            return self._locate(left, right, detection_disparity, floor)
+        finally:
+            self._roi_cache = None
+
+    def _locate(self, left, right, detection_disparity, floor) -> LocateResult:
         from rapnet.types import check_pair_images
 
         check_pair_images(left, right)
@@ -146,6 +154,18 @@ class BrickLocator:
         tf = None if self.config.tray_floor_mm is None else self.config.mm("tray_floor_mm")
         return find_floor(disp, rig, self.config.mm("wall_height_mm"), invalid_left_px=d_max, tray_floor_m=tf)
 
+    def _match_box(self, left: np.ndarray, right: np.ndarray, box: Box):
+        """ROI stereo in ``box`` over the reachable depths, matched once per box and frame: the
+        detector's recheck of a blob and the localisation of its detection share one match."""
+        cache, key = self._roi_cache, (box.x, box.y, box.w, box.h)
+        if cache is not None and key in cache:
+            return cache[key]
+        z0, z1 = self.config.z_range_m
+        r = match_roi_depth(self.matcher, left, right, box, self.calib, z0, z1)
+        if cache is not None:
+            cache[key] = r
+        return r
+
     def _roi_box(self, b: Box, shape) -> Box:
         H, W = shape[:2]
         p = self.roi_pad
@@ -186,10 +206,8 @@ class BrickLocator:
         from rapnet.perception.geometry import points_from_disparity, plane_height
 
         def heights(mask: np.ndarray):
-            box = self._roi_box(blob_box(mask), left.shape)
-            z0, z1 = self.config.z_range_m
             try:
-                r = match_roi_depth(self.matcher, left, right, box, self.calib, z0, z1)
+                r = self._match_box(left, right, self._roi_box(blob_box(mask), left.shape))
             except RapnetError:
                 return None
             disp = np.where(mask, r.disparity.data, np.nan).astype(np.float32)
@@ -207,12 +225,7 @@ class BrickLocator:
                 detection_disparity: Optional[np.ndarray] = None) -> Target:
         if det.status != Status.OK:
             return Target(tid, det, det.status, det.reason)
-        H, W = left.shape[:2]
-        b, p = det.box, self.roi_pad
-        box = Box(max(0, b.x - p), max(0, b.y - p), min(W, b.x + b.w + p) - max(0, b.x - p),
-                  min(H, b.y + b.h + p) - max(0, b.y - p))
-        z0, z1 = self.config.z_range_m
-        r = match_roi_depth(self.matcher, left, right, box, self.calib, z0, z1)
+        r = self._match_box(left, right, self._roi_box(det.box, left.shape))
         disp = np.where(det.mask, r.disparity.data, np.nan).astype(np.float32)
         m = measure_brick(det.mask, disp, rig, floor.plane, self.config, floor.height, r.disparity.confidence,
                           floor.exact)
