@@ -11,6 +11,7 @@ occluded pixels are known.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Optional
 
 import numpy as np
 
@@ -35,11 +36,45 @@ def _library_texture(rng: np.random.Generator, h: int, w: int) -> np.ndarray:
     return np.tile(grey, reps)[:h, :w]
 
 
-def _texture(rng: np.random.Generator, h: int, w: int, library: float = 0.0) -> np.ndarray:
+def _faint_texture(rng: np.random.Generator, h: int, w: int, kind: Optional[str] = None) -> np.ndarray:
+    """Texture only a few grey levels deep, in [0, 1]: fine noise or a fabric-like weave on a
+    dark to mid surface (a sofa, a cloth), or a strong periodic grating over such noise, where
+    only the faint part tells one period from the next. Real scenes have these; plain renders
+    and the built-in textures do not, and census reads them at full weight. ``kind`` ('noise',
+    'weave', 'grating') is drawn when None."""
+    import cv2
+
+    yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
+    base = rng.uniform(0.04, 0.5)
+    depth = rng.uniform(0.004, 0.02)  # 1 to 5 grey levels
+    fine = np.zeros((h, w), np.float32)
+    for octave in range(int(rng.integers(1, 3))):
+        s = float(2.0 ** rng.uniform(0, 1.5))
+        small = rng.random((max(2, int(h / s)), max(2, int(w / s)))).astype(np.float32)
+        fine += cv2.resize(small, (w, h), interpolation=cv2.INTER_LINEAR) - 0.5
+    fine /= max(float(fine.std()), 1e-6)
+    kind = kind or str(rng.choice(["noise", "weave", "grating"]))
+    t = base + depth * fine
+    if kind == "weave":  # two fine thread directions, unevenly woven
+        per, ang = rng.uniform(2.5, 6.0), rng.uniform(0, np.pi)
+        u = xx * np.cos(ang) + yy * np.sin(ang)
+        v = -xx * np.sin(ang) + yy * np.cos(ang)
+        t += depth * (np.sin(2 * np.pi * u / per) * np.sin(2 * np.pi * v / per))
+    elif kind == "grating":  # bars near vertical: ambiguous along the rows but for the noise
+        per, ang = rng.uniform(4.0, 16.0), rng.uniform(-0.3, 0.3)
+        u = xx * np.cos(ang) + yy * np.sin(ang)
+        t += rng.uniform(0.08, 0.3) * (0.5 + 0.5 * np.sin(2 * np.pi * u / per))
+    grad = (xx / w - 0.5) * rng.uniform(-0.1, 0.1) + (yy / h - 0.5) * rng.uniform(-0.1, 0.1)
+    return np.clip(t + grad, 0, 1).astype(np.float32)
+
+
+def _texture(rng: np.random.Generator, h: int, w: int, library: float = 0.0, faint: float = 0.0) -> np.ndarray:
     import cv2
 
     if library > 0 and rng.random() < library:
         return _library_texture(rng, h, w)
+    if faint > 0 and rng.random() < faint:
+        return _faint_texture(rng, h, w)
 
     kind = rng.choice(["noise", "noise", "stripes", "weak", "blobs"])
     t = np.zeros((h, w), np.float32)
@@ -82,7 +117,8 @@ def _shape_mask(rng: np.random.Generator, h: int, w: int) -> np.ndarray:
 
 
 def procedural_pair(rng: np.random.Generator, height: int = 240, width: int = 320,
-                    max_disp: int = 64, n_objects: tuple[int, int] = (2, 7), library: float = 0.0):
+                    max_disp: int = 64, n_objects: tuple[int, int] = (2, 7), library: float = 0.0,
+                    faint: float = 0.0):
     """One pair.
 
     Args:
@@ -90,6 +126,9 @@ def procedural_pair(rng: np.random.Generator, height: int = 240, width: int = 32
             library (:mod:`rapnet.render.textures`: photographs, dead leaves, ...) instead of
             the built-in noise, stripes and weak textures; real scenes look more like the
             former. 0 draws exactly the pairs of earlier versions.
+        faint: probability that a layer's texture (if not from the library) is a faint one
+            (:func:`_faint_texture`: a few grey levels deep, or a grating over such noise).
+            0 draws exactly the pairs of earlier versions.
 
     Returns:
         left, right (uint8 (H, W)), gt (float32 (H, W) left disparity), nonocc (bool (H, W)).
@@ -115,7 +154,7 @@ def procedural_pair(rng: np.random.Generator, height: int = 240, width: int = 32
     for i, (mask, (a, b, c)) in enumerate(layers):
         # plane centred on the image: d = a + b (x - w/2) + c (y - h/2)
         d = a + b * (xx - w / 2) + c * (yy - h / 2)
-        tex = _texture(rng, h, w + max_disp, library)
+        tex = _texture(rng, h, w + max_disp, library, faint)
         # texture lives in left coordinates shifted by max_disp (so x - d >= -max_disp samples it)
         left = np.where(mask, tex[:, max_disp:], left)
         gt = np.where(mask, d, gt)
@@ -145,9 +184,9 @@ def procedural_pair(rng: np.random.Generator, height: int = 240, width: int = 32
 
 def write_procedural_dataset(root: str | Path, n: int, seed: int = 0, height: int = 240,
                              width: int = 320, max_disp: int = 64, progress: bool = False,
-                             library: float = 0.0) -> Path:
-    """Write ``n`` procedural scenes in the rapnet layout under ``root`` (``library``: see
-    :func:`procedural_pair`). Scenes already written are kept (a run resumes), since each
+                             library: float = 0.0, faint: float = 0.0) -> Path:
+    """Write ``n`` procedural scenes in the rapnet layout under ``root`` (``library``, ``faint``:
+    see :func:`procedural_pair`). Scenes already written are kept (a run resumes), since each
     pair is drawn from its own seed."""
     root = Path(root)
     it = range(n)
@@ -160,7 +199,7 @@ def write_procedural_dataset(root: str | Path, n: int, seed: int = 0, height: in
         if (out / "meta.json").is_file():  # written last by write_scene
             continue
         rng = np.random.default_rng([seed, i])
-        left, right, gt, nonocc = procedural_pair(rng, height, width, max_disp, library=library)
+        left, right, gt, nonocc = procedural_pair(rng, height, width, max_disp, library=library, faint=faint)
         write_scene(out, left, right, gt, nonocc, {"ndisp": max_disp, "procedural": True, "seed": [seed, i],
-                                                   "library": library})
+                                                   "library": library, "faint": faint})
     return root

@@ -50,3 +50,27 @@ def test_written_dataset_resumes_without_redrawing(tmp_path):
     assert (root / "proc00000" / "left.png").stat().st_mtime_ns == stamp
     assert (root / "proc00001" / "left.png").read_bytes() == first
     assert len(open_dataset(root)) == 3
+
+
+def test_faint_textures_are_a_few_grey_levels_deep_and_keep_the_geometry_exact():
+    """Faint layers (noise or weave a few grey levels deep, or a grating over such noise): the
+    fine structure that is not a grating's is at most a few grey levels, the geometry stays exact,
+    and faint=0 draws the pairs of earlier versions."""
+    import cv2
+
+    from rapnet.train.procedural import _faint_texture
+
+    for i in range(6):
+        for kind in ("noise", "weave"):
+            t = _faint_texture(np.random.default_rng([7, i]), 64, 96, kind) * 255.0
+            assert (t - cv2.blur(t, (15, 15)))[8:-8, 8:-8].std() < 6.0   # a few grey levels deep
+        t = _faint_texture(np.random.default_rng([7, i]), 64, 96, "grating") * 255.0
+        assert np.median(np.ptp(t[:, :16], axis=1)) > 15.0               # bars of 20-75 levels
+    a = procedural_pair(np.random.default_rng(5), 60, 80, 16)
+    b = procedural_pair(np.random.default_rng(5), 60, 80, 16, faint=0.0)
+    assert all(np.array_equal(x, y, equal_nan=True) for x, y in zip(a, b))
+    left, right, gt, ok = procedural_pair(np.random.default_rng(5), 60, 80, 16, faint=1.0)
+    assert not np.array_equal(left, a[0])
+    ys, xs = np.nonzero(ok)
+    err = np.abs(left[ys, xs].astype(float) - map_coordinates(right.astype(float), [ys, xs - gt[ys, xs]], order=1))
+    assert ok.mean() > 0.5 and np.median(err) <= 2.0
