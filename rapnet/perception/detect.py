@@ -234,7 +234,8 @@ class ColourShapeDetector:
             detection disparity puts on the floor, returns heights above the floor (float32
             (H, W), metres, NaN invalid) from a finer match (e.g. ROI stereo), or None. A
             plain brick's top is often beyond a full-frame matcher (its disparity there is
-            the floor's, propagated); the blob is kept when the finer heights lift it.
+            the floor's, propagated); the blob is kept when the finer heights lift it, or, over
+            a known plain floor, when its colour is far from the floor's (``_unlike_floor``).
     """
 
     def __init__(self, config: PerceptionConfig, floor: Optional[Floor] = None,
