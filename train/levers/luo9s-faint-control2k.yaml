@@ -1,6 +1,6 @@
 # Lever control: the shipped luo9s (stage 3) fine-tuned 2000 more steps on the stage-3 mix, unchanged
 # (the baseline of luo9s-faint3.yaml)
-model: {preset: luo9s, init: rapnet/weights/luo9s.safetensors}
+model: {preset: luo9s, init: runs/luo9s-quiet-cpu/final.safetensors}   # stage 3, as the README chain writes it
 data:
   train: [data/proclib, data/procedural, data/render/flying, data/render/rooms, data/render/bin]
   weights: [2.0, 0.5, 0.5, 0.5, 0.5]

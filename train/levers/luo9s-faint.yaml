@@ -1,7 +1,7 @@
 # Lever: the shipped luo9s (stage 3) fine-tuned 1000 steps with faint-textured procedural pairs in the mix
 # (data/procfaint: faint=0.6, textures a few grey levels deep or gratings over such noise; see
 # rapnet.train.procedural._faint_texture), beside luo9s-faint-control.yaml
-model: {preset: luo9s, init: rapnet/weights/luo9s.safetensors}
+model: {preset: luo9s, init: runs/luo9s-quiet-cpu/final.safetensors}   # stage 3, as the README chain writes it
 data:
   train: [data/proclib, data/procedural, data/render/flying, data/render/rooms, data/render/bin, data/procfaint]
   weights: [2.0, 0.5, 0.5, 0.5, 0.5, 1.0]

@@ -1,5 +1,5 @@
 # Lever: luo9s-faint3.yaml run twice as long (4000 steps)
-model: {preset: luo9s, init: rapnet/weights/luo9s.safetensors}
+model: {preset: luo9s, init: runs/luo9s-quiet-cpu/final.safetensors}   # stage 3, as the README chain writes it
 data:
   train: [data/proclib, data/procedural, data/render/flying, data/render/rooms, data/render/bin, data/procfaint]
   weights: [2.0, 0.5, 0.5, 0.5, 0.5, 3.0]

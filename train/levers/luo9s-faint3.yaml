@@ -1,6 +1,6 @@
 # Lever: as luo9s-faint.yaml with the faint pairs at three times the weight (43 % of the draws) and 2000 steps,
 # beside luo9s-faint-control2k.yaml
-model: {preset: luo9s, init: rapnet/weights/luo9s.safetensors}
+model: {preset: luo9s, init: runs/luo9s-quiet-cpu/final.safetensors}   # stage 3, as the README chain writes it
 data:
   train: [data/proclib, data/procedural, data/render/flying, data/render/rooms, data/render/bin, data/procfaint]
   weights: [2.0, 0.5, 0.5, 0.5, 0.5, 3.0]
