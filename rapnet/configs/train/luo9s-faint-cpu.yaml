@@ -1,10 +1,10 @@
 # Stage 4 of the slim net (luo9s, shipped): stage 3 (luo9s-quiet-cpu) fine-tuned 4000 steps with faint-textured
-# procedural pairs (data/procfaint, 43 % of the draws: textures a few grey levels deep, gratings over such
-# noise): the faint lever of rapnet/weights/MODEL_CARD.md (the train/levers/luo9s-faint3-4k.yaml run).
+# procedural pairs (data/procfaint, 60 % of the draws: textures a few grey levels deep, gratings over such
+# noise): the faint lever of rapnet/weights/MODEL_CARD.md (the train/levers/luo9s-faint6-4k.yaml run).
 model: {preset: luo9s, init: runs/luo9s-quiet-cpu/final.safetensors}
 data:
   train: [data/proclib, data/procedural, data/render/flying, data/render/rooms, data/render/bin, data/procfaint]
-  weights: [2.0, 0.5, 0.5, 0.5, 0.5, 3.0]
+  weights: [2.0, 0.5, 0.5, 0.5, 0.5, 6.0]
   val_fraction: 0.0
   crop_height: 48
   crop_width: 64
@@ -28,5 +28,5 @@ out_dir: runs/luo9s-faint-cpu
 checkpoint_every: 250
 keep_checkpoints: 4
 log_every: 50
-threads: 1
+threads: 2
 max_minutes: 150
