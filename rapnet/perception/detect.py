@@ -147,12 +147,17 @@ def _floor_hull(floor_like: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return out[0], out[1]
 
 
-def _tray_plastic(image: np.ndarray, floor: np.ndarray) -> np.ndarray:
-    """Pixels of the floor's plastic, lit or in shade: their chromaticity (r, g, b over their sum)
-    within ``WALL_CHROMATICITY`` of the floor's. The walls' inner faces are the floor's plastic in
-    shade: 40 L* darker and more, their Lab chroma shrunk with it, their chromaticity the floor's."""
+def _chromaticity(image: np.ndarray) -> np.ndarray:
+    """float32 (H, W, 3): each pixel's channels over their sum (unchanged by shading)."""
     rgb = image.astype(np.float32)
-    ch = rgb / np.maximum(rgb.sum(axis=2, keepdims=True), 1.0)
+    return rgb / np.maximum(rgb.sum(axis=2, keepdims=True), 1.0)
+
+
+def _tray_plastic(ch: np.ndarray, floor: np.ndarray) -> np.ndarray:
+    """Pixels of the floor's plastic, lit or in shade: their chromaticity (``ch``, from
+    :func:`_chromaticity`) within ``WALL_CHROMATICITY`` of the floor's. The walls' inner faces are
+    the floor's plastic in shade: 40 L* darker and more, their Lab chroma shrunk with it, their
+    chromaticity the floor's."""
     ref = np.median(ch[floor], axis=0) if floor.any() else np.full(3, np.inf, np.float32)
     return np.all(np.abs(ch - ref) < WALL_CHROMATICITY, axis=2)
 
@@ -252,11 +257,12 @@ class ColourShapeDetector:
         height = self.floor.height if self.floor is not None else None
         wall = None  # the walls' inner faces in view, less the tray's plastic (a known tray only)
         if height is not None:
-            floor_like = self._floor_model(lab, image)
+            ch = _chromaticity(image)
+            floor_like = self._floor_model(lab, ch)
             if floor_like is not None:  # a plain floor: its disparities are guesses, its colour is known
                 cand = self._floor_hull & ~floor_like
                 if self.floor.inside is not None:  # bricks standing against a wall show over its inner face
-                    wall = self.floor.inside & ~self._floor_hull & ~_tray_plastic(image, floor_like & self._floor_hull)
+                    wall = self.floor.inside & ~self._floor_hull & ~_tray_plastic(ch, floor_like & self._floor_hull)
             else:
                 cand = self.floor.region & np.isfinite(height) & (height > cfg.mm("min_height_mm"))
         else:
@@ -391,7 +397,7 @@ class ColourShapeDetector:
         i = int(np.argmin(d))
         return self._detection(mask, cfg.colours[i].name, float(np.exp(-0.5 * (d[i] / cfg.max_colour_distance) ** 2)))
 
-    def _floor_model(self, lab: np.ndarray, image: Optional[np.ndarray] = None) -> Optional[np.ndarray]:
+    def _floor_model(self, lab: np.ndarray, ch: Optional[np.ndarray] = None) -> Optional[np.ndarray]:
         """Pixels of the plain floor's colour, or None when the floor is textured (or unknown).
 
         The floor's colour is the most populous chroma (a, b) in the middle of the tray
@@ -404,9 +410,9 @@ class ColourShapeDetector:
         floor's and its lightness at most ``FLOOR_DARKER`` below and ``FLOOR_LIGHTER`` above
         it: shading (the walls' shadows, the floor near them) darkens far more than it
         changes chroma, and seldom lightens; a lighter brick of a like chroma (tan on olive)
-        is no floor. With ``image``, a darker pixel (by at most ``FLOOR_DARKER``) of the floor's
-        chromaticity is floor too: shade shrinks the Lab chroma with the lightness, so deep
-        shadows fail the chroma test (:func:`_tray_plastic`).
+        is no floor. With ``ch`` (the image's :func:`_chromaticity`), a darker pixel (by at
+        most ``FLOOR_DARKER``) of the floor's chromaticity is floor too: shade shrinks the Lab
+        chroma with the lightness, so deep shadows fail the chroma test (:func:`_tray_plastic`).
         """
         cfg = self.config
         dist = cv2.distanceTransform(self.floor.region.astype(np.uint8), cv2.DIST_L2, 3)
@@ -430,9 +436,9 @@ class ColourShapeDetector:
         d2 = np.einsum("ni,ij,nj->n", diff, np.linalg.inv(cov), diff).reshape(lab.shape[:2])
         dl = lab[..., 0] - centre[0]
         like = (d2 < cfg.floor_colour_distance ** 2) & (dl > -FLOOR_DARKER) & (dl < FLOOR_LIGHTER)
-        if image is not None:  # shade shrinks the chroma with the lightness: a darker pixel of the
+        if ch is not None:  # shade shrinks the chroma with the lightness: a darker pixel of the
             # floor's chromaticity is the floor in shade (a brick's shadow), within FLOOR_DARKER too
-            like |= _tray_plastic(image, like & core) & (dl < 0) & (dl > -FLOOR_DARKER)
+            like |= _tray_plastic(ch, like & core) & (dl < 0) & (dl > -FLOOR_DARKER)
         largest, hull = _floor_hull(like & self.floor.region)
         if largest[core].mean() < 0.45:  # a textured floor: its largest plain patch is not the tray's middle
             return None
