@@ -52,12 +52,13 @@ def test_written_dataset_resumes_without_redrawing(tmp_path):
     assert len(open_dataset(root)) == 3
 
 
-def test_faint_textures_are_a_few_grey_levels_deep_and_keep_the_geometry_exact():
+def test_faint_textures_are_a_few_grey_levels_deep_and_keep_the_geometry_exact(monkeypatch):
     """Faint layers (noise or weave a few grey levels deep, or a grating over such noise): the
     fine structure that is not a grating's is at most a few grey levels, the geometry stays exact,
-    and faint=0 draws the pairs of earlier versions."""
+    and faint=0 never enters the faint branch (nor draws for it: the pairs of earlier versions)."""
     import cv2
 
+    import rapnet.train.procedural as P
     from rapnet.train.procedural import _faint_texture
 
     for i in range(6):
@@ -66,9 +67,15 @@ def test_faint_textures_are_a_few_grey_levels_deep_and_keep_the_geometry_exact()
             assert (t - cv2.blur(t, (15, 15)))[8:-8, 8:-8].std() < 6.0   # a few grey levels deep
         t = _faint_texture(np.random.default_rng([7, i]), 64, 96, "grating") * 255.0
         assert np.median(np.ptp(t[:, :16], axis=1)) > 15.0               # bars of 20-75 levels
-    a = procedural_pair(np.random.default_rng(5), 60, 80, 16)
-    b = procedural_pair(np.random.default_rng(5), 60, 80, 16, faint=0.0)
-    assert all(np.array_equal(x, y, equal_nan=True) for x, y in zip(a, b))
+    def no_faint(*a, **k):
+        raise AssertionError("faint=0 drew a faint texture")
+
+    with monkeypatch.context() as m:
+        m.setattr(P, "_faint_texture", no_faint)
+        a = procedural_pair(np.random.default_rng(5), 60, 80, 16, faint=0.0)
+        # with faint > 0 one uniform more is drawn per layer, so the stream (and the pair) differs
+        b = procedural_pair(np.random.default_rng(5), 60, 80, 16, faint=1e-12)
+    assert not np.array_equal(a[0], b[0])
     left, right, gt, ok = procedural_pair(np.random.default_rng(5), 60, 80, 16, faint=1.0)
     assert not np.array_equal(left, a[0])
     ys, xs = np.nonzero(ok)
