@@ -174,21 +174,25 @@ class BrickLocator:
 
     def _merge_fragments(self, targets: list, left, right, rig: Rig, floor: Floor,
                          detection_disparity: Optional[np.ndarray]) -> list:
-        """Touching targets of one colour whose tops lie at one height, joined where together they
-        make one known brick (pairs from :func:`fragment_pairs`): a plain top the detection disparity
-        cannot match shows false height steps, which cut one brick into pieces."""
-        from rapnet.perception.detect import blob_box
+        """Touching targets of one colour, or of one plastic lit and in shade, whose tops lie at one
+        height, joined where together they make one known brick (pairs from :func:`fragment_pairs`):
+        a plain top the detection disparity cannot match shows false height steps, which cut one
+        brick into pieces, and shade gives a brick's side the darker colour of its plastic."""
+        from rapnet.perception.detect import _chromaticity, blob_box
         from rapnet.perception.types import Detection
 
         failed: set[tuple[int, int]] = set()   # pairs already matched and measured in vain
+        chroma = _chromaticity(left)
         merged = True
         while merged:
             merged = False
-            for a, b in fragment_pairs(targets, self.config.mm("top_band_mm")):
+            for a, b in fragment_pairs(targets, self.config.mm("top_band_mm"), chroma):
                 if (id(a), id(b)) in failed:
                     continue
                 union = a.detection.mask | b.detection.mask
-                det = Detection(blob_box(union), a.detection.colour, score=max(a.detection.score, b.detection.score),
+                # pieces of one plastic in two colours: the larger is the top, seen from above
+                top = a if a.detection.mask.sum() >= b.detection.mask.sum() else b
+                det = Detection(blob_box(union), top.detection.colour, score=max(a.detection.score, b.detection.score),
                                 mask=union)
                 t = self._target(a.id, det, left, right, rig, floor, detection_disparity)
                 if t.status == Status.OK:
@@ -258,14 +262,26 @@ class BrickLocator:
         return t
 
 
-def fragment_pairs(targets: list, band_m: float) -> list:
-    """Pairs (a, b) of targets that may be pieces of one brick, nearest in height first: one
-    colour, masks touching (within one pixel), both measured (a top height above the floor)
-    and their tops within ``band_m`` of each other."""
+def fragment_pairs(targets: list, band_m: float, chroma: Optional[np.ndarray] = None) -> list:
+    """Pairs (a, b) of targets that may be pieces of one brick, nearest in height first: masks
+    touching (within one pixel), both measured (a top height above the floor), their tops within
+    ``band_m`` of each other, and one colour; or, with ``chroma`` (the image's chromaticity,
+    :func:`rapnet.perception.detect._chromaticity`), two colours of one plastic lit and in shade
+    (their median chromaticities within ``WALL_CHROMATICITY``: a brick's shaded side classed as
+    the darker colour beside its lit top, dark red beside bright red)."""
     import cv2
+
+    from rapnet.perception.detect import WALL_CHROMATICITY
 
     pairs = []
     kern = np.ones((3, 3), np.uint8)
+    med: dict[int, np.ndarray] = {}
+
+    def plastic(t):
+        if id(t) not in med:
+            med[id(t)] = np.median(chroma[t.detection.mask], axis=0)
+        return med[id(t)]
+
     for i, a in enumerate(targets):
         ha = a.extra.get("height_above_floor_m")
         if ha is None or a.detection.mask is None or a.detection.colour == "unknown":
@@ -273,14 +289,18 @@ def fragment_pairs(targets: list, band_m: float) -> list:
         grown = None
         for b in targets[i + 1:]:
             hb = b.extra.get("height_above_floor_m")
-            if hb is None or b.detection.mask is None or b.detection.colour != a.detection.colour:
+            if hb is None or b.detection.mask is None or b.detection.colour == "unknown":
                 continue
-            if abs(ha - hb) > band_m:
+            if abs(ha - hb) > band_m or (b.detection.colour != a.detection.colour and chroma is None):
                 continue
             if grown is None:
                 grown = cv2.dilate(a.detection.mask.astype(np.uint8), kern).astype(bool)
-            if (grown & b.detection.mask).any():
-                pairs.append((abs(ha - hb), a, b))
+            if not (grown & b.detection.mask).any():
+                continue
+            if b.detection.colour != a.detection.colour and \
+                    np.abs(plastic(a) - plastic(b)).max() >= WALL_CHROMATICITY:
+                continue
+            pairs.append((abs(ha - hb), a, b))
     return [(a, b) for _, a, b in sorted(pairs, key=lambda p: p[0])]
 
 
