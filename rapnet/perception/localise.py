@@ -6,7 +6,15 @@ the floor); a plane ``d = a*u + b*v + c`` is fitted to their sub-pixel dispariti
 least squares with two rounds of outlier rejection (3 MAD). The footprint is the set of
 mask pixels on that plane (measured disparity within the band, or none), lifted onto the
 plane by ray intersection; its minimum-area rectangle *in metric plane coordinates*
-gives the top face's centre, long and short side and yaw. The size is the brick whose
+decides the size. The top face's place (centre, sides and yaw) comes from the whole mask's
+outline (the colour's, sharper than any disparity edge) lifted onto the plane, less the side
+faces the camera sees beyond the edges that face it: a side ``t`` deep (the brick's thickness
+above the surface around it, at most the decided face's) below an edge whose distance from the
+camera's foot on the top plane is ``D``, seen from ``h`` above that plane, reaches
+``D * t / (h + t)`` beyond the edge, about 2.5 mm for a brick lying 10 cm off the axis of a
+camera 38 cm above it. (Deciding the size on that outline too reads more sizes right on the
+rendered bins, but sorts fewer bricks in the simulated cell, where a partly hidden brick's
+smaller outline fits a smaller brick: the band's footprint decides it.) The size is the brick whose
 face (two of its dimensions) best fits the footprint and whose third dimension fits the
 measured thickness (top height above the surface around the mask; over a known floor, at
 most the top's height above it). Over a known floor, a
@@ -191,6 +199,7 @@ def _footprint(m, xs, ys, disp, coef, spread_px, n_fit, rig: Rig, floor_plane, c
     dp = coef[0] * xs + coef[1] * ys + coef[2]  # the plane's disparity at every mask pixel
     if not np.all(dp > 0):
         return Measurement(Status.NO_DISPARITY, "the top-face plane leaves the valid disparities", valid_pixels=n_ok)
+    # the size's footprint: the mask pixels on the plane (within the band, or without a disparity)
     d = disp[ys, xs]
     band_px = dp * dp / rig.fb * cfg.mm("top_band_mm")  # top_band in disparity at that depth
     on = ~np.isfinite(d) | (np.abs(d - dp) <= band_px)
@@ -200,7 +209,7 @@ def _footprint(m, xs, ys, disp, coef, spread_px, n_fit, rig: Rig, floor_plane, c
     if foot.sum() < 6:
         foot = m
     fy, fx = np.nonzero(foot)
-    P = rig.backproject(fx, fy, coef[0] * fx + coef[1] * fy + coef[2])
+    P = rig.backproject(xs, ys, dp)  # the whole mask on the top plane
     # the top plane's normal (towards the camera) and an in-plane basis
     centre0 = P.mean(axis=0)
     n = np.linalg.svd(P - centre0, full_matrices=False)[2][2] if len(P) >= 3 else np.array([0, 0, -1.0])
@@ -209,17 +218,15 @@ def _footprint(m, xs, ys, disp, coef, spread_px, n_fit, rig: Rig, floor_plane, c
     e1 = np.array([1.0, 0, 0]) - n[0] * n
     e1 /= np.linalg.norm(e1)
     e2 = np.cross(n, e1)
-    q = np.stack([(P - centre0) @ e1, (P - centre0) @ e2], 1).astype(np.float32)
-    (qc, qs, ang) = cv2.minAreaRect(q * 1000.0)  # mm for float precision
-    z = float(centre0[2])
-    pix = z / rig.focal_px  # one pixel on the plane, metres (outline sits half a pixel inside)
-    w, hgt = qs[0] / 1000.0 + pix, qs[1] / 1000.0 + pix
-    a = math.radians(ang)
-    axis_w = math.cos(a) * e1 + math.sin(a) * e2
-    axis_h = -math.sin(a) * e1 + math.cos(a) * e2
-    long_m, short_m, long_ax = (w, hgt, axis_w) if w >= hgt else (hgt, w, axis_h)
-    centre = centre0 + (qc[0] / 1000.0) * e1 + (qc[1] / 1000.0) * e2
-    top_h = float(plane_height(centre, floor_plane))
+    in_plane = lambda c: centre0 + (c[0] / 1000.0) * e1 + (c[1] / 1000.0) * e2
+
+    def plane_rect(Q):  # minimum-area rectangle on the plane, mm for float precision
+        return cv2.minAreaRect((np.stack([(Q - centre0) @ e1, (Q - centre0) @ e2], 1) * 1000.0).astype(np.float32))
+
+    pix = float(centre0[2]) / rig.focal_px  # one pixel on the plane, metres (outline sits half a pixel inside)
+    (qc, qs, ang) = plane_rect(rig.backproject(fx, fy, coef[0] * fx + coef[1] * fy + coef[2]))
+    long_m, short_m = max(qs) / 1000.0 + pix, min(qs) / 1000.0 + pix
+    top_h = float(plane_height(in_plane(qc), floor_plane))
     on_floor = exact_floor and top_h < ON_FLOOR_M
     thick = top_h if on_floor else _thickness(m, floor_height, top_h)
     if exact_floor and thick is not None:
@@ -233,6 +240,24 @@ def _footprint(m, xs, ys, disp, coef, spread_px, n_fit, rig: Rig, floor_plane, c
     alts = (thick, top_h) if standing else thick
     size, face, err = decide_size(long_m, short_m, alts, cfg.sizes, cfg.mm("size_tolerance_mm"),
                                   1.0 if on_floor else 0.5)
+    vis = float(min(1.0, long_m * short_m / (face[0] * face[1]))) if face else 1.0
+    # the top face's place: the whole mask's outline (the colour's, sharper than any disparity
+    # edge) less the sides seen beyond the edges that face the camera, which reach down to the
+    # surface around the brick (its thickness) and no further than the face decided allows
+    nf, cf = floor_plane
+    cam_h = float(cf) - top_h  # the camera's height above the top plane
+    foot_q = (-np.asarray(nf, np.float64) * cam_h - centre0) @ np.stack([e1, e2], 1) * 1000.0
+    depth = max(0.0, top_h if thick is None else thick)
+    if face is not None:
+        depth = min(depth, face[2])
+    (qc, qs, ang) = plane_rect(P)
+    qc, qs = _side_faces_off(qc, qs, ang, foot_q, 1000.0 * cam_h, 1000.0 * depth)
+    w, hgt = qs[0] / 1000.0 + pix, qs[1] / 1000.0 + pix
+    a = math.radians(ang)
+    axis_w = math.cos(a) * e1 + math.sin(a) * e2
+    axis_h = -math.sin(a) * e1 + math.cos(a) * e2
+    top_long, top_short, long_ax = (w, hgt, axis_w) if w >= hgt else (hgt, w, axis_h)
+    centre = in_plane(qc)
     if face is not None and standing:
         thick = min(alts, key=lambda t: abs(t - face[2]))
     if on_floor and size is not None and top_h < face[2]:
@@ -243,11 +268,10 @@ def _footprint(m, xs, ys, disp, coef, spread_px, n_fit, rig: Rig, floor_plane, c
         top_h = thick = face[2]
     period = symmetry_rad(face[0], face[1]) if face else math.pi
     yaw = yaw_mod(math.atan2(long_ax[1], long_ax[0]), period)
-    vis = float(min(1.0, long_m * short_m / (face[0] * face[1]))) if face else 1.0
     sigma = _sigma(centre, spread_px, n_fit, rig, confidence, m)
-    corners = np.array([centre + sx * long_m / 2 * long_ax + sy * short_m / 2 * np.cross(n, long_ax)
+    corners = np.array([centre + sx * top_long / 2 * long_ax + sy * top_short / 2 * np.cross(n, long_ax)
                         for sx, sy in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
-    meas = Measurement(Status.OK, "", centre, yaw, long_ax, (long_m, short_m), n, sigma, size, top_h, thick, vis,
+    meas = Measurement(Status.OK, "", centre, yaw, long_ax, (top_long, top_short), n, sigma, size, top_h, thick, vis,
                        rig.project(corners), n_ok)
     if size is None:
         meas.status, meas.reason = Status.UNKNOWN_SIZE, (
@@ -256,6 +280,38 @@ def _footprint(m, xs, ys, disp, coef, spread_px, n_fit, rig: Rig, floor_plane, c
     elif vis < cfg.min_visible_fraction:
         meas.status, meas.reason = Status.OCCLUDED, f"only {100 * vis:.0f} % of the top face is visible"
     return meas
+
+
+def _side_faces_off(qc, qs, ang: float, foot, cam_h: float, depth: float):
+    """The rectangle (centre ``qc``, sides ``qs``, angle ``ang`` degrees as from
+    ``cv2.minAreaRect``; top-plane coordinates, mm) less the side faces seen beyond its edges.
+
+    An edge with the camera's foot ``foot`` (the point of the top plane below the camera) beyond
+    it shows the brick's side below it, ``depth`` deep; lifted onto the top plane along the
+    viewing rays, that side reaches ``D * depth / (cam_h + depth)`` beyond the edge, towards the
+    foot (``D``: the foot's distance from the edge, ``cam_h``: the camera's height above the top
+    plane). Edges with the foot behind them show no side.
+
+    A 40 x 20 mm rectangle 80-120 mm from the foot, seen from 370 mm above with sides 10 mm deep,
+    loses 80 * 10 / 380 = 2.1 mm on its near edge:
+
+    >>> c, s = _side_faces_off((100.0, 0.0), (40.0, 20.0), 0.0, np.zeros(2), 370.0, 10.0)
+    >>> [round(float(v), 2) for v in (c[0], s[0], s[1])]
+    [101.05, 37.89, 20.0]
+    """
+    a = math.radians(ang)
+    c = np.array(qc, np.float64)
+    size = np.array(qs, np.float64)
+    for k, u in enumerate((np.array([math.cos(a), math.sin(a)]), np.array([-math.sin(a), math.cos(a)]))):
+        lo, hi, f = c @ u - size[k] / 2, c @ u + size[k] / 2, float(np.asarray(foot) @ u)
+        if f > hi:
+            hi -= (f - hi) * depth / (cam_h + depth)
+        elif f < lo:
+            lo += (lo - f) * depth / (cam_h + depth)
+        hi = max(hi, lo + 1e-3)
+        c = c + ((lo + hi) / 2 - c @ u) * u
+        size[k] = hi - lo
+    return tuple(c), tuple(size)
 
 
 def _on_height(p: np.ndarray, floor_plane, height_m: float) -> np.ndarray:

@@ -153,3 +153,53 @@ def test_a_top_below_its_thickness_over_a_known_floor_is_raised_onto_it(rig, flo
     ray = est.centre_cam_m / np.linalg.norm(est.centre_cam_m)     # the same viewing ray, nearer the camera
     assert known.centre_cam_m / np.linalg.norm(known.centre_cam_m) == pytest.approx(ray, abs=1e-9)
     assert np.linalg.norm(known.centre_cam_m) < np.linalg.norm(est.centre_cam_m)
+
+
+def _box_view(centre_xy_m, long_m, short_m, yaw_rad, height_m, sides: str):
+    """(mask, disparity) of a box standing on the floor plane of ``synthetic_scene``'s rig, top face
+    and the side faces the camera sees, as a colour segmentation gives them. ``sides``: "exact"
+    (each side face at its own depth) or "top" (a smooth matcher's: the top's disparity)."""
+    import cv2
+
+    from .conftest import B, CX, CY, F, _inside
+
+    H, W = 240, 320
+    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
+    ax, ay = np.array([c, s, 0.0]), np.array([-s, c, 0.0])
+    base = np.array([centre_xy_m[0], centre_xy_m[1], Z_FLOOR])
+    corners = [base + a * long_m / 2 * ax + b * short_m / 2 * ay for a, b in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
+    top = [p - np.array([0, 0, height_m]) for p in corners]
+    proj = lambda p: np.array([F * p[0] / p[2] + CX, F * p[1] / p[2] + CY])
+    hull = cv2.convexHull(np.array([proj(p) for p in corners + top], np.float32)).reshape(-1, 2)
+    mask = _inside(hull.astype(np.float64), H, W)  # pixel centres inside, as a renderer samples them
+    yy, xx = np.mgrid[0:H, 0:W].astype(np.float64)
+    rays = np.stack([(xx - CX) / F, (yy - CY) / F, np.ones_like(xx)], -1)
+    depth = np.full((H, W), np.inf)
+    for k in range(4):  # the four vertical sides: a ray meets the side's plane at t = (q . n) / (ray . n)
+        q0, q1 = corners[k], corners[(k + 1) % 4]
+        nrm = np.cross(q1 - q0, [0.0, 0.0, 1.0])
+        t = (q0 @ nrm) / np.where(np.abs(rays @ nrm) > 1e-12, rays @ nrm, np.nan)
+        p = rays * t[..., None]
+        along = (p - q0) @ (q1 - q0) / ((q1 - q0) @ (q1 - q0))
+        on = (along >= 0) & (along <= 1) & (p[..., 2] >= Z_FLOOR - height_m) & (p[..., 2] <= Z_FLOOR)
+        depth = np.where(on & (t < depth), p[..., 2], depth)
+    z_top = Z_FLOOR - height_m
+    depth = np.where(_inside(np.array([proj(p) for p in top]), H, W), z_top, depth)
+    z = np.where(np.isfinite(depth), depth, z_top) if sides == "exact" else np.full((H, W), z_top)
+    disp = np.where(mask, F * B / z, np.nan).astype(np.float32)
+    return mask, disp
+
+
+@pytest.mark.parametrize("sides", ["exact", "top"])
+def test_the_side_faces_seen_off_axis_are_not_the_top_face(rig, floor_plane, sides):
+    """A 2x4 lying 10 cm off the camera's axis: its mask (a colour's) takes in the two sides that
+    face the camera, 9.6 mm deep, which reach about 0.11 * 9.6 / 0.39 = 2.7 mm beyond the top's
+    edges once lifted onto the top plane. The footprint and centre are the top face's all the same,
+    whether the matcher reads the sides at their own depths or (smoothing) at the top's."""
+    long_m, short_m, h, xy = 0.0318, 0.0158, 0.0096, (0.08, 0.07)
+    mask, disp = _box_view(xy, long_m, short_m, 0.3, h, sides)
+    m = measure_brick(mask, disp, rig, floor_plane, PerceptionConfig(), None, exact_floor=True)
+    assert m.status == Status.OK and m.size == "2x4"
+    assert m.footprint_m[0] == pytest.approx(long_m, abs=0.001)
+    assert m.footprint_m[1] == pytest.approx(short_m, abs=0.001)
+    assert np.allclose(m.centre_cam_m, [xy[0], xy[1], Z_FLOOR - h], atol=0.001)
