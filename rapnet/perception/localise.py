@@ -1,21 +1,22 @@
 """Localisation: a brick's top face in 3D from its mask and a disparity map.
 
-For one mask: the valid disparities inside it are lifted to 3D; the top face is the band
-of points within ``top_band_mm`` below the robust top (80th percentile of height above
+For one mask: the valid disparities inside it are lifted to 3D; the top's points are those
+within ``top_band_mm`` below the robust top (80th percentile of height above
 the floor); a plane ``d = a*u + b*v + c`` is fitted to their sub-pixel disparities by
-least squares with two rounds of outlier rejection (3 MAD). The footprint is the set of
-mask pixels on that plane (measured disparity within the band, or none), lifted onto the
-plane by ray intersection; its minimum-area rectangle *in metric plane coordinates*
-decides the size. The top face's place (centre, sides and yaw) comes from the whole mask's
-outline (the colour's, sharper than any disparity edge) lifted onto the plane, less the side
-faces the camera sees beyond the edges that face it: a side ``t`` deep (the brick's thickness
-above the surface around it, at most the decided face's) below an edge whose distance from the
-camera's foot on the top plane is ``D``, seen from ``h`` above that plane, reaches
-``D * t / (h + t)`` beyond the edge, about 2.5 mm for a brick lying 10 cm off the axis of a
-camera 38 cm above it. (Deciding the size on that outline too reads more sizes right on the
-rendered bins, but sorts fewer bricks in the simulated cell, where a partly hidden brick's
-smaller outline fits a smaller brick: the band's footprint decides it.) The size is the brick whose
-face (two of its dimensions) best fits the footprint and whose third dimension fits the
+least squares with two rounds of outlier rejection (3 MAD). The top face is the whole mask's
+outline (the colour's, sharper than any disparity edge) lifted onto that plane by ray
+intersection, less the side faces the camera sees beyond the edges that face it: a side ``t``
+deep (the brick's thickness above the surface around it, at most the thickness of the face
+fitted) below an edge whose distance from the camera's foot on the top plane is ``D``, seen from
+``h`` above that plane, reaches ``D * t / (h + t)`` beyond the edge, about 2.5 mm for a brick
+lying 10 cm off the axis of a camera 38 cm above it, a third of the step from a 1xN to a 2xN.
+Its minimum-area rectangle *in metric plane coordinates* gives the top face's centre, long and
+short side and yaw. The mask pixels on the plane (measured disparity within the band, or
+none) make a second footprint, which takes the sides in wherever the disparity is smooth across
+the edge: where it fits another size, the measurement carries that doubt (a pick loop takes such
+a target last, when the view has cleared), and its area gives the visible fraction. The size is
+the brick whose face (two of its dimensions) best fits the top face (with the sides that face's
+thickness allows taken off) and whose third dimension fits the
 measured thickness (top height above the surface around the mask; over a known floor, at
 most the top's height above it). Over a known floor, a
 brick lying on it whose measured top is below its decided thickness has its top face moved
@@ -72,7 +73,7 @@ def yaw_mod(yaw: float, period: float) -> float:
 
 
 def decide_size(long_m: float, short_m: float, thickness_m, sizes, tol_m: float,
-                thickness_weight: float = 0.5):
+                thickness_weight: float = 0.5, sides=None):
     """(size, face (long, short, thickness), footprint error m) of the best-fitting brick face.
 
     The cost of a face is the mean of the two sides' errors plus ``thickness_weight`` times
@@ -87,7 +88,8 @@ def decide_size(long_m: float, short_m: float, thickness_m, sizes, tol_m: float,
     best = (None, None, math.inf, math.inf)
     for s in sizes:
         for f in brick_faces(s):
-            foot = 0.5 * (abs(long_m - f[0]) + abs(short_m - f[1]))
+            lo, sh = (long_m, short_m) if sides is None else sides(f[2])
+            foot = 0.5 * (abs(lo - f[0]) + abs(sh - f[1]))
             cost = foot + (thickness_weight * min(abs(t - f[2]) for t in alts) if alts else 0.0)
             if cost < best[3]:
                 best = (s, f, foot, cost)
@@ -115,6 +117,7 @@ class Measurement:
     visible_fraction: float = 1.0
     corners_px: Optional[np.ndarray] = None
     valid_pixels: int = 0
+    doubt: str = ""     # why the size is less sure than usual (the two footprints disagree)
 
 
 def _plane_fit(u, v, d, rounds: int = 2):
@@ -238,20 +241,34 @@ def _footprint(m, xs, ys, disp, coef, spread_px, n_fit, rig: Rig, floor_plane, c
     # standing brick reads a step far short of its height
     standing = exact_floor and not on_floor and thick is not None
     alts = (thick, top_h) if standing else thick
-    size, face, err = decide_size(long_m, short_m, alts, cfg.sizes, cfg.mm("size_tolerance_mm"),
-                                  1.0 if on_floor else 0.5)
-    vis = float(min(1.0, long_m * short_m / (face[0] * face[1]))) if face else 1.0
-    # the top face's place: the whole mask's outline (the colour's, sharper than any disparity
-    # edge) less the sides seen beyond the edges that face the camera, which reach down to the
-    # surface around the brick (its thickness) and no further than the face decided allows
+    # the band's footprint: its size is the cross-check, its area over its face the visible fraction
+    band_size, band_face, _ = decide_size(long_m, short_m, alts, cfg.sizes, cfg.mm("size_tolerance_mm"),
+                                          1.0 if on_floor else 0.5)
+    vis = float(min(1.0, long_m * short_m / (band_face[0] * band_face[1]))) if band_face else 1.0
+    # the top face: the whole mask's outline (the colour's, sharper than any disparity edge) less
+    # the sides seen beyond the edges that face the camera, which reach down to the surface around
+    # the brick (its thickness) and no further than the face fitted allows (each face its own depth)
     nf, cf = floor_plane
     cam_h = float(cf) - top_h  # the camera's height above the top plane
     foot_q = (-np.asarray(nf, np.float64) * cam_h - centre0) @ np.stack([e1, e2], 1) * 1000.0
     depth = max(0.0, top_h if thick is None else thick)
-    if face is not None:
-        depth = min(depth, face[2])
-    (qc, qs, ang) = plane_rect(P)
-    qc, qs = _side_faces_off(qc, qs, ang, foot_q, 1000.0 * cam_h, 1000.0 * depth)
+    outline = plane_rect(P)
+
+    def top_face(face_thick: float):
+        return _side_faces_off(outline[0], outline[1], outline[2], foot_q, 1000.0 * cam_h,
+                               1000.0 * min(depth, face_thick))
+
+    def sides(face_thick: float):
+        w_, h_ = (v / 1000.0 + pix for v in top_face(face_thick)[1])
+        return max(w_, h_), min(w_, h_)
+
+    size, face, err = decide_size(0.0, 0.0, alts, cfg.sizes, cfg.mm("size_tolerance_mm"),
+                                  1.0 if on_floor else 0.5, sides=sides)
+    doubt = "" if size == band_size else (
+        f"its outline less its sides fits {size or 'no brick'}, its pixels on the top plane "
+        f"{band_size or 'no brick'}")
+    qc, qs = top_face(face[2] if face is not None else depth)
+    ang = outline[2]
     w, hgt = qs[0] / 1000.0 + pix, qs[1] / 1000.0 + pix
     a = math.radians(ang)
     axis_w = math.cos(a) * e1 + math.sin(a) * e2
@@ -272,10 +289,10 @@ def _footprint(m, xs, ys, disp, coef, spread_px, n_fit, rig: Rig, floor_plane, c
     corners = np.array([centre + sx * top_long / 2 * long_ax + sy * top_short / 2 * np.cross(n, long_ax)
                         for sx, sy in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
     meas = Measurement(Status.OK, "", centre, yaw, long_ax, (top_long, top_short), n, sigma, size, top_h, thick, vis,
-                       rig.project(corners), n_ok)
+                       rig.project(corners), n_ok, doubt)
     if size is None:
         meas.status, meas.reason = Status.UNKNOWN_SIZE, (
-            f"footprint {1000 * long_m:.1f} x {1000 * short_m:.1f} mm fits no brick of {list(cfg.sizes)} "
+            f"footprint {1000 * top_long:.1f} x {1000 * top_short:.1f} mm fits no brick of {list(cfg.sizes)} "
             f"within {cfg.size_tolerance_mm} mm")
     elif vis < cfg.min_visible_fraction:
         meas.status, meas.reason = Status.OCCLUDED, f"only {100 * vis:.0f} % of the top face is visible"

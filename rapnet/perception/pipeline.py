@@ -246,6 +246,7 @@ class BrickLocator:
             doubt = (f"the ROI match puts its top {1000 * roi_h:.1f} mm above the floor, the detection disparity "
                      "elsewhere; measured on the detection disparity")
         det.size = m.size
+        doubt = doubt or m.doubt
         t = Target(tid, det, m.status, m.reason, visible_fraction=m.visible_fraction, doubt=doubt,
                    extra={"roi_ms": 1000 * r.timings["total"], "valid_pixels": m.valid_pixels,
                           "height_above_floor_m": m.height_above_floor_m, "disparity_source": source, "thickness_m": m.thickness_m,

@@ -203,3 +203,23 @@ def test_the_side_faces_seen_off_axis_are_not_the_top_face(rig, floor_plane, sid
     assert m.footprint_m[0] == pytest.approx(long_m, abs=0.001)
     assert m.footprint_m[1] == pytest.approx(short_m, abs=0.001)
     assert np.allclose(m.centre_cam_m, [xy[0], xy[1], Z_FLOOR - h], atol=0.001)
+
+
+@pytest.mark.parametrize("exact", [False, True])
+def test_a_brick_across_the_radius_far_off_axis_is_sized_by_its_outline_and_doubted(rig, floor_plane, exact):
+    """A 1x4 14 cm off the camera's axis, its short side along the radius: a smooth matcher gives
+    its camera-facing side the top's disparity, so the pixels on the top plane measure it about
+    4 mm wide too wide and fit a 2x4; its outline less that side fits the 1x4, and the two readings'
+    disagreement is the measurement's doubt. Nearer the axis they agree, and there is none."""
+    xy = (0.11, 0.09)
+    mask, disp = _box_view(xy, 0.0318, 0.0078, math.atan2(xy[1], xy[0]) + math.pi / 2, 0.0096, "top")
+    height = np.where(mask, 0.0096, 0.0).astype(np.float32)
+    m = measure_brick(mask, disp, rig, floor_plane, PerceptionConfig(), height, exact_floor=exact)
+    assert m.status == Status.OK and m.size == "1x4"
+    assert "fits 1x4" in m.doubt and "2x4" in m.doubt
+    assert m.footprint_m[1] == pytest.approx(0.0078, abs=0.0012)
+    near = (0.06, 0.04)
+    mask, disp = _box_view(near, 0.0318, 0.0078, math.atan2(near[1], near[0]) + math.pi / 2, 0.0096, "top")
+    m = measure_brick(mask, disp, rig, floor_plane, PerceptionConfig(), np.where(mask, 0.0096, 0.0).astype(np.float32),
+                      exact_floor=exact)
+    assert m.size == "1x4" and m.doubt == ""
