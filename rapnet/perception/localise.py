@@ -211,7 +211,6 @@ def _footprint(m, xs, ys, disp, coef, spread_px, n_fit, rig: Rig, floor_plane, c
     foot = cv2.morphologyEx(foot.astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8)).astype(bool)
     if foot.sum() < 6:
         foot = m
-    fy, fx = np.nonzero(foot)
     P = rig.backproject(xs, ys, dp)  # the whole mask on the top plane
     # the top plane's normal (towards the camera) and an in-plane basis
     centre0 = P.mean(axis=0)
@@ -227,7 +226,7 @@ def _footprint(m, xs, ys, disp, coef, spread_px, n_fit, rig: Rig, floor_plane, c
         return cv2.minAreaRect((np.stack([(Q - centre0) @ e1, (Q - centre0) @ e2], 1) * 1000.0).astype(np.float32))
 
     pix = float(centre0[2]) / rig.focal_px  # one pixel on the plane, metres (outline sits half a pixel inside)
-    (qc, qs, ang) = plane_rect(rig.backproject(fx, fy, coef[0] * fx + coef[1] * fy + coef[2]))
+    (qc, qs, ang) = plane_rect(P[foot[ys, xs]])  # the band's pixels are mask pixels
     long_m, short_m = max(qs) / 1000.0 + pix, min(qs) / 1000.0 + pix
     top_h = float(plane_height(in_plane(qc), floor_plane))
     on_floor = exact_floor and top_h < ON_FLOOR_M
@@ -262,7 +261,7 @@ def _footprint(m, xs, ys, disp, coef, spread_px, n_fit, rig: Rig, floor_plane, c
         w_, h_ = (v / 1000.0 + pix for v in top_face(face_thick)[1])
         return max(w_, h_), min(w_, h_)
 
-    size, face, err = decide_size(0.0, 0.0, alts, cfg.sizes, cfg.mm("size_tolerance_mm"),
+    size, face, _ = decide_size(0.0, 0.0, alts, cfg.sizes, cfg.mm("size_tolerance_mm"),
                                   1.0 if on_floor else 0.5, sides=sides)
     doubt = "" if size == band_size else (
         f"its outline less its sides fits {size or 'no brick'}, its pixels on the top plane "

@@ -178,15 +178,14 @@ class BrickLocator:
         height, joined where together they make one known brick (pairs from :func:`fragment_pairs`):
         a plain top the detection disparity cannot match shows false height steps, which cut one
         brick into pieces, and shade gives a brick's side the darker colour of its plastic."""
-        from rapnet.perception.detect import _chromaticity, blob_box
+        from rapnet.perception.detect import blob_box
         from rapnet.perception.types import Detection
 
         failed: set[tuple[int, int]] = set()   # pairs already matched and measured in vain
-        chroma = _chromaticity(left)
         merged = True
         while merged:
             merged = False
-            for a, b in fragment_pairs(targets, self.config.mm("top_band_mm"), chroma):
+            for a, b in fragment_pairs(targets, self.config.mm("top_band_mm"), left):
                 if (id(a), id(b)) in failed:
                     continue
                 union = a.detection.mask | b.detection.mask
@@ -263,24 +262,24 @@ class BrickLocator:
         return t
 
 
-def fragment_pairs(targets: list, band_m: float, chroma: Optional[np.ndarray] = None) -> list:
+def fragment_pairs(targets: list, band_m: float, image: Optional[np.ndarray] = None) -> list:
     """Pairs (a, b) of targets that may be pieces of one brick, nearest in height first: masks
     touching (within one pixel), both measured (a top height above the floor), their tops within
-    ``band_m`` of each other, and one colour; or, with ``chroma`` (the image's chromaticity,
-    :func:`rapnet.perception.detect._chromaticity`), two colours of one plastic lit and in shade
-    (their median chromaticities within ``WALL_CHROMATICITY``: a brick's shaded side classed as
-    the darker colour beside its lit top, dark red beside bright red)."""
+    ``band_m`` of each other, and one colour; or, with ``image`` (the BGR view the masks are of),
+    two colours of one plastic lit and in shade (their pixels' median chromaticities,
+    :func:`rapnet.perception.detect._chromaticity`, within ``WALL_CHROMATICITY``: a brick's shaded
+    side classed as the darker colour beside its lit top, dark red beside bright red)."""
     import cv2
 
-    from rapnet.perception.detect import WALL_CHROMATICITY
+    from rapnet.perception.detect import WALL_CHROMATICITY, _chromaticity
 
     pairs = []
     kern = np.ones((3, 3), np.uint8)
     med: dict[int, np.ndarray] = {}
 
-    def plastic(t):
+    def plastic(t):  # only the pixels of masks that a pair of two colours asks about
         if id(t) not in med:
-            med[id(t)] = np.median(chroma[t.detection.mask], axis=0)
+            med[id(t)] = np.median(_chromaticity(image[t.detection.mask][None])[0], axis=0)
         return med[id(t)]
 
     for i, a in enumerate(targets):
@@ -292,7 +291,7 @@ def fragment_pairs(targets: list, band_m: float, chroma: Optional[np.ndarray] = 
             hb = b.extra.get("height_above_floor_m")
             if hb is None or b.detection.mask is None or b.detection.colour == "unknown":
                 continue
-            if abs(ha - hb) > band_m or (b.detection.colour != a.detection.colour and chroma is None):
+            if abs(ha - hb) > band_m or (b.detection.colour != a.detection.colour and image is None):
                 continue
             if grown is None:
                 grown = cv2.dilate(a.detection.mask.astype(np.uint8), kern).astype(bool)

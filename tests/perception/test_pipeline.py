@@ -208,9 +208,8 @@ def test_an_empty_tray_in_the_detection_disparity_is_looked_at_again(monkeypatch
 
 def test_a_shaded_side_in_the_darker_colour_of_its_plastic_pairs_with_its_top():
     """Bright red top, its side in shade classed dark red: the same chromaticity, one plastic; a
-    touching orange brick at the same height is another plastic. Without the image's chromaticity
-    two colours never pair."""
-    from rapnet.perception.detect import _chromaticity
+    touching orange brick at the same height is another plastic. Without the image two colours
+    never pair."""
     from rapnet.perception.pipeline import fragment_pairs
 
     img = np.zeros((40, 60, 3), np.uint8)
@@ -220,8 +219,7 @@ def test_a_shaded_side_in_the_darker_colour_of_its_plastic_pairs_with_its_top():
     other[10:20, 25:35] = True   # touches the top
     img[top], img[side], img[other] = (30, 30, 200), (16, 16, 110), (20, 120, 230)
     ts = [_frag(1, "bright_red", top, 0.0096), _frag(2, "dark_red", side, 0.0080), _frag(3, "orange", other, 0.0096)]
-    chroma = _chromaticity(img)
-    assert [(p.id, q.id) for p, q in fragment_pairs(ts, 0.003, chroma)] == [(1, 2)]
+    assert [(p.id, q.id) for p, q in fragment_pairs(ts, 0.003, img)] == [(1, 2)]
     assert fragment_pairs(ts, 0.003) == []
     ts[2].detection.colour = "bright_red"   # one colour pairs by name, whatever its chromaticity
-    assert [(p.id, q.id) for p, q in fragment_pairs(ts, 0.003, chroma)] == [(1, 3), (1, 2)]
+    assert [(p.id, q.id) for p, q in fragment_pairs(ts, 0.003, img)] == [(1, 3), (1, 2)]
