@@ -17,7 +17,12 @@ import numpy as np
 
 from rapnet.errors import ConfigError, ShapeError
 
-__all__ = ["ColourModel", "to_lab", "classify_pixels", "fit_colour_model", "hue_distance_deg"]
+__all__ = ["ColourModel", "to_lab", "chromaticity", "classify_pixels", "fit_colour_model", "hue_distance_deg",
+           "PLASTIC_CHROMATICITY"]
+
+#: Chromaticity (each of r, g, b over their sum) within this of a plastic's is that plastic, lit or
+#: in shade: shade scales the channels, their ratios stay.
+PLASTIC_CHROMATICITY = 0.03
 
 
 @dataclass(frozen=True)
@@ -56,6 +61,12 @@ def to_lab(image: np.ndarray) -> np.ndarray:
         raise ShapeError(f"colour detection needs a BGR image (H, W, 3), got shape {image.shape}")
     img = image.astype(np.float32) / (255.0 if image.dtype == np.uint8 else 1.0)
     return cv2.cvtColor(img, cv2.COLOR_BGR2Lab)
+
+
+def chromaticity(image: np.ndarray) -> np.ndarray:
+    """float32 (..., 3): each pixel's channels over their sum (unchanged by shading)."""
+    rgb = image.astype(np.float32)
+    return rgb / np.maximum(rgb.sum(axis=-1, keepdims=True), 1.0)
 
 
 def classify_pixels(lab: np.ndarray, models: list[ColourModel], max_distance: float,

@@ -31,7 +31,7 @@ from typing import Callable, Optional, Sequence
 import cv2
 import numpy as np
 
-from rapnet.perception.colour import classify_pixels, to_lab
+from rapnet.perception.colour import PLASTIC_CHROMATICITY, chromaticity, classify_pixels, to_lab
 from rapnet.perception.config import PerceptionConfig
 from rapnet.perception.geometry import Floor
 from rapnet.perception.types import Detection, Status
@@ -45,7 +45,7 @@ MAX_HEIGHT_WALLS = 3.0
 #: still be floor (see ``ColourShapeDetector._floor_model``).
 FLOOR_DARKER, FLOOR_LIGHTER = 40.0, 20.0
 #: Chromaticity (each of r, g, b over their sum) within this of the floor's is the tray's plastic.
-WALL_CHROMATICITY = 0.03
+WALL_CHROMATICITY = PLASTIC_CHROMATICITY
 #: On a known plain floor a blob this far (Lab a*, b*) from the floor's chroma is an object even
 #: where stereo cannot lift it (see ``ColourShapeDetector._unlike_floor``).
 FLOOR_CHROMA_APART = 20.0
@@ -147,15 +147,9 @@ def _floor_hull(floor_like: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return out[0], out[1]
 
 
-def _chromaticity(image: np.ndarray) -> np.ndarray:
-    """float32 (H, W, 3): each pixel's channels over their sum (unchanged by shading)."""
-    rgb = image.astype(np.float32)
-    return rgb / np.maximum(rgb.sum(axis=2, keepdims=True), 1.0)
-
-
 def _tray_plastic(ch: np.ndarray, floor: np.ndarray) -> np.ndarray:
     """Pixels of the floor's plastic, lit or in shade: their chromaticity (``ch``, from
-    :func:`_chromaticity`) within ``WALL_CHROMATICITY`` of the floor's. The walls' inner faces are
+    :func:`~rapnet.perception.colour.chromaticity`) within ``WALL_CHROMATICITY`` of the floor's. The walls' inner faces are
     the floor's plastic in shade: 40 L* darker and more, their Lab chroma shrunk with it, their
     chromaticity the floor's."""
     ref = np.median(ch[floor], axis=0) if floor.any() else np.full(3, np.inf, np.float32)
@@ -257,7 +251,7 @@ class ColourShapeDetector:
         height = self.floor.height if self.floor is not None else None
         wall = None  # the walls' inner faces in view, less the tray's plastic (a known tray only)
         if height is not None:
-            ch = _chromaticity(image)
+            ch = chromaticity(image)
             floor_like = self._floor_model(lab, ch)
             if floor_like is not None:  # a plain floor: its disparities are guesses, its colour is known
                 cand = self._floor_hull & ~floor_like
@@ -410,7 +404,7 @@ class ColourShapeDetector:
         floor's and its lightness at most ``FLOOR_DARKER`` below and ``FLOOR_LIGHTER`` above
         it: shading (the walls' shadows, the floor near them) darkens far more than it
         changes chroma, and seldom lightens; a lighter brick of a like chroma (tan on olive)
-        is no floor. With ``ch`` (the image's :func:`_chromaticity`), a darker pixel (by at
+        is no floor. With ``ch`` (the image's :func:`~rapnet.perception.colour.chromaticity`), a darker pixel (by at
         most ``FLOOR_DARKER``) of the floor's chromaticity is floor too: shade shrinks the Lab
         chroma with the lightness, so deep shadows fail the chroma test (:func:`_tray_plastic`).
         """

@@ -267,11 +267,12 @@ def fragment_pairs(targets: list, band_m: float, image: Optional[np.ndarray] = N
     touching (within one pixel), both measured (a top height above the floor), their tops within
     ``band_m`` of each other, and one colour; or, with ``image`` (the BGR view the masks are of),
     two colours of one plastic lit and in shade (their pixels' median chromaticities,
-    :func:`rapnet.perception.detect._chromaticity`, within ``WALL_CHROMATICITY``: a brick's shaded
+    :func:`rapnet.perception.colour.chromaticity`, within ``WALL_CHROMATICITY``: a brick's shaded
     side classed as the darker colour beside its lit top, dark red beside bright red)."""
     import cv2
 
-    from rapnet.perception.detect import WALL_CHROMATICITY, _chromaticity
+    from rapnet.perception.colour import chromaticity
+    from rapnet.perception.detect import WALL_CHROMATICITY
 
     pairs = []
     kern = np.ones((3, 3), np.uint8)
@@ -279,7 +280,7 @@ def fragment_pairs(targets: list, band_m: float, image: Optional[np.ndarray] = N
 
     def plastic(t):  # only the pixels of masks that a pair of two colours asks about
         if id(t) not in med:
-            med[id(t)] = np.median(_chromaticity(image[t.detection.mask][None])[0], axis=0)
+            med[id(t)] = np.median(chromaticity(image[t.detection.mask]), axis=0)
         return med[id(t)]
 
     for i, a in enumerate(targets):
