@@ -12,6 +12,7 @@ from typing import Optional
 import cv2
 import numpy as np
 
+from rapnet.perception.colour import PLASTIC_CHROMATICITY, chromaticity
 from rapnet.types import StereoCalibration
 
 __all__ = ["Rig", "Floor", "points_from_disparity", "fit_plane", "plane_height", "find_floor", "fill_holes"]
@@ -123,6 +124,8 @@ class Floor:
         from_table: the plane is the well-matched surface around the tray raised by the
             floor's known thickness (:func:`find_floor` with ``tray_floor_m``): sound enough
             to measure heights against as a known floor's.
+        rectangle: the region is the rectangle of two opposite walls, not a hull of runs
+            (which a wall the disparity misses leaves a wedge or spreads over a table).
         inside: optional bool (H, W), the pixels that see into the tray up to its walls' tops
             (``region`` and the walls' inner faces; a known tray's
             :meth:`~rapnet.perception.workspace.Workspace.inside`): where a brick standing
@@ -136,6 +139,7 @@ class Floor:
     known: bool = False
     from_table: bool = False
     inside: Optional[np.ndarray] = None
+    rectangle: bool = False
 
     @property
     def exact(self) -> bool:
@@ -143,13 +147,12 @@ class Floor:
         return self.known or self.from_table
 
 
-def _tray_walls(high: np.ndarray, height: np.ndarray, min_len: int, tol_m: float = 0.006) -> Optional[np.ndarray]:
-    """The convex hull (K, 2) int32 of the tray walls' long straight runs of high pixels, or None.
+def _wall_runs(high: np.ndarray, height: np.ndarray, min_len: int) -> Optional[tuple[np.ndarray, np.ndarray]]:
+    """Long straight runs of high pixels: segments (K, 4) x0 y0 x1 y1 and their median heights (K,).
 
     Tray walls are long straight lines of high pixels whose tops lie at one height above
-    the floor; speckles of a noisy disparity on a textured table are neither, so a
-    probabilistic Hough transform on ``high`` proposes runs and only those whose median
-    height is within ``tol_m`` of the length-weighted median of all runs are kept.
+    the floor; speckles of a noisy disparity on a textured table are not, so a
+    probabilistic Hough transform on ``high`` proposes the runs. None when fewer than two.
     """
     seg = cv2.HoughLinesP(high.astype(np.uint8), 1, np.pi / 180, threshold=max(10, min_len // 2),
                           minLineLength=min_len, maxLineGap=max(4, min_len // 8))
@@ -161,19 +164,188 @@ def _tray_walls(high: np.ndarray, height: np.ndarray, min_len: int, tol_m: float
     for i, (x0, y0, x1, y1) in enumerate(seg):
         t = np.linspace(0.0, 1.0, max(2, int(lens[i])))
         med[i] = np.median(height[np.round(y0 + t * (y1 - y0)).astype(int), np.round(x0 + t * (x1 - x0)).astype(int)])
+    return seg, med
+
+
+def _one_height(seg: np.ndarray, med: np.ndarray, tol_m: float = 0.006) -> np.ndarray:
+    """The runs whose median height is within ``tol_m`` of the length-weighted median of all."""
+    lens = np.hypot(seg[:, 2] - seg[:, 0], seg[:, 3] - seg[:, 1])
     order = np.argsort(med)
     cum = np.cumsum(lens[order])
     ref = med[order][np.searchsorted(cum, cum[-1] / 2)]
-    seg = seg[np.abs(med - ref) <= tol_m]
-    if len(seg) < 2:
+    return np.abs(med - ref) <= tol_m
+
+
+def _on_plane(rig: Rig, uv: np.ndarray, plane: tuple[np.ndarray, float], h: np.ndarray) -> np.ndarray:
+    """(N, 3) points where the rays of pixels ``uv`` (N, 2) meet the planes ``h`` (N,) metres above ``plane``."""
+    n, c = plane
+    ray = np.stack([(uv[:, 0] - rig.cx) / rig.focal_px, (uv[:, 1] - rig.cy) / rig.focal_px, np.ones(len(uv))], 1)
+    return ray * ((np.asarray(h, np.float64) - c) / (ray @ n))[:, None]
+
+
+def _tray_rectangle(seg: np.ndarray, med: np.ndarray, plane: tuple[np.ndarray, float], rig: Rig,
+                    angle_tol_deg: float = 8.0, join_m: float = 0.008,
+                    width_m: tuple[float, float] = (0.06, 0.6), tol_m: float = 0.006,
+                    gap_m: float = 0.03, chroma: Optional[np.ndarray] = None, chroma_tol: float = PLASTIC_CHROMATICITY,
+                    max_pairs: int = 8, min_upright: float = 0.5) -> Optional[np.ndarray]:
+    """The tray's outline (4, 2) int32 in the image from two opposite walls' runs, or None.
+
+    A rectified rig matches vertical edges and hardly any horizontal ones: on a plain tray
+    the walls across the image's rows often leave no runs at all, and a hull of what is
+    left is a wedge or takes in a textured table. The tray is a rectangle, though: the
+    runs are laid on their tops' plane (``med`` above ``plane``) and collinear runs at one
+    height joined into walls. Two parallel walls at one height, ``width_m`` apart and
+    overlapping along their length, span it; walls across them, where found, extend it to
+    their line. A pair is scored by the shorter wall's covered length, each run weighted by
+    how far it runs across the image's rows (pairs of walls less than ``min_upright`` across,
+    near the rows' direction, are not matched well enough to count), and, with ``chroma``
+    (the image's :func:`~rapnet.perception.colour.chromaticity`), by the share of the
+    pixels between them that have each wall's plastic (:func:`_tray_walls`).
+    """
+    n = np.asarray(plane[0], np.float64)
+    e1 = np.cross(n, [0.0, 1.0, 0.0] if abs(n[1]) < 0.9 else [1.0, 0.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(n, e1)
+    a = _on_plane(rig, seg[:, :2].astype(np.float64), plane, med)
+    b = _on_plane(rig, seg[:, 2:].astype(np.float64), plane, med)
+    if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
         return None
-    hull = cv2.convexHull(seg.reshape(-1, 2).astype(np.int32))
-    return hull if cv2.contourArea(hull) > 4 * min_len * min_len else None
+    a2, b2 = np.stack([a @ e1, a @ e2], 1), np.stack([b @ e1, b @ e2], 1)
+    d = b2 - a2
+    length = np.linalg.norm(d, axis=1)
+    # how well a run is matched: fully across the image's rows, hardly along them
+    upright = np.abs(seg[:, 3] - seg[:, 1]) / np.maximum(1.0, np.hypot(seg[:, 2] - seg[:, 0], seg[:, 3] - seg[:, 1]))
+    theta = np.arctan2(d[:, 1], d[:, 0]) % np.pi
+    tol = np.radians(angle_tol_deg)
+
+    def angle(t0, t1):
+        return np.abs((t0 - t1 + np.pi / 2) % np.pi - np.pi / 2)
+
+    # join collinear runs at one height, each within ``gap_m`` of the rest, into walls: direction,
+    # offset across it, extent along it, covered length (weighted by ``upright``), height, upright
+    walls, members, used = [], [], np.zeros(len(seg), bool)
+    for i in np.argsort(-length):
+        if used[i]:
+            continue
+        u = np.array([np.cos(theta[i]), np.sin(theta[i])])
+        w = np.array([-u[1], u[0]])
+        off = a2 @ w, b2 @ w
+        cand = ~used & (angle(theta, theta[i]) < tol) & (np.abs(off[0] - a2[i] @ w) < join_m) & \
+            (np.abs(off[1] - a2[i] @ w) < join_m) & (np.abs(med - med[i]) <= tol_m)
+        lo, hi = np.minimum(a2 @ u, b2 @ u), np.maximum(a2 @ u, b2 @ u)
+        same = np.zeros(len(seg), bool)
+        same[i] = True
+        while True:
+            grow = cand & ~same & (lo <= hi[same].max() + gap_m) & (hi >= lo[same].min() - gap_m)
+            if not grow.any():
+                break
+            same |= grow
+        used |= same
+        members.append(same)
+        walls.append((theta[i], float(np.median(np.concatenate([off[0][same], off[1][same]]))),
+                      float(lo[same].min()), float(hi[same].max()), float((length * upright)[same].sum()),
+                      float(np.median(med[same])), float((length * upright)[same].sum() / length[same].sum())))
+    pairs = []  # (score, u, w, w0, w1, s0, s1, height, i, j)
+    for i, wi in enumerate(walls):
+        for j in range(i + 1, len(walls)):
+            wj = walls[j]
+            if angle(wi[0], wj[0]) >= tol or abs(wi[5] - wj[5]) > tol_m or min(wi[6], wj[6]) < min_upright:
+                continue
+            u = np.array([np.cos(wi[0]), np.sin(wi[0])])
+            w = np.array([-u[1], u[0]])
+            # wj's offset and extent in wi's frame (its direction may be flipped)
+            uj = np.array([np.cos(wj[0]), np.sin(wj[0])])
+            flip = 1.0 if uj @ u > 0 else -1.0
+            wj_off = flip * wj[1]
+            sep = abs(wj_off - wi[1])
+            lo_j, hi_j = sorted((flip * wj[2], flip * wj[3]))
+            overlap = min(wi[3], hi_j) - max(wi[2], lo_j)
+            if not width_m[0] <= sep <= width_m[1] or overlap < 0.5 * min(wi[3] - wi[2], hi_j - lo_j):
+                continue
+            pairs.append((min(wi[4], wj[4]), u, w, min(wi[1], wj_off), max(wi[1], wj_off), min(wi[2], lo_j),
+                          max(wi[3], hi_j), 0.5 * (wi[5] + wj[5]), i, j))
+    if not pairs:
+        return None
+
+    def outline(pair):
+        _, u, w, w0, w1, s0, s1, h, i, j = pair
+        th = np.arctan2(u[1], u[0]) % np.pi
+        for k, wk in enumerate(walls):  # walls across the pair, between them, beyond its ends: extend to them
+            if k in (i, j) or abs(angle(wk[0], th) - np.pi / 2) >= tol or abs(wk[5] - h) > tol_m:
+                continue
+            uk = np.array([np.cos(wk[0]), np.sin(wk[0])])
+            ws = (uk @ w) * np.array([wk[2], wk[3]])  # its extent across the pair, in the pair's frame
+            pos = wk[1] * (np.array([-uk[1], uk[0]]) @ u)
+            if min(ws.max(), w1) - max(ws.min(), w0) >= 0.5 * (w1 - w0):
+                s0, s1 = min(s0, pos), max(s1, pos)
+        corners2 = np.array([s0 * u + w0 * w, s1 * u + w0 * w, s1 * u + w1 * w, s0 * u + w1 * w])
+        p3 = corners2[:, :1] * e1 + corners2[:, 1:] * e2 + (h - float(plane[1])) * n  # n . p + c = h
+        return None if np.any(p3[:, 2] <= 0) else np.round(rig.project(p3)).astype(np.int32)
+
+    pairs.sort(key=lambda q: -q[0])
+    if chroma is None:
+        return outline(pairs[0])
+    # a tray is one plastic: its floor, seen between the walls past the bricks, has each wall's
+    # chromaticity; a run on a table's texture beside a wall has the table's, and so has the
+    # table between them
+    H, W = chroma.shape[:2]
+    t = np.linspace(0.0, 1.0, 16)[:, None]
+
+    def colour(k):
+        on = np.concatenate([np.hstack([x0 + t * (x1 - x0), y0 + t * (y1 - y0)]) for x0, y0, x1, y1 in seg[members[k]]])
+        on = np.round(on).astype(int)
+        on = on[(on[:, 0] >= 0) & (on[:, 0] < W) & (on[:, 1] >= 0) & (on[:, 1] < H)]
+        return np.median(chroma[on[:, 1], on[:, 0]], axis=0) if len(on) else None
+
+    best, best_score = None, 0.0
+    for pair in pairs[:max_pairs]:
+        quad = outline(pair)
+        refs = [colour(k) for k in pair[8:]]
+        if quad is None or any(r is None for r in refs):
+            continue
+        inside = np.zeros((H, W), np.uint8)
+        cv2.fillConvexPoly(inside, quad, 1)
+        floor = chroma[::4, ::4][inside[::4, ::4].astype(bool)]
+        if not len(floor):
+            continue
+        plastic = min(float(np.all(np.abs(floor - r) < chroma_tol, axis=1).mean()) for r in refs)
+        score = pair[0] * (0.1 + plastic)
+        if score > best_score:
+            best, best_score = quad, score
+    return best
+
+
+def _tray_walls(high: np.ndarray, height: np.ndarray, min_len: int, plane=None, rig: Optional[Rig] = None,
+                tol_m: float = 0.006, chroma: Optional[np.ndarray] = None) -> tuple[Optional[np.ndarray], bool]:
+    """The tray's outline (K, 2) int32 in the image (or None), and whether it is a rectangle.
+
+    With ``plane`` (the plane ``height`` is measured from) and ``rig``, the rectangle of two
+    opposite walls (:func:`_tray_rectangle`, ``chroma`` choosing among candidates) where
+    there are two; otherwise the convex hull of the runs at one height (:func:`_wall_runs`).
+    """
+    runs = _wall_runs(high, height, min_len)
+    if runs is None:
+        return None, False
+    seg, med = runs
+    if plane is not None and rig is not None:
+        rect = _tray_rectangle(seg, med, plane, rig, tol_m=tol_m, chroma=chroma)
+        if rect is not None and cv2.contourArea(rect) > 4 * min_len * min_len:
+            return rect, True
+    keep = _one_height(seg, med, tol_m)
+    if keep.sum() < 2:
+        return None, False
+    hull = cv2.convexHull(seg[keep].reshape(-1, 2).astype(np.int32))
+    return (hull if cv2.contourArea(hull) > 4 * min_len * min_len else None), False
 
 
 def find_floor(disp: np.ndarray, rig: Rig, wall_height_m: float = 0.018, step: int = 3,
-               invalid_left_px: int = 0, tray_floor_m: Optional[float] = None) -> Optional[Floor]:
-    """The tray (its walls: long straight runs well above the dominant plane, and their convex hull) and floor.
+               invalid_left_px: int = 0, tray_floor_m: Optional[float] = None,
+               image: Optional[np.ndarray] = None) -> Optional[Floor]:
+    """The tray (its walls: long straight runs well above the dominant plane) and floor.
+
+    The tray's outline is the rectangle of two opposite walls (:func:`_tray_rectangle`) where
+    the runs show two, else the convex hull of the runs at one height (``Floor.rectangle``
+    says which).
 
     Args:
         disp: float32 (H, W) disparity of the left view (NaN invalid).
@@ -186,6 +358,8 @@ def find_floor(disp: np.ndarray, rig: Rig, wall_height_m: float = 0.018, step: i
             given and the tray is found, the floor is that surface's plane (fitted outside
             the tray, where a table's texture gives sound disparities) raised by it: a
             plain tray floor has no texture to match, so its own disparities are guesses.
+        image: optional BGR left view; its colours choose among candidate pairs of walls
+            (the tray's floor is the walls' plastic).
 
     Returns None when fewer than 100 pixels have a disparity.
     """
@@ -203,7 +377,8 @@ def find_floor(disp: np.ndarray, rig: Rig, wall_height_m: float = 0.018, step: i
     high[:, :max(0, int(invalid_left_px))] = False
     region, tray_found = np.ones(disp.shape, bool), False
     H, W = disp.shape
-    hull = _tray_walls(high, hmed, max(12, int(0.15 * min(H, W))))
+    chroma = None if image is None else chromaticity(image)
+    hull, rectangle = _tray_walls(high, hmed, max(12, int(0.15 * min(H, W))), first[:2], rig, chroma=chroma)
     if hull is not None:
         filled = np.zeros(high.shape, np.uint8)
         cv2.fillConvexPoly(filled, hull, 1)
@@ -231,4 +406,5 @@ def find_floor(disp: np.ndarray, rig: Rig, wall_height_m: float = 0.018, step: i
     if floor is None:
         floor = first
     plane = floor[:2]
-    return Floor(plane, region, plane_height(pts, plane).astype(np.float32), tray_found, from_table=from_table)
+    return Floor(plane, region, plane_height(pts, plane).astype(np.float32), tray_found, from_table=from_table,
+                 rectangle=tray_found and rectangle)

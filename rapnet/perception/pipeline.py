@@ -105,31 +105,35 @@ class BrickLocator:
                       "so no depth; rectify with `rapnet calibrate`")
             return LocateResult([Target(i + 1, d, Status.NO_CALIBRATION, reason) for i, d in enumerate(dets)],
                                 timings={"total": time.perf_counter() - t0})
-        rng = None
         if detection_disparity is None:
             detection_disparity, rng = self.detection_disparity(left, right)
+        else:  # a caller's (e.g. a benchmark's, shared by presets): the same reachable depths
+            rng = self._search_range(left.shape[1])
         t1 = time.perf_counter()
         rig = Rig.from_calibration(self.calib)
         if floor is None and self.workspace is not None and self.T_base_cam is not None:
             floor = known_floor(self.workspace, self.T_base_cam, rig, detection_disparity)
         can_look_again = floor is None and self.matcher is not self.det_matcher
         if floor is None:
-            floor = self._find_floor(detection_disparity, rig, rng)
+            floor = self._find_floor(detection_disparity, rig, rng, left)
         # no tray in the detection disparity: its detections are needed only if no other frame shows one
         dets = None if can_look_again and (floor is None or not floor.tray_found) else \
             self._detect(left, right, rig, floor, detection_disparity)
-        if can_look_again and not dets:
-            # no tray, or a tray with nothing in it, in the detection disparity (a table texture that
-            # preset cannot match makes walls vanish or appear): the localisation preset's own full
-            # frame, taken where it shows a tray and, if the first showed one, something in it (its
-            # time counts in the "detect" stage)
-            rng = rng or self._search_range(left.shape[1])
+        first_rect = floor is not None and floor.rectangle
+        if can_look_again and (not dets or not first_rect):
+            # no tray, a tray with nothing in it, or a tray outline that is not two opposite walls'
+            # rectangle, in the detection disparity (a table texture that preset cannot match makes
+            # walls vanish or appear): the localisation preset's own full frame, taken where it shows
+            # a tray and, if the first showed one, something in it, or where its tray is the
+            # rectangle the first's was not (its time counts in the "detect" stage)
             alt = self.matcher.compute(left, right, *rng).data
-            alt_floor = self._find_floor(alt, rig, rng)
+            alt_floor = self._find_floor(alt, rig, rng, left)
             if alt_floor is not None and alt_floor.tray_found:
-                alt_dets = self._detect(left, right, rig, alt_floor, alt)
-                if alt_dets or dets is None:
-                    detection_disparity, floor, dets = alt, alt_floor, alt_dets
+                better = alt_floor.rectangle and not first_rect
+                if better or not dets:
+                    alt_dets = self._detect(left, right, rig, alt_floor, alt)
+                    if better or alt_dets or dets is None:
+                        detection_disparity, floor, dets = alt, alt_floor, alt_dets
         if dets is None:
             dets = self._detect(left, right, rig, floor, detection_disparity)
         if floor is None:
@@ -149,10 +153,10 @@ class BrickLocator:
             return []
         return list(ColourShapeDetector(self.config, floor, self._recheck(left, right, rig, floor)).detect(left, disp))
 
-    def _find_floor(self, disp: np.ndarray, rig: Rig, rng) -> Optional[Floor]:
-        d_max = rng[1] if rng is not None else int(np.nanmax(disp, initial=0.0))
+    def _find_floor(self, disp: np.ndarray, rig: Rig, rng: tuple[int, int], left: np.ndarray) -> Optional[Floor]:
         tf = None if self.config.tray_floor_mm is None else self.config.mm("tray_floor_mm")
-        return find_floor(disp, rig, self.config.mm("wall_height_mm"), invalid_left_px=d_max, tray_floor_m=tf)
+        return find_floor(disp, rig, self.config.mm("wall_height_mm"), invalid_left_px=rng[1], tray_floor_m=tf,
+                          image=left)
 
     def _match_box(self, left: np.ndarray, right: np.ndarray, box: Box):
         """ROI stereo in ``box`` over the reachable depths, matched once per box and frame: the

@@ -57,3 +57,64 @@ def test_no_walls_no_tray():
     disp = np.full((240, 320), F * B / Z_TABLE, np.float32)
     f = find_floor(disp, Rig(F, B, CX, CY), 0.018, tray_floor_m=0.006)
     assert f is not None and not f.tray_found and f.region.all() and not f.exact
+
+
+def _two_wall_tray(seed=0, junk=(), left_gap=0):
+    """A tray whose walls across the image's rows match as the floor (a rectified rig sees
+    hardly any disparity along a row): only its walls up the image, 6 px wide, stand high.
+    ``junk``: (x0, y0, x1, y1) runs 4 px wide of guessed disparities on the table at the walls'
+    height; ``left_gap``: rows in the middle of the left wall that show the floor (a brick's
+    shadow, say)."""
+    H, W = 240, 320
+    wall_m, floor_m = 0.03, 0.006
+    z = np.full((H, W), Z_TABLE)
+    x0, y0, x1, y1 = TRAY
+    z[y0:y1, x0:x1] = Z_TABLE - floor_m
+    z[y0:y1, x0:x0 + 6] = z[y0:y1, x1 - 6:x1] = Z_TABLE - floor_m - wall_m
+    if left_gap:
+        mid = (y0 + y1) // 2
+        z[mid - left_gap // 2:mid + left_gap // 2, x0:x0 + 6] = Z_TABLE - floor_m
+    run = np.zeros((H, W), np.uint8)
+    for a, b, c, d in junk:
+        cv2.line(run, (a, b), (c, d), 1, 4)
+    z[run > 0] = Z_TABLE - floor_m - wall_m
+    return (F * B / z).astype(np.float32)
+
+
+def _floor_inside():
+    """The floor between the walls, and the table around the tray."""
+    x0, y0, x1, y1 = TRAY
+    inside = np.zeros((240, 320), bool)
+    inside[y0 + 6:y1 - 6, x0 + 6:x1 - 6] = True
+    table = np.ones((240, 320), bool)
+    table[y0:y1, x0:x1] = False
+    return inside, table
+
+
+def test_a_tray_of_two_walls_and_a_run_on_the_table_is_the_walls_rectangle():
+    """The hull of the runs would take in the table up to a run on its texture at the walls'
+    height (a wedge); the tray is the rectangle its two walls span."""
+    disp = _two_wall_tray(junk=[(250, 55, 315, 5)])
+    f = find_floor(disp, Rig(F, B, CX, CY), 0.018, tray_floor_m=0.006)
+    assert f is not None and f.tray_found and f.rectangle
+    inside, table = _floor_inside()
+    assert f.region[inside].mean() > 0.8
+    assert not f.region[table].any()
+
+
+def test_the_wall_pair_whose_floor_is_their_plastic_is_the_tray():
+    """A long run on the table beside the right wall pairs with it better than the broken left
+    wall does; the image says which pair holds the walls' plastic between them."""
+    disp = _two_wall_tray(junk=[(309, 60, 309, 180)], left_gap=30)
+    H, W = disp.shape
+    image = np.zeros((H, W, 3), np.uint8)
+    image[:] = (60, 160, 60)   # a green table
+    x0, y0, x1, y1 = TRAY
+    image[y0:y1, x0:x1] = (200, 60, 200)   # a magenta tray, floor and walls
+    inside, table = _floor_inside()
+    rig = Rig(F, B, CX, CY)
+    blind = find_floor(disp, rig, 0.018, tray_floor_m=0.006)
+    assert blind.rectangle and blind.region[inside].mean() < 0.5   # the right wall and the table's run
+    f = find_floor(disp, rig, 0.018, tray_floor_m=0.006, image=image)
+    assert f.tray_found and f.rectangle
+    assert f.region[inside].mean() > 0.8 and not f.region[table].any()

@@ -223,3 +223,64 @@ def test_a_shaded_side_in_the_darker_colour_of_its_plastic_pairs_with_its_top():
     assert fragment_pairs(ts, 0.003) == []
     ts[2].detection.colour = "bright_red"   # one colour pairs by name, whatever its chromaticity
     assert [(p.id, q.id) for p, q in fragment_pairs(ts, 0.003, img)] == [(1, 3), (1, 2)]
+
+
+def test_a_given_detection_disparity_is_read_over_the_same_reachable_depths(monkeypatch):
+    """A caller that shares one detection disparity among locators (the localisation suite) gets
+    what the locator finds with its own: the left columns no right pixel sees are the search
+    range's, not the largest disparity the frame happens to hold."""
+    import math
+    from types import SimpleNamespace
+
+    import rapnet.perception.pipeline as P
+    from rapnet.types import StereoCalibration
+
+    from .conftest import B, F, config_for
+    from .test_geometry import _tray_disparity
+
+    disp = _tray_disparity()
+    disp[5, 5] = 200.0   # one wild guess, far beyond the reachable depths
+    H, W = disp.shape
+    calib = StereoCalibration.ideal(W, H, 2 * math.degrees(math.atan(W / 2 / F)), B)
+    img = np.zeros((H, W, 3), np.uint8)
+    loc = P.BrickLocator(config_for({"bright_red": (20, 20, 200)}), calib, "sad")
+    monkeypatch.setattr(loc.det_matcher, "compute", lambda left, right, d0, d1: SimpleNamespace(data=disp))
+    seen = []
+    real = P.find_floor
+    monkeypatch.setattr(P, "find_floor", lambda *a, **k: seen.append(k["invalid_left_px"]) or real(*a, **k))
+    loc.locate(img, img)
+    loc.locate(img, img, disp)
+    assert seen == [loc._search_range(W)[1]] * 2
+
+
+def test_a_tray_outline_that_is_no_rectangle_is_looked_at_again(monkeypatch):
+    """Where the detection disparity shows one wall and a run on the table (a hull, no rectangle),
+    the own full frame is taken when it shows two walls' rectangle, even though the first frame
+    had detections in its hull."""
+    import math
+    from types import SimpleNamespace
+
+    import rapnet.perception.pipeline as P
+    from rapnet.types import StereoCalibration
+
+    from .conftest import B, F, config_for
+    from .test_geometry import TRAY, _two_wall_tray
+
+    x0, y0, x1, y1 = TRAY
+    second = _two_wall_tray()
+    first = second.copy()
+    first[:, x0:x0 + 6] = second[y0 + 20, x0 + 20]   # the left wall unmatched: floor
+    first[y1 + 20:y1 + 24, 20:300] = second[y0 + 20, x0 + 2]  # a run on the table at the walls' height
+    H, W = first.shape
+    calib = StereoCalibration.ideal(W, H, 2 * math.degrees(math.atan(W / 2 / F)), B)
+    img = np.zeros((H, W, 3), np.uint8)
+    loc = P.BrickLocator(config_for({"bright_red": (20, 20, 200)}), calib, "census-sgm")
+    monkeypatch.setattr(loc.matcher, "compute", lambda left, right, d0, d1: SimpleNamespace(data=second))
+    monkeypatch.setattr(loc, "_detect", lambda left, right, rig, floor, disp: ["brick"])
+    monkeypatch.setattr(loc, "_target", lambda tid, det, *a: SimpleNamespace(id=tid, det=det))
+    monkeypatch.setattr(loc, "_merge_fragments", lambda targets, *a: targets)
+    rig = P.Rig.from_calibration(calib)
+    d1 = loc._search_range(W)[1]
+    assert not P.find_floor(first, rig, 0.018, invalid_left_px=d1, tray_floor_m=0.006).rectangle
+    res = loc.locate(img, img, first)
+    assert res.detection_disparity is second and res.floor.rectangle
