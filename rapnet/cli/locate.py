@@ -67,6 +67,6 @@ def run(args: argparse.Namespace) -> int:
         atomic_write_text(args.json, json.dumps(records, indent=1))
         print(f"wrote {args.json}")
     if args.png:
-        write_image(args.png, draw_targets(left, res.targets))
+        write_image(args.png, draw_targets(left, res.targets, res.floor))
         print(f"wrote {args.png}")
     return 0

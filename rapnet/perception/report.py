@@ -43,13 +43,19 @@ def _colour(t: Target) -> tuple[int, int, int]:
     return (60, 60, 255)
 
 
-def draw_targets(image: np.ndarray, targets: list[Target]) -> np.ndarray:
+def draw_targets(image: np.ndarray, targets: list[Target], floor=None) -> np.ndarray:
     """A copy of the BGR ``image`` with each target's mask tinted, its box, class and position drawn.
 
     Green: located; orange: unknown colour or size; red: cut, occluded, no disparity or
     no calibration. OK targets show ``x, y, z`` in mm (camera frame) and the top-face outline.
+    With ``floor`` (a :class:`~rapnet.perception.geometry.Floor` whose tray was found), the
+    outline of the tray region searched is drawn in yellow: where bricks go unfound, it shows
+    whether the tray was.
     """
     out = image.copy()
+    if floor is not None and floor.tray_found:
+        edge, _ = cv2.findContours(floor.region.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+        cv2.drawContours(out, edge, -1, (0, 220, 255), 1, cv2.LINE_AA)
     tint = out.copy()
     for t in targets:
         if t.detection.mask is not None:
