@@ -331,11 +331,50 @@ def _tray_walls(high: np.ndarray, height: np.ndarray, min_len: int, plane=None, 
         rect = _tray_rectangle(seg, med, plane, rig, tol_m=tol_m, chroma=chroma)
         if rect is not None and cv2.contourArea(rect) > 4 * min_len * min_len:
             return rect, True
+    if chroma is not None:
+        plastic = _plastic_hull(seg, chroma, min_len)
+        if plastic is not None:
+            return plastic, False
     keep = _one_height(seg, med, tol_m)
     if keep.sum() < 2:
         return None, False
     hull = cv2.convexHull(seg[keep].reshape(-1, 2).astype(np.int32))
     return (hull if cv2.contourArea(hull) > 4 * min_len * min_len else None), False
+
+
+def _plastic_hull(seg: np.ndarray, chroma: np.ndarray, min_len: int, tries: int = 5, max_share: float = 0.6,
+                  min_fill: float = 0.3) -> Optional[np.ndarray]:
+    """The convex hull (K, 2) int32 of the tray's plastic that a wall run shows, or None.
+
+    Where the disparity shows a single wall, no rectangle can be spanned, and the runs'
+    hull holds that wall and whatever runs a table's texture made. The tray is one
+    plastic, though: the pixels of a run's chromaticity that connect to it are, for a
+    wall, the tray's walls and its floor between the bricks. Of the ``tries`` runs that
+    cross the image's rows furthest, the largest such hull is taken that covers at most
+    ``max_share`` of the image (not a table of one colour) and that its plastic fills by
+    ``min_fill`` at least (not a thin run of colour).
+    """
+    H, W = chroma.shape[:2]
+    best, best_area = None, 0.0
+    for i in np.argsort(-np.abs(seg[:, 3] - seg[:, 1]))[:tries]:
+        x0, y0, x1, y1 = (int(v) for v in seg[i])
+        line = np.zeros((H, W), np.uint8)
+        cv2.line(line, (x0, y0), (x1, y1), 1, 3)
+        on = line.astype(bool)
+        ref = np.median(chroma[on], axis=0)
+        plastic = np.all(np.abs(chroma - ref) < PLASTIC_CHROMATICITY, axis=2).astype(np.uint8)
+        plastic = cv2.morphologyEx(plastic, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+        _, labels = cv2.connectedComponents(plastic, connectivity=8)
+        ks = np.unique(labels[on & (plastic > 0)])
+        ks = ks[ks > 0]
+        if not len(ks):
+            continue
+        part = np.isin(labels, ks)
+        hull = cv2.convexHull(np.argwhere(part)[:, ::-1].astype(np.int32))
+        area = cv2.contourArea(hull)
+        if 4 * min_len * min_len < area <= max_share * H * W and part.sum() >= min_fill * area and area > best_area:
+            best, best_area = hull, area
+    return best
 
 
 def find_floor(disp: np.ndarray, rig: Rig, wall_height_m: float = 0.018, step: int = 3,

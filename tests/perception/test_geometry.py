@@ -118,3 +118,23 @@ def test_the_wall_pair_whose_floor_is_their_plastic_is_the_tray():
     f = find_floor(disp, rig, 0.018, tray_floor_m=0.006, image=image)
     assert f.tray_found and f.rectangle
     assert f.region[inside].mean() > 0.8 and not f.region[table].any()
+
+
+def test_a_tray_that_shows_one_wall_is_the_hull_of_that_wall_s_plastic():
+    """One wall in the disparity spans no rectangle, and the runs' hull would reach a run on
+    the table; the pixels of the wall's plastic connected to it are the tray."""
+    x0, y0, x1, y1 = TRAY
+    disp = _two_wall_tray(junk=[(250, 200, 315, 225)])
+    disp[:, x0:x0 + 6] = disp[y0 + 20, x0 + 20]   # the left wall unmatched: floor
+    H, W = disp.shape
+    image = np.zeros((H, W, 3), np.uint8)
+    image[:] = (60, 160, 60)
+    image[y0:y1, x0:x1] = (200, 60, 200)
+    image[y0 + 30:y0 + 50, x0 + 30:x0 + 70] = (20, 20, 200)   # a red brick on the floor
+    rig = Rig(F, B, CX, CY)
+    inside, table = _floor_inside()
+    blind = find_floor(disp, rig, 0.018, tray_floor_m=0.006)
+    assert blind.tray_found and not blind.rectangle and blind.region[table].any()   # the runs' hull
+    f = find_floor(disp, rig, 0.018, tray_floor_m=0.006, image=image)
+    assert f.tray_found and not f.rectangle
+    assert f.region[inside].mean() > 0.8 and not f.region[table].any()
