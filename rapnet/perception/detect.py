@@ -107,17 +107,67 @@ def _regrow(blob: np.ndarray, cut: np.ndarray, min_area: int) -> list[np.ndarray
     return [p for p in (lab == k for k in range(1, n)) if p.sum() >= min_area]
 
 
-def _split_shape(blob: np.ndarray, min_area: int) -> list[np.ndarray]:
-    """A blob that fills its minimum-area rectangle poorly, cut by a distance-transform watershed."""
-    pts = np.argwhere(blob)[:, ::-1].astype(np.float32)
+def _fill(mask: np.ndarray) -> float:
+    """How well ``mask`` fills its minimum-area rectangle (1 for a rectangle)."""
+    pts = np.argwhere(mask)[:, ::-1].astype(np.float32)
     (_, (w, h), _) = cv2.minAreaRect(pts)
-    if blob.sum() >= 0.82 * max(w * h, 1.0) or blob.sum() < 2 * min_area:
+    return float(mask.sum()) / max(w * h, 1.0)
+
+
+def _corner_cut(blob: np.ndarray, min_area: int, min_fill: float = 0.82, reach: int = 6) -> list[np.ndarray]:
+    """A blob of two bricks side by side at an angle (an L, a T), cut at its deepest concave corner.
+
+    At that corner the outline turns inwards between two edges, one of each brick; a cut
+    through it along either edge's line separates them. The cut whose pieces fill their
+    rectangles best is taken, where every piece fills its own by ``min_fill``; otherwise
+    the blob stays whole (a brick partly hidden by another is not two bricks).
+    """
+    contours, _ = cv2.findContours(blob.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    c = max(contours, key=len)
+    if len(c) < 4 * reach:
+        return [blob]
+    hull = cv2.convexHull(c, returnPoints=False)
+    try:
+        defects = cv2.convexityDefects(c, hull)
+    except cv2.error:  # a self-touching outline
+        return [blob]
+    if defects is None or not len(defects):
+        return [blob]
+    defects = np.asarray(defects).reshape(-1, 4)   # start, end, farthest point, depth * 256
+    k = int(np.argmax(defects[:, 3]))
+    if defects[k, 3] / 256.0 < 3.0:
+        return [blob]
+    pts = c.reshape(-1, 2).astype(np.float64)
+    i = int(defects[k, 2])
+    corner = pts[i]
+    H, W = blob.shape
+    best, best_fill = [blob], 0.0
+    for side in (-1, 1):   # the two edges that meet at the corner: lines fitted to their outline
+        edge = pts[[(i + side * (2 + t)) % len(pts) for t in range(reach)]].astype(np.float32)
+        d = cv2.fitLine(edge, cv2.DIST_L2, 0, 0.01, 0.01).ravel()[:2].astype(np.float64)
+        a, b = corner - (H + W) * d, corner + (H + W) * d
+        cut = np.zeros((H, W), np.uint8)
+        cv2.line(cut, tuple(int(round(v)) for v in a), tuple(int(round(v)) for v in b), 1, 1)
+        pieces = [p for p in _regrow(blob, blob & ~cut.astype(bool), min_area) if p.sum() >= min_area]
+        if len(pieces) < 2:
+            continue
+        fills = [_fill(p) for p in pieces]
+        if min(fills) >= min_fill and np.mean(fills) > best_fill:
+            best, best_fill = pieces, float(np.mean(fills))
+    return best
+
+
+def _split_shape(blob: np.ndarray, min_area: int) -> list[np.ndarray]:
+    """A blob that fills its minimum-area rectangle poorly, cut by a distance-transform watershed,
+    or where that finds one centre (two bricks of one width side by side at an angle), at its
+    deepest concave corner (:func:`_corner_cut`)."""
+    if _fill(blob) >= 0.82 or blob.sum() < 2 * min_area:
         return [blob]
     dist = cv2.distanceTransform(blob.astype(np.uint8), cv2.DIST_L2, 3)
     peaks = (dist >= 0.6 * dist.max()).astype(np.uint8)
     n, markers = cv2.connectedComponents(peaks)
     if n <= 2:
-        return [blob]
+        return _corner_cut(blob, min_area)
     markers = markers.astype(np.int32)
     markers[~blob] = n  # background marker
     img = cv2.cvtColor((255 * blob).astype(np.uint8), cv2.COLOR_GRAY2BGR)

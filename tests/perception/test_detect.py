@@ -46,6 +46,22 @@ def test_touching_same_colour_bricks_at_two_heights_are_split():
     assert len(dets) == 2
 
 
+def test_two_bricks_of_one_colour_in_an_l_at_one_height_are_cut_at_its_corner():
+    # a 2x4 and a second 2x4 across its end, touching: one blob, one height, one centre line
+    # for the watershed (both 2 studs wide), a deep concave corner where they meet
+    yaw = 0.3
+    c, s = math.cos(yaw), math.sin(yaw)
+    bx, by = 0.0080, 0.0238   # the second brick's centre in the first's frame (mm / 1000)
+    img, disp, masks = synthetic_scene([(RED, (0.0, 0.0), 0.0318, 0.0158, yaw, 0.0096),
+                                        (RED, (c * bx - s * by, s * bx + c * by), 0.0318, 0.0158,
+                                         yaw + math.pi / 2, 0.0096)])
+    dets = ColourShapeDetector(config_for({"bright_red": RED}), _floor(disp)).detect(img, disp)
+    assert len(dets) == 2
+    for k in (1, 2):
+        best = max((d.mask & (masks == k)).sum() / (d.mask | (masks == k)).sum() for d in dets)
+        assert best > 0.8
+
+
 def test_empty_tray_gives_no_targets():
     img, disp, _ = synthetic_scene([])
     dets = ColourShapeDetector(config_for({"bright_red": RED}), _floor(disp)).detect(img, disp)
