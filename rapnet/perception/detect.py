@@ -46,6 +46,9 @@ MAX_HEIGHT_WALLS = 3.0
 FLOOR_DARKER, FLOOR_LIGHTER = 40.0, 20.0
 #: Chromaticity (each of r, g, b over their sum) within this of the floor's is the tray's plastic.
 WALL_CHROMATICITY = PLASTIC_CHROMATICITY
+#: A plain floor that bricks cut into at most this many large pieces still counts as plain
+#: (see ``ColourShapeDetector._floor_model``).
+CROWDED_FLOOR_PIECES = 6
 #: On a known plain floor a blob this far (Lab a*, b*) from the floor's chroma is an object even
 #: where stereo cannot lift it (see ``ColourShapeDetector._unlike_floor``).
 FLOOR_CHROMA_APART = 20.0
@@ -176,8 +179,9 @@ def _split_shape(blob: np.ndarray, min_area: int) -> list[np.ndarray]:
     return [p for p in parts if p.sum() >= min_area] or [blob]
 
 
-def _floor_hull(floor_like: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Convex hulls (bool masks) of the largest floor-coloured area and of the large ones together.
+def _floor_hull(floor_like: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+    """Convex hulls (bool masks) of the largest floor-coloured area and of the large ones together,
+    and how many large ones there are.
 
     A tray region found from the walls may reach over the table beside the tray; the
     plain floor itself is one convex area, which the bricks on it cut into pieces: the
@@ -186,15 +190,16 @@ def _floor_hull(floor_like: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     m = cv2.morphologyEx(floor_like.astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
     n, lab, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
     if n < 2:
-        return floor_like, floor_like
+        return floor_like, floor_like, 0
     area = stats[1:, cv2.CC_STAT_AREA]
     out = []
-    for ks in ([1 + int(np.argmax(area))], 1 + np.flatnonzero(area >= 0.1 * area.max())):
+    large = 1 + np.flatnonzero(area >= 0.1 * area.max())
+    for ks in ([1 + int(np.argmax(area))], large):
         hull = cv2.convexHull(np.argwhere(np.isin(lab, ks))[:, ::-1].astype(np.int32))
         img = np.zeros(floor_like.shape, np.uint8)
         cv2.fillConvexPoly(img, hull, 1)
         out.append(img.astype(bool))
-    return out[0], out[1]
+    return out[0], out[1], len(large)
 
 
 def _tray_plastic(ch: np.ndarray, floor: np.ndarray) -> np.ndarray:
@@ -483,8 +488,12 @@ class ColourShapeDetector:
         if ch is not None:  # shade shrinks the chroma with the lightness: a darker pixel of the
             # floor's chromaticity is the floor in shade (a brick's shadow), within FLOOR_DARKER too
             like |= _tray_plastic(ch, like & core) & (dl < 0) & (dl > -FLOOR_DARKER)
-        largest, hull = _floor_hull(like & self.floor.region)
-        if largest[core].mean() < 0.45:  # a textured floor: its largest plain patch is not the tray's middle
+        largest, hull, pieces = _floor_hull(like & self.floor.region)
+        # a textured floor: its largest plain patch is not the tray's middle, nor do a few large
+        # patches together span it (a crowded plain floor's do: the bricks cut it into pieces,
+        # 2-5 of them on the renders, where a texture's patches of one colour were 11 and more)
+        spread = largest[core].mean()
+        if spread < 0.45 and (spread < 0.2 or hull[core].mean() < 0.95 or pieces > CROWDED_FLOOR_PIECES):
             return None
         self._floor_hull, self._floor_lab = hull, centre
         return like

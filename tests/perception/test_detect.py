@@ -3,6 +3,7 @@ import math
 import cv2
 import numpy as np
 
+from rapnet.perception.colour import chromaticity, to_lab
 from rapnet.perception.detect import ColourShapeDetector
 from rapnet.perception.geometry import Floor, Rig, find_floor
 from rapnet.perception.pipeline import BrickLocator
@@ -381,3 +382,32 @@ def test_a_brick_unlike_a_known_plain_floor_is_kept_where_no_match_lifts_it():
     dets = ColourShapeDetector(cfg, known, recheck).detect(img, noisy)
     assert [d.colour for d in dets] == ["bright_red"]
     assert (dets[0].mask & brick).sum() > 0.8 * brick.sum()
+
+
+def _floor_of(region):
+    H, W = region.shape
+    return Floor((np.array([0.0, 0.0, -1.0]), 0.4), region, np.zeros((H, W), np.float32), True)
+
+
+def test_a_crowded_plain_floor_is_plain_and_a_textured_one_is_not():
+    """Bricks lying end to end cut a plain floor into a few pieces, none of which spans the tray's
+    middle on its own; together they do. A texture's patches of one colour may span it too, but
+    as many small pieces."""
+    H, W = 240, 320
+    region = np.zeros((H, W), bool)
+    region[20:220, 20:300] = True
+    crowded = np.zeros((H, W, 3), np.uint8)
+    crowded[:] = (180, 120, 60)
+    crowded[20:220, 170:184] = (20, 20, 200)   # bricks end to end across the floor, both ways
+    crowded[110:124, 20:300] = (200, 60, 10)
+    det = ColourShapeDetector(config_for({"bright_red": RED, "bright_blue": BLUE}), _floor_of(region))
+    like = det._floor_model(to_lab(crowded), chromaticity(crowded))
+    assert like is not None and like[40:100, 30:160].all()   # plain: the floor between the bricks is floor
+
+    rng = np.random.default_rng(0)
+    textured = np.zeros((H, W, 3), np.uint8)
+    textured[:] = (180, 120, 60)
+    for _ in range(800):   # blobs of two other colours over the floor colour
+        c = (int(rng.integers(0, W)), int(rng.integers(0, H)))
+        cv2.circle(textured, c, int(rng.integers(4, 12)), (60, 180, 120) if rng.random() < 0.5 else (90, 60, 160), -1)
+    assert det._floor_model(to_lab(textured), chromaticity(textured)) is None
