@@ -7,7 +7,7 @@ pointing to the camera's side, so ``n . p + c`` is the height of ``p`` above the
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional
+from typing import NamedTuple, Optional
 
 import cv2
 import numpy as np
@@ -183,6 +183,18 @@ def _on_plane(rig: Rig, uv: np.ndarray, plane: tuple[np.ndarray, float], h: np.n
     return ray * ((np.asarray(h, np.float64) - c) / (ray @ n))[:, None]
 
 
+class _Wall(NamedTuple):
+    """Collinear runs at one height joined (:func:`_tray_rectangle`), on their tops' plane."""
+
+    theta: float      # direction in the plane, radians mod pi
+    offset: float     # position across that direction (m)
+    lo: float         # extent along it (m)
+    hi: float
+    covered: float    # the runs' length, each weighted by how far it crosses the image's rows (m)
+    height: float     # the runs' median height above the plane (m)
+    upright: float    # covered / the runs' length
+
+
 def _tray_rectangle(seg: np.ndarray, med: np.ndarray, plane: tuple[np.ndarray, float], rig: Rig,
                     angle_tol_deg: float = 8.0, join_m: float = 0.008,
                     width_m: tuple[float, float] = (0.06, 0.6), tol_m: float = 0.006,
@@ -221,8 +233,7 @@ def _tray_rectangle(seg: np.ndarray, med: np.ndarray, plane: tuple[np.ndarray, f
     def angle(t0, t1):
         return np.abs((t0 - t1 + np.pi / 2) % np.pi - np.pi / 2)
 
-    # join collinear runs at one height, each within ``gap_m`` of the rest, into walls: direction,
-    # offset across it, extent along it, covered length (weighted by ``upright``), height, upright
+    # join collinear runs at one height, each within ``gap_m`` of the rest, into walls
     walls, members, used = [], [], np.zeros(len(seg), bool)
     for i in np.argsort(-length):
         if used[i]:
@@ -242,28 +253,29 @@ def _tray_rectangle(seg: np.ndarray, med: np.ndarray, plane: tuple[np.ndarray, f
             same |= grow
         used |= same
         members.append(same)
-        walls.append((theta[i], float(np.median(np.concatenate([off[0][same], off[1][same]]))),
-                      float(lo[same].min()), float(hi[same].max()), float((length * upright)[same].sum()),
-                      float(np.median(med[same])), float((length * upright)[same].sum() / length[same].sum())))
+        covered = float((length * upright)[same].sum())
+        walls.append(_Wall(theta[i], float(np.median(np.concatenate([off[0][same], off[1][same]]))),
+                           float(lo[same].min()), float(hi[same].max()), covered, float(np.median(med[same])),
+                           covered / float(length[same].sum())))
     pairs = []  # (score, u, w, w0, w1, s0, s1, height, i, j)
     for i, wi in enumerate(walls):
         for j in range(i + 1, len(walls)):
             wj = walls[j]
-            if angle(wi[0], wj[0]) >= tol or abs(wi[5] - wj[5]) > tol_m or min(wi[6], wj[6]) < min_upright:
+            if angle(wi.theta, wj.theta) >= tol or abs(wi.height - wj.height) > tol_m or min(wi.upright, wj.upright) < min_upright:
                 continue
-            u = np.array([np.cos(wi[0]), np.sin(wi[0])])
+            u = np.array([np.cos(wi.theta), np.sin(wi.theta)])
             w = np.array([-u[1], u[0]])
             # wj's offset and extent in wi's frame (its direction may be flipped)
-            uj = np.array([np.cos(wj[0]), np.sin(wj[0])])
+            uj = np.array([np.cos(wj.theta), np.sin(wj.theta)])
             flip = 1.0 if uj @ u > 0 else -1.0
-            wj_off = flip * wj[1]
-            sep = abs(wj_off - wi[1])
-            lo_j, hi_j = sorted((flip * wj[2], flip * wj[3]))
-            overlap = min(wi[3], hi_j) - max(wi[2], lo_j)
-            if not width_m[0] <= sep <= width_m[1] or overlap < 0.5 * min(wi[3] - wi[2], hi_j - lo_j):
+            wj_off = flip * wj.offset
+            sep = abs(wj_off - wi.offset)
+            lo_j, hi_j = sorted((flip * wj.lo, flip * wj.hi))
+            overlap = min(wi.hi, hi_j) - max(wi.lo, lo_j)
+            if not width_m[0] <= sep <= width_m[1] or overlap < 0.5 * min(wi.hi - wi.lo, hi_j - lo_j):
                 continue
-            pairs.append((min(wi[4], wj[4]), u, w, min(wi[1], wj_off), max(wi[1], wj_off), min(wi[2], lo_j),
-                          max(wi[3], hi_j), 0.5 * (wi[5] + wj[5]), i, j))
+            pairs.append((min(wi.covered, wj.covered), u, w, min(wi.offset, wj_off), max(wi.offset, wj_off), min(wi.lo, lo_j),
+                          max(wi.hi, hi_j), 0.5 * (wi.height + wj.height), i, j))
     if not pairs:
         return None
 
@@ -271,11 +283,11 @@ def _tray_rectangle(seg: np.ndarray, med: np.ndarray, plane: tuple[np.ndarray, f
         _, u, w, w0, w1, s0, s1, h, i, j = pair
         th = np.arctan2(u[1], u[0]) % np.pi
         for k, wk in enumerate(walls):  # walls across the pair, between them, beyond its ends: extend to them
-            if k in (i, j) or abs(angle(wk[0], th) - np.pi / 2) >= tol or abs(wk[5] - h) > tol_m:
+            if k in (i, j) or abs(angle(wk.theta, th) - np.pi / 2) >= tol or abs(wk.height - h) > tol_m:
                 continue
-            uk = np.array([np.cos(wk[0]), np.sin(wk[0])])
-            ws = (uk @ w) * np.array([wk[2], wk[3]])  # its extent across the pair, in the pair's frame
-            pos = wk[1] * (np.array([-uk[1], uk[0]]) @ u)
+            uk = np.array([np.cos(wk.theta), np.sin(wk.theta)])
+            ws = (uk @ w) * np.array([wk.lo, wk.hi])  # its extent across the pair, in the pair's frame
+            pos = wk.offset * (np.array([-uk[1], uk[0]]) @ u)
             if min(ws.max(), w1) - max(ws.min(), w0) >= 0.5 * (w1 - w0):
                 s0, s1 = min(s0, pos), max(s1, pos)
         corners2 = np.array([s0 * u + w0 * w, s1 * u + w0 * w, s1 * u + w1 * w, s0 * u + w1 * w])
