@@ -246,7 +246,8 @@ def _colour_pieces(blob: np.ndarray, labels: np.ndarray, lab: np.ndarray, merge_
 
     Shading splits one brick into labels of neighbouring colours (bright red and dark red
     on a shadowed side); two touching bricks of different plastics differ by more than
-    ``merge_de`` (CIE76 Delta E) in their mean colour.
+    ``merge_de`` (CIE76 Delta E) in their mean colour. A piece smaller than ``min_area``
+    joins its one touching neighbour nearest in colour.
     """
     pieces = []
     for i in np.unique(labels[blob]):
@@ -265,11 +266,19 @@ def _colour_pieces(blob: np.ndarray, labels: np.ndarray, lab: np.ndarray, merge_
         return a
 
     grown = [cv2.dilate(p.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool) for p in pieces]
+    small = [p.sum() < min_area for p in pieces]
     for a in range(len(pieces)):
         for b in range(a + 1, len(pieces)):
-            small = min(pieces[a].sum(), pieces[b].sum()) < min_area
-            if (grown[a] & pieces[b]).any() and (small or np.linalg.norm(means[a] - means[b]) < merge_de):
+            if not (small[a] or small[b]) and (grown[a] & pieces[b]).any() and \
+                    np.linalg.norm(means[a] - means[b]) < merge_de:
                 parent[root(a)] = root(b)
+    # a small piece (a shaded edge, a stud's highlight) joins the one neighbour nearest its colour:
+    # joining every neighbour made it a bridge between two bricks of different plastics
+    for a in np.flatnonzero(small):
+        near = [b for b in range(len(pieces)) if b != a and (grown[a] & pieces[b]).any()]
+        if near:
+            b = min(near, key=lambda k: np.linalg.norm(means[a] - means[k]))
+            parent[root(a)] = root(b)
     groups: dict[int, np.ndarray] = {}
     for k, p in enumerate(pieces):
         r = root(k)

@@ -411,3 +411,25 @@ def test_a_crowded_plain_floor_is_plain_and_a_textured_one_is_not():
         c = (int(rng.integers(0, W)), int(rng.integers(0, H)))
         cv2.circle(textured, c, int(rng.integers(4, 12)), (60, 180, 120) if rng.random() < 0.5 else (90, 60, 160), -1)
     assert det._floor_model(to_lab(textured), chromaticity(textured)) is None
+
+
+def test_a_small_piece_between_two_bricks_of_different_plastics_does_not_join_them():
+    """Two touching bricks, yellow and red, with a sliver of a third label (a shaded edge) along
+    their border: the sliver joins one of them, not both into one blob."""
+    from rapnet.perception.detect import _colour_pieces
+
+    H, W = 60, 100
+    yellow, red, edge = (20, 200, 220), (20, 20, 200), (60, 60, 90)
+    img = np.zeros((H, W, 3), np.uint8)
+    img[10:50, 10:48] = yellow
+    img[10:50, 52:90] = red
+    img[10:50, 48:52] = edge   # 160 px, below the 200 px minimum
+    lab = to_lab(img)
+    blob = np.zeros((H, W), bool)
+    blob[10:50, 10:90] = True
+    labels = np.full((H, W), -1, np.int32)
+    labels[10:50, 10:48], labels[10:50, 52:90], labels[10:50, 48:52] = 0, 1, 2
+    parts = _colour_pieces(blob, labels, lab, merge_de=15.0, min_area=200)
+    assert len(parts) == 2
+    assert sum(p.sum() for p in parts) == blob.sum()
+    assert all(not (p[20, 20] and p[20, 80]) for p in parts)   # yellow and red apart
