@@ -44,8 +44,6 @@ MAX_HEIGHT_WALLS = 3.0
 #: How much darker and lighter (CIE L*) than a plain floor a pixel of its chroma may be and
 #: still be floor (see ``ColourShapeDetector._floor_model``).
 FLOOR_DARKER, FLOOR_LIGHTER = 40.0, 20.0
-#: Chromaticity (each of r, g, b over their sum) within this of the floor's is the tray's plastic.
-WALL_CHROMATICITY = PLASTIC_CHROMATICITY
 #: A plain floor that bricks cut into at most this many large pieces still counts as plain
 #: (see ``ColourShapeDetector._floor_model``).
 CROWDED_FLOOR_PIECES = 6
@@ -151,7 +149,7 @@ def _corner_cut(blob: np.ndarray, min_area: int, min_fill: float = 0.82, reach: 
         a, b = corner - (H + W) * d, corner + (H + W) * d
         cut = np.zeros((H, W), np.uint8)
         cv2.line(cut, tuple(int(round(v)) for v in a), tuple(int(round(v)) for v in b), 1, 1)
-        pieces = [p for p in _regrow(blob, blob & ~cut.astype(bool), min_area) if p.sum() >= min_area]
+        pieces = _regrow(blob, blob & ~cut.astype(bool), min_area)
         if len(pieces) < 2:
             continue
         fills = [_fill(p) for p in pieces]
@@ -204,11 +202,11 @@ def _floor_hull(floor_like: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
 
 def _tray_plastic(ch: np.ndarray, floor: np.ndarray) -> np.ndarray:
     """Pixels of the floor's plastic, lit or in shade: their chromaticity (``ch``, from
-    :func:`~rapnet.perception.colour.chromaticity`) within ``WALL_CHROMATICITY`` of the floor's. The walls' inner faces are
+    :func:`~rapnet.perception.colour.chromaticity`) within ``PLASTIC_CHROMATICITY`` of the floor's. The walls' inner faces are
     the floor's plastic in shade: 40 L* darker and more, their Lab chroma shrunk with it, their
     chromaticity the floor's."""
     ref = np.median(ch[floor], axis=0) if floor.any() else np.full(3, np.inf, np.float32)
-    return np.all(np.abs(ch - ref) < WALL_CHROMATICITY, axis=2)
+    return np.all(np.abs(ch - ref) < PLASTIC_CHROMATICITY, axis=2)
 
 
 def _over_wall(piece: np.ndarray, wall: np.ndarray, labels: np.ndarray) -> np.ndarray:

@@ -212,7 +212,7 @@ def _tray_rectangle(seg: np.ndarray, med: np.ndarray, plane: tuple[np.ndarray, f
     how far it runs across the image's rows (pairs of walls less than ``min_upright`` across,
     near the rows' direction, are not matched well enough to count), and, with ``chroma``
     (the image's :func:`~rapnet.perception.colour.chromaticity`), by the share of the
-    pixels between them that have each wall's plastic (:func:`_tray_walls`).
+    pixels between them that have each wall's plastic.
     """
     n = np.asarray(plane[0], np.float64)
     e1 = np.cross(n, [0.0, 1.0, 0.0] if abs(n[1]) < 0.9 else [1.0, 0.0, 0.0])
@@ -327,22 +327,22 @@ def _tray_rectangle(seg: np.ndarray, med: np.ndarray, plane: tuple[np.ndarray, f
     return best
 
 
-def _tray_walls(high: np.ndarray, height: np.ndarray, min_len: int, plane=None, rig: Optional[Rig] = None,
+def _tray_walls(high: np.ndarray, height: np.ndarray, min_len: int, plane: tuple[np.ndarray, float], rig: Rig,
                 tol_m: float = 0.006, chroma: Optional[np.ndarray] = None) -> tuple[Optional[np.ndarray], bool]:
     """The tray's outline (K, 2) int32 in the image (or None), and whether it is a rectangle.
 
-    With ``plane`` (the plane ``height`` is measured from) and ``rig``, the rectangle of two
-    opposite walls (:func:`_tray_rectangle`, ``chroma`` choosing among candidates) where
-    there are two; otherwise the convex hull of the runs at one height (:func:`_wall_runs`).
+    The rectangle of two opposite walls (:func:`_tray_rectangle`; ``plane`` is the plane
+    ``height`` is measured from, ``chroma`` chooses among candidates) where there are two;
+    otherwise, with ``chroma``, the hull of one wall's plastic (:func:`_plastic_hull`); and
+    last the convex hull of the runs at one height (:func:`_wall_runs`, :func:`_one_height`).
     """
     runs = _wall_runs(high, height, min_len)
     if runs is None:
         return None, False
     seg, med = runs
-    if plane is not None and rig is not None:
-        rect = _tray_rectangle(seg, med, plane, rig, tol_m=tol_m, chroma=chroma)
-        if rect is not None and cv2.contourArea(rect) > 4 * min_len * min_len:
-            return rect, True
+    rect = _tray_rectangle(seg, med, plane, rig, tol_m=tol_m, chroma=chroma)
+    if rect is not None and cv2.contourArea(rect) > 4 * min_len * min_len:
+        return rect, True
     if chroma is not None:
         plastic = _plastic_hull(seg, chroma, min_len)
         if plastic is not None:
@@ -394,9 +394,9 @@ def find_floor(disp: np.ndarray, rig: Rig, wall_height_m: float = 0.018, step: i
                image: Optional[np.ndarray] = None) -> Optional[Floor]:
     """The tray (its walls: long straight runs well above the dominant plane) and floor.
 
-    The tray's outline is the rectangle of two opposite walls (:func:`_tray_rectangle`) where
-    the runs show two, else the convex hull of the runs at one height (``Floor.rectangle``
-    says which).
+    The tray's outline is the rectangle of two opposite walls where the runs show two, else
+    (with ``image``) the hull of one wall's plastic, else the convex hull of the runs at one
+    height (:func:`_tray_walls`; ``Floor.rectangle`` says whether it is the rectangle).
 
     Args:
         disp: float32 (H, W) disparity of the left view (NaN invalid).
@@ -410,7 +410,7 @@ def find_floor(disp: np.ndarray, rig: Rig, wall_height_m: float = 0.018, step: i
             the tray, where a table's texture gives sound disparities) raised by it: a
             plain tray floor has no texture to match, so its own disparities are guesses.
         image: optional BGR left view; its colours choose among candidate pairs of walls
-            (the tray's floor is the walls' plastic).
+            (the tray's floor is the walls' plastic) and give one wall's tray its outline.
 
     Returns None when fewer than 100 pixels have a disparity.
     """

@@ -271,12 +271,11 @@ def fragment_pairs(targets: list, band_m: float, image: Optional[np.ndarray] = N
     touching (within one pixel), both measured (a top height above the floor), their tops within
     ``band_m`` of each other, and one colour; or, with ``image`` (the BGR view the masks are of),
     two colours of one plastic lit and in shade (their pixels' median chromaticities,
-    :func:`rapnet.perception.colour.chromaticity`, within ``WALL_CHROMATICITY``: a brick's shaded
+    :func:`rapnet.perception.colour.chromaticity`, within ``PLASTIC_CHROMATICITY``: a brick's shaded
     side classed as the darker colour beside its lit top, dark red beside bright red)."""
     import cv2
 
-    from rapnet.perception.colour import chromaticity
-    from rapnet.perception.detect import WALL_CHROMATICITY
+    from rapnet.perception.colour import PLASTIC_CHROMATICITY, chromaticity
 
     pairs = []
     kern = np.ones((3, 3), np.uint8)
@@ -303,7 +302,7 @@ def fragment_pairs(targets: list, band_m: float, image: Optional[np.ndarray] = N
             if not (grown & b.detection.mask).any():
                 continue
             if b.detection.colour != a.detection.colour and \
-                    np.abs(plastic(a) - plastic(b)).max() >= WALL_CHROMATICITY:
+                    np.abs(plastic(a) - plastic(b)).max() >= PLASTIC_CHROMATICITY:
                 continue
             pairs.append((abs(ha - hb), a, b))
     return [(a, b) for _, a, b in sorted(pairs, key=lambda p: p[0])]
