@@ -18,7 +18,7 @@ import numpy as np
 from rapnet.errors import ConfigError, ShapeError
 
 __all__ = ["ColourModel", "to_lab", "chromaticity", "classify_pixels", "fit_colour_model", "hue_distance_deg",
-           "PLASTIC_CHROMATICITY"]
+           "palette_gains", "PLASTIC_CHROMATICITY", "BALANCE_MIN_OBJECTS"]
 
 #: Chromaticity (each of r, g, b over their sum) within this of a plastic's is that plastic, lit or
 #: in shade: shade scales the channels, their ratios stay.
@@ -99,6 +99,62 @@ def classify_pixels(lab: np.ndarray, models: list[ColourModel], max_distance: fl
     labels[sel] = np.where(bd <= max_distance, best, -1).astype(np.int16)
     dist[sel] = bd.astype(np.float32)
     return labels, dist
+
+
+#: Fewer objects than this say too little about the camera's gains: :func:`palette_gains` keeps 1.
+BALANCE_MIN_OBJECTS = 3
+
+
+def _nearest_d2(bgr: np.ndarray, models: list[ColourModel]) -> np.ndarray:
+    """(...,) squared Mahalanobis distance of each BGR colour (..., 3; 0..255) to its nearest model."""
+    shape = bgr.shape[:-1]
+    lab = cv2.cvtColor((np.clip(bgr, 0, 255) / 255).astype(np.float32).reshape(1, -1, 3), cv2.COLOR_BGR2Lab)[0]
+    best = np.full(lab.shape[0], np.inf, np.float32)
+    for m in models:  # whitened: |L^T (x - mean)|^2 with inv_cov = L L^T
+        w = np.linalg.cholesky(m.inv_cov).astype(np.float32)
+        y = (lab - np.asarray(m.mean, np.float32)) @ w
+        np.minimum(best, np.einsum("ni,ni->n", y, y), out=best)
+    return best.reshape(shape)
+
+
+def palette_gains(colours_bgr: np.ndarray, models: list[ColourModel], prior_sigma: float = 0.3,
+                  cap_sigma: float = 3.0, min_objects: int = BALANCE_MIN_OBJECTS) -> np.ndarray:
+    """The camera's per-channel gains (B, G, R), from objects whose plastics are in the palette.
+
+    Exposure and white balance scale the three channels (a camera's gain sits before its
+    gamma), so one scene's bricks are all off the models by one factor per channel, and a
+    plastic can pass for its neighbour (yellow for orange, light grey for sand blue). The
+    gains ``g`` are those under which the objects' colours, divided by ``g``, lie nearest the
+    models:
+
+        sum_i min(D_i(c_i / g)^2, cap_sigma^2) + |log g|^2 / prior_sigma^2
+
+    with ``D_i`` the Mahalanobis distance of object i to its nearest model; the cap keeps an
+    object of no plastic (a distractor, a mixed blob) from pulling the rest. The minimum is
+    searched on a grid of log gains (+-0.6 in steps of 0.15), refined twice around the best
+    (steps of 0.05, then 0.025).
+
+    Args:
+        colours_bgr: (N, 3) each object's colour (e.g. the median over its mask), BGR 0..255.
+        models: the palette.
+        prior_sigma: spread of the log gains a camera drifts by.
+        cap_sigma: the distance (sigma) beyond which an object counts as no plastic.
+        min_objects: with fewer objects the gains are 1.
+
+    Returns:
+        float64 (3,) gains: ``colour / gains`` is the colour under the models' lighting.
+    """
+    c = np.asarray(colours_bgr, np.float64).reshape(-1, 3)
+    if len(c) < max(min_objects, 1) or not models or not np.all(np.isfinite(c)):
+        return np.ones(3)
+    best = np.zeros(3)
+    for half, step in ((0.6, 0.15), (0.15, 0.05), (0.05, 0.025)):
+        ax = np.arange(-half, half + 1e-9, step)
+        G = best + np.stack(np.meshgrid(ax, ax, ax, indexing="ij"), -1).reshape(-1, 3)
+        d2 = _nearest_d2(c[None] / np.exp(G)[:, None, :], models)
+        cost = np.minimum(d2, cap_sigma ** 2).sum(axis=1) + (G ** 2).sum(axis=1) / prior_sigma ** 2
+        best = G[int(np.argmin(cost))]
+    return np.exp(best)
 
 
 def fit_colour_model(name: str, lab_pixels: np.ndarray, min_std: float = 1.0) -> ColourModel:

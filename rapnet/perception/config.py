@@ -64,6 +64,10 @@ class PerceptionConfig:
         min_valid_fraction: fewer valid disparities inside a mask -> ``no_disparity``.
         min_visible_fraction: a smaller part of the decided brick's top face -> ``occluded``.
         top_band_mm: points this far below the robust top of a blob belong to its top face.
+        balance_prior: the camera's exposure and white balance are estimated per frame from the
+            detected blobs against the colour models (:func:`~rapnet.perception.colour.palette_gains`),
+            and the blobs' colours are decided under the models' lighting; this is the spread
+            (of log gains) a camera drifts by. None: colours as the camera gives them.
     """
 
     colours: tuple = ()
@@ -87,6 +91,7 @@ class PerceptionConfig:
     min_valid_fraction: float = 0.25
     min_visible_fraction: float = 0.3
     top_band_mm: float = 3.0
+    balance_prior: Optional[float] = 0.3
     notes: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -110,6 +115,8 @@ class PerceptionConfig:
         if self.recheck_height_mm is not None and not 0 < float(self.recheck_height_mm) <= float(self.min_height_mm):
             raise ConfigError(f"recheck_height_mm: expected null or a height in (0, min_height_mm] mm, "
                               f"got {self.recheck_height_mm}")
+        if self.balance_prior is not None and not float(self.balance_prior) > 0:
+            raise ConfigError(f"balance_prior: expected null or a positive spread of log gains, got {self.balance_prior}")
         if self.floor_edge is not None and not float(self.floor_edge) > 0:
             raise ConfigError(f"floor_edge: expected null or a positive Lab gradient, got {self.floor_edge}")
         if self.tray_floor_mm is not None and not 0 <= float(self.tray_floor_mm) < 100:

@@ -31,7 +31,7 @@ from typing import Callable, Optional, Sequence
 import cv2
 import numpy as np
 
-from rapnet.perception.colour import PLASTIC_CHROMATICITY, chromaticity, classify_pixels, to_lab
+from rapnet.perception.colour import PLASTIC_CHROMATICITY, chromaticity, classify_pixels, palette_gains, to_lab
 from rapnet.perception.config import PerceptionConfig
 from rapnet.perception.geometry import Floor
 from rapnet.perception.types import Detection, Status
@@ -305,6 +305,7 @@ class ColourShapeDetector:
         self.floor = floor
         self.recheck = recheck
         self._floor_lab: Optional[np.ndarray] = None   # a plain floor's Lab, once _floor_model found one
+        self.gains = np.ones(3)   # the last frame's camera gains (B, G, R), see _balanced
 
     def detect(self, image: np.ndarray, disparity: Optional[np.ndarray] = None) -> Sequence[Detection]:
         cfg = self.config
@@ -345,7 +346,22 @@ class ColourShapeDetector:
                 det = self._kept(part, height, lab, always_recheck=True)
                 if det is not None:
                     out.append(det)
-        return out
+        return self._balanced(image, out)
+
+    def _balanced(self, image: np.ndarray, found: list[Detection]) -> list[Detection]:
+        """``found`` with their colours decided again under the models' lighting: the frame's
+        channel gains (:func:`palette_gains` over the blobs' median colours) divided out.
+        :attr:`gains` keeps the frame's gains (ones where there was nothing to go by)."""
+        cfg = self.config
+        self.gains = np.ones(3)
+        if cfg.balance_prior is None or not found:
+            return found
+        med = np.array([np.median(image[d.mask], axis=0) for d in found], np.float64)
+        self.gains = palette_gains(med, list(cfg.colours), float(cfg.balance_prior))
+        if np.allclose(self.gains, 1.0):
+            return found
+        lab = to_lab((np.clip(image / self.gains, 0, 255) / 255.0).astype(np.float32))
+        return [self._classified(d.mask, lab) for d in found]
 
     def _steps(self, piece: np.ndarray, height: Optional[np.ndarray]) -> list[np.ndarray]:
         """``piece`` cut at its height steps; with a recheck, only at steps its finer heights
