@@ -14,7 +14,8 @@ Scoring, per method over all scenes:
   fraction from masks.png and the face polygon, :mod:`rapnet.perception.truth`);
 * *precision*: brick claims that match a brick / brick claims;
 * *class accuracy*: among the counted bricks that matched a located target, the share whose
-  size (objects.json class, e.g. brick_2x4) is right; *colour accuracy* likewise for colour;
+  class, colour and size (objects.json, e.g. bright_red brick_2x4), is right; *size accuracy*
+  and *colour accuracy* each of the two alone;
 * *position error*: distance from the target's top-face centre to the true one (mm);
   *yaw error*: modulo the true face's symmetry (180 deg, or 90 for a square face).
 
@@ -182,7 +183,9 @@ def summarise(rows: list[dict], seconds: float, frames: int) -> dict:
         "bricks_counted": len(counted), "claims": len(claims), "located": len(located),
         "recall": frac(sum(r["found"] for r in counted), len(counted)),
         "precision": frac(sum(r["match"] for r in claims), len(claims)),
-        "class_accuracy": frac(sum(r["size_est"] == r["size"] for r in located), len(located)),
+        "class_accuracy": frac(sum(r["size_est"] == r["size"] and r["colour_est"] == r["colour"] for r in located),
+                               len(located)),
+        "size_accuracy": frac(sum(r["size_est"] == r["size"] for r in located), len(located)),
         "colour_accuracy": frac(sum(r["colour_est"] == r["colour"] for r in located), len(located)),
         "median_position_error_mm": round(float(np.median(pos)), 3) if len(pos) else None,
         "p90_position_error_mm": round(float(np.percentile(pos, 90)), 3) if len(pos) else None,
@@ -218,7 +221,7 @@ def run_localisation(methods, count: int = 12, seed: int = 2611, cache: Path | N
 
 
 def table(result: dict) -> str:
-    cols = ("recall", "precision", "class_accuracy", "colour_accuracy", "median_position_error_mm",
+    cols = ("recall", "precision", "class_accuracy", "size_accuracy", "colour_accuracy", "median_position_error_mm",
             "p90_position_error_mm", "median_yaw_error_deg", "time_per_frame_s")
     lines = ["| method | " + " | ".join(cols) + " |", "|---|" + "---:|" * len(cols)]
     for m, s in result["summary"].items():

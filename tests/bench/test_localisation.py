@@ -63,3 +63,13 @@ def test_sim_scene_phantom_lowers_precision():
     rows = score_scene(sc, [_target(masks == 7, [0.0, 0.0, 0.0096], sim.T_base_cam), _target(phantom, [0.1, 0, 0], sim.T_base_cam)])
     s = summarise(rows, 1.0, 1)
     assert s["recall"] == 1.0 and s["precision"] == 0.5 and s["median_position_error_mm"] < 1e-6
+
+
+def test_a_class_is_right_only_with_its_colour_and_its_size():
+    def brick(colour_est, size_est):
+        return {"kind": "brick", "counted": True, "found": True, "colour": "bright_red", "size": "2x4",
+                "colour_est": colour_est, "size_est": size_est, "pos_err_mm": 1.0, "yaw_err_deg": 1.0}
+    rows = [brick("bright_red", "2x4"), brick("dark_red", "2x4"), brick("bright_red", "2x2")]
+    s = summarise(rows, 1.0, 1)
+    assert s["class_accuracy"] == round(1 / 3, 4)
+    assert s["size_accuracy"] == round(2 / 3, 4) and s["colour_accuracy"] == round(2 / 3, 4)
