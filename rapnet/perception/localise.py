@@ -13,7 +13,7 @@ lying 10 cm off the axis of a camera 38 cm above it, a third of the step from a 
 Its minimum-area rectangle *in metric plane coordinates* gives the top face's centre, long and
 short side and yaw. The mask pixels on the plane (measured disparity within the band, or
 none) make a second footprint, which takes the sides in wherever the disparity is smooth across
-the edge: where it fits another size, the measurement carries that doubt (a pick loop takes such
+the edge: where it fits another size or face, the measurement carries that doubt (a pick loop takes such
 a target last, when the view has cleared), and its area gives the visible fraction. The size is
 the brick whose face (two of its dimensions) best fits the top face (with the sides that face's
 thickness allows taken off) and whose third dimension fits the
@@ -38,9 +38,11 @@ from rapnet.perception.config import PerceptionConfig
 from rapnet.perception.geometry import Rig, fill_holes, plane_height
 from rapnet.perception.types import Status
 
-__all__ = ["Measurement", "brick_faces", "decide_size", "measure_brick", "yaw_mod", "symmetry_rad"]
+__all__ = ["Measurement", "brick_faces", "face_outline", "decide_size", "measure_brick", "yaw_mod", "symmetry_rad"]
 
 PITCH_M, PLAY_M, BRICK_H_M = 0.008, 0.0002, 0.0096
+#: How far a stud stands off the brick's top (the renderer's bricks and Lego's: 1.7 mm).
+STUD_H_M = 0.0017
 #: Over a known floor, a top lower than this is a brick lying on the floor itself (the
 #: lowest brick on a brick, two 1xN on their sides, reaches 15.6 mm; a 2xN on its side 15.8).
 ON_FLOOR_M = 0.0135
@@ -62,6 +64,34 @@ def brick_faces(size: str) -> list[tuple[float, float, float]]:
     return faces
 
 
+def face_outline(face) -> tuple[float, float]:
+    """(long, short) metres of the outline a face shows from above: the face itself, and for a
+    brick on its side or end (a face that is not the upright one) the studs along the edge of its
+    top, which then point sideways and stand ``STUD_H_M`` off the face's brick-height side.
+
+    >>> [tuple(round(1000 * v, 1) for v in face_outline(f)) for f in brick_faces("1x4")]
+    [(31.8, 7.8), (31.8, 11.3), (11.3, 7.8)]
+    """
+    long_m, short_m, thick = face
+    if abs(thick - BRICK_H_M) < 1e-6:  # upright or upside down: the studs are inside the outline
+        return long_m, short_m
+    if abs(short_m - BRICK_H_M) < 1e-6:
+        short_m += STUD_H_M
+    elif abs(long_m - BRICK_H_M) < 1e-6:
+        long_m += STUD_H_M
+    return max(long_m, short_m), min(long_m, short_m)
+
+
+def _reading(size: Optional[str], face) -> str:
+    """'1x4 on its side' and the like: a size decision and the face it rests on."""
+    if size is None or face is None:
+        return "no brick"
+    body = sorted(v for v in face)
+    pose = ("upright" if abs(face[2] - BRICK_H_M) < 1e-6 else
+            "on its end" if abs(face[2] - body[-1]) < 1e-6 and body[-1] - body[-2] > 1e-6 else "on its side")
+    return f"{size} {pose}"
+
+
 def symmetry_rad(long_m: float, short_m: float) -> float:
     """The yaw symmetry of a face: 90 deg for a square one, 180 deg otherwise."""
     return math.pi / 2 if abs(long_m - short_m) < 1e-3 else math.pi
@@ -76,7 +106,7 @@ def decide_size(long_m: float, short_m: float, thickness_m, sizes, tol_m: float,
                 thickness_weight: float = 0.5, sides=None):
     """(size, face (long, short, thickness), footprint error m) of the best-fitting brick face.
 
-    The cost of a face is the mean of the two sides' errors plus ``thickness_weight`` times
+    The cost of a face is the mean of its outline's (:func:`face_outline`) two sides' errors plus ``thickness_weight`` times
     the thickness error (1.0 where the thickness is the exact height above a known floor,
     0.5 for the noisier step to the surface around the brick). ``thickness_m`` may be None
     (unknown) or a sequence of alternatives, of which the one nearest each face counts (over
@@ -89,7 +119,8 @@ def decide_size(long_m: float, short_m: float, thickness_m, sizes, tol_m: float,
     for s in sizes:
         for f in brick_faces(s):
             lo, sh = (long_m, short_m) if sides is None else sides(f[2])
-            foot = 0.5 * (abs(lo - f[0]) + abs(sh - f[1]))
+            ol, os_ = face_outline(f)
+            foot = 0.5 * (abs(lo - ol) + abs(sh - os_))
             cost = foot + (thickness_weight * min(abs(t - f[2]) for t in alts) if alts else 0.0)
             if cost < best[3]:
                 best = (s, f, foot, cost)
@@ -243,7 +274,7 @@ def _footprint(m, xs, ys, disp, coef, spread_px, n_fit, rig: Rig, floor_plane, c
     # the band's footprint: its size is the cross-check, its area over its face the visible fraction
     band_size, band_face, _ = decide_size(long_m, short_m, alts, cfg.sizes, cfg.mm("size_tolerance_mm"),
                                           1.0 if on_floor else 0.5)
-    vis = float(min(1.0, long_m * short_m / (band_face[0] * band_face[1]))) if band_face else 1.0
+    vis = float(min(1.0, long_m * short_m / np.prod(face_outline(band_face)))) if band_face else 1.0
     # the top face: the whole mask's outline (the colour's, sharper than any disparity edge) less
     # the sides seen beyond the edges that face the camera, which reach down to the surface around
     # the brick (its thickness) and no further than the face fitted allows (each face its own depth)
@@ -263,9 +294,9 @@ def _footprint(m, xs, ys, disp, coef, spread_px, n_fit, rig: Rig, floor_plane, c
 
     size, face, _ = decide_size(0.0, 0.0, alts, cfg.sizes, cfg.mm("size_tolerance_mm"),
                                   1.0 if on_floor else 0.5, sides=sides)
-    doubt = "" if size == band_size else (
-        f"its outline less its sides fits {size or 'no brick'}, its pixels on the top plane "
-        f"{band_size or 'no brick'}")
+    doubt = "" if (size, face) == (band_size, band_face) else (
+        f"its outline less its sides fits {_reading(size, face)}, its pixels on the top plane "
+        f"{_reading(band_size, band_face)}")
     qc, qs = top_face(face[2] if face is not None else depth)
     ang = outline[2]
     w, hgt = qs[0] / 1000.0 + pix, qs[1] / 1000.0 + pix

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from rapnet.perception.config import PerceptionConfig
-from rapnet.perception.localise import brick_faces, decide_size, measure_brick, yaw_mod
+from rapnet.perception.localise import brick_faces, decide_size, face_outline, measure_brick, yaw_mod
 from rapnet.perception.types import Status
 
 from .conftest import Z_FLOOR, synthetic_scene
@@ -19,8 +19,18 @@ def test_brick_faces_cover_the_three_orientations():
 @pytest.mark.parametrize("size,face", [("2x4", 0), ("1x2", 1), ("2x6", 0), ("1x4", 1)])
 def test_decide_size_known_faces(size, face):
     f = brick_faces(size)[face]
-    got, _, err = decide_size(f[0] + 0.0005, f[1] - 0.0005, f[2], PerceptionConfig().sizes, 0.004)
+    lo, sh = face_outline(f)
+    got, _, err = decide_size(lo + 0.0005, sh - 0.0005, f[2], PerceptionConfig().sizes, 0.004)
     assert got == size and err < 0.001
+
+
+def test_a_brick_on_its_side_is_measured_with_its_studs_in_its_outline():
+    # a 1x4 on its side: 31.8 mm by 9.6 mm of body and 1.7 mm of studs pointing sideways, read
+    # 1.5 mm wide, and a thickness read between its own 7.8 mm and an upright brick's 9.6 mm;
+    # the body alone (31.8 x 9.6) would put it nearer an upright 2x4 (31.8 x 15.8)
+    assert face_outline(brick_faces("1x4")[1]) == pytest.approx((0.0318, 0.0113))
+    got, face, _ = decide_size(0.0318, 0.0128, 0.0093, PerceptionConfig().sizes, 0.005)
+    assert got == "1x4" and face[2] == pytest.approx(0.0078)
 
 
 def test_decide_size_rejects_a_non_brick():
@@ -209,14 +219,16 @@ def test_the_side_faces_seen_off_axis_are_not_the_top_face(rig, floor_plane, sid
 def test_a_brick_across_the_radius_far_off_axis_is_sized_by_its_outline_and_doubted(rig, floor_plane, exact):
     """A 1x4 14 cm off the camera's axis, its short side along the radius: a smooth matcher gives
     its camera-facing side the top's disparity, so the pixels on the top plane measure it about
-    4 mm wide too wide and fit a 2x4; its outline less that side fits the 1x4, and the two readings'
-    disagreement is the measurement's doubt. Nearer the axis they agree, and there is none."""
+    4 mm too wide and fit a 2x4, or (where the thickness counts less) a 1x4 on its side, studs and
+    all; its outline less that side fits the upright 1x4, and the two readings' disagreement is the
+    measurement's doubt. Nearer the axis they agree, and there is none."""
     xy = (0.11, 0.09)
     mask, disp = _box_view(xy, 0.0318, 0.0078, math.atan2(xy[1], xy[0]) + math.pi / 2, 0.0096, "top")
     height = np.where(mask, 0.0096, 0.0).astype(np.float32)
     m = measure_brick(mask, disp, rig, floor_plane, PerceptionConfig(), height, exact_floor=exact)
     assert m.status == Status.OK and m.size == "1x4"
-    assert "fits 1x4" in m.doubt and "2x4" in m.doubt
+    assert "fits 1x4 upright" in m.doubt
+    assert m.doubt.endswith("top plane 2x4 upright" if exact else "top plane 1x4 on its side")
     assert m.footprint_m[1] == pytest.approx(0.0078, abs=0.0012)
     near = (0.06, 0.04)
     mask, disp = _box_view(near, 0.0318, 0.0078, math.atan2(near[1], near[0]) + math.pi / 2, 0.0096, "top")
