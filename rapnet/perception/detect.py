@@ -239,13 +239,16 @@ def _mode_filter(labels: np.ndarray, n: int, size: int) -> np.ndarray:
 
 
 def _colour_pieces(blob: np.ndarray, labels: np.ndarray, lab: np.ndarray, merge_de: float,
-                   min_area: int) -> list[np.ndarray]:
+                   min_area: int, ch: Optional[np.ndarray] = None) -> list[np.ndarray]:
     """``blob`` cut along colour-label borders; neighbouring pieces of similar mean Lab merged again.
 
     Shading splits one brick into labels of neighbouring colours (bright red and dark red
     on a shadowed side); two touching bricks of different plastics differ by more than
-    ``merge_de`` (CIE76 Delta E) in their mean colour. A piece smaller than ``min_area``
-    joins its one touching neighbour nearest in colour.
+    ``merge_de`` (CIE76 Delta E) in their mean colour, or, with ``ch`` (the image's
+    :func:`~rapnet.perception.colour.chromaticity`), by more than ``PLASTIC_CHROMATICITY``
+    in their chromaticity, which shading leaves alone (bright and dark green lie within
+    ``merge_de`` of each other, not within one chromaticity). A piece smaller than
+    ``min_area`` joins its one touching neighbour nearest in colour.
     """
     pieces = []
     for i in np.unique(labels[blob]):
@@ -255,6 +258,7 @@ def _colour_pieces(blob: np.ndarray, labels: np.ndarray, lab: np.ndarray, merge_
     if len(pieces) <= 1:
         return [blob] if not pieces or blob.sum() >= min_area else []
     means = [np.median(lab[p], axis=0) for p in pieces]
+    chroma = [np.median(ch[p], axis=0) for p in pieces] if ch is not None else None
     parent = list(range(len(pieces)))
 
     def root(a):
@@ -268,7 +272,8 @@ def _colour_pieces(blob: np.ndarray, labels: np.ndarray, lab: np.ndarray, merge_
     for a in range(len(pieces)):
         for b in range(a + 1, len(pieces)):
             if not (small[a] or small[b]) and (grown[a] & pieces[b]).any() and \
-                    np.linalg.norm(means[a] - means[b]) < merge_de:
+                    np.linalg.norm(means[a] - means[b]) < merge_de and \
+                    (chroma is None or np.abs(chroma[a] - chroma[b]).max() < PLASTIC_CHROMATICITY):
                 parent[root(a)] = root(b)
     # a small piece (a shaded edge, a stud's highlight) joins the one neighbour nearest its colour:
     # joining every neighbour made it a bridge between two bricks of different plastics
@@ -313,8 +318,8 @@ class ColourShapeDetector:
         H, W = lab.shape[:2]
         height = self.floor.height if self.floor is not None else None
         wall = None  # the walls' inner faces in view, less the tray's plastic (a known tray only)
+        ch = chromaticity(image)
         if height is not None:
-            ch = chromaticity(image)
             floor_like = self._floor_model(lab, ch)
             if floor_like is not None:  # a plain floor: its disparities are guesses, its colour is known
                 cand = self._floor_hull & ~floor_like
@@ -333,7 +338,7 @@ class ColourShapeDetector:
         labels = _mode_filter(labels, len(cfg.colours), 7)
         out: list[Detection] = []
         for blob in _components(cand, cfg.min_area_px):
-            for piece in _colour_pieces(blob, labels, lab, cfg.merge_delta_e, cfg.min_area_px):
+            for piece in _colour_pieces(blob, labels, lab, cfg.merge_delta_e, cfg.min_area_px, ch):
                 if wall is not None:
                     piece = _over_wall(piece, wall, labels)
                 for sub in self._steps(piece, height):

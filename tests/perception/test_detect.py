@@ -457,3 +457,19 @@ def test_brick_colours_are_decided_under_the_models_lighting_not_the_cameras():
     plain = colours_found(dataclasses.replace(cfg, balance_prior=None))
     assert dict(plain).get(1) != "bright_yellow"        # the yellow brick passes for orange (or for no plastic)
     assert colours_found(cfg) == [(k + 1, n) for k, n in enumerate(names)]
+
+
+def test_touching_bricks_of_two_greens_are_two_and_a_shaded_brick_is_one():
+    bright, dark = (74, 159, 75), (65, 120, 35)   # Delta E 20 apart: within merge_delta_e 25
+    cfg = dataclasses.replace(config_for({"bright_green": bright, "dark_green": dark}), merge_delta_e=25.0)
+    img, disp, masks = synthetic_scene([(bright, (0.0, -0.0040), 0.0318, 0.0079, 0.0, 0.0096),
+                                        (dark, (0.0, 0.0040), 0.0318, 0.0079, 0.0, 0.0096)])
+    dets = ColourShapeDetector(cfg, _floor(disp)).detect(img, disp)
+    assert sorted(d.colour for d in dets) == ["bright_green", "dark_green"]
+    # one brick, half of it in shade (its chromaticity the lit half's): one detection
+    img, disp, masks = synthetic_scene([(bright, (0.0, 0.0), 0.0318, 0.0158, 0.0, 0.0096)])
+    ys, xs = np.nonzero(masks == 1)
+    shade = (masks == 1) & (np.arange(img.shape[1])[None, :] > np.median(xs))
+    img[shade] = np.rint(img[shade] * 0.8).astype(np.uint8)
+    dets = ColourShapeDetector(cfg, _floor(disp)).detect(img, disp)
+    assert len(dets) == 1 and (dets[0].mask & (masks == 1)).sum() > 0.9 * (masks == 1).sum()
