@@ -13,8 +13,8 @@ lying 10 cm off the axis of a camera 38 cm above it, a third of the step from a 
 Its minimum-area rectangle *in metric plane coordinates* gives the top face's centre, long and
 short side and yaw. The mask pixels on the plane (measured disparity within the band, or
 none) make a second footprint, which takes the sides in wherever the disparity is smooth across
-the edge: where it fits another size or face, the measurement carries that doubt (a pick loop takes such
-a target last, when the view has cleared), and its area gives the visible fraction. The size is
+the edge: where it fits another size or face, the measurement carries that doubt (a pick loop
+takes such a target last, when the view has cleared), and its area gives the visible fraction. The size is
 the brick whose face (two of its dimensions) best fits the top face (with the sides that face's
 thickness allows taken off) and whose third dimension fits the
 measured thickness (top height above the surface around the mask; over a known floor, at
@@ -106,8 +106,8 @@ def decide_size(long_m: float, short_m: float, thickness_m, sizes, tol_m: float,
                 thickness_weight: float = 0.5, sides=None):
     """(size, face (long, short, thickness), footprint error m) of the best-fitting brick face.
 
-    The cost of a face is the mean of its outline's (:func:`face_outline`) two sides' errors plus ``thickness_weight`` times
-    the thickness error (1.0 where the thickness is the exact height above a known floor,
+    The cost of a face is the mean of its outline's (:func:`face_outline`) two sides' errors
+    plus ``thickness_weight`` times the thickness error (1.0 where the thickness is the exact height above a known floor,
     0.5 for the noisier step to the surface around the brick). ``thickness_m`` may be None
     (unknown) or a sequence of alternatives, of which the one nearest each face counts (over
     a known floor: the step to the ring, or the whole height if the brick stands on the
