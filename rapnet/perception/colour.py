@@ -18,7 +18,7 @@ import numpy as np
 from rapnet.errors import ConfigError, ShapeError
 
 __all__ = ["ColourModel", "to_lab", "chromaticity", "classify_pixels", "fit_colour_model", "hue_distance_deg",
-           "palette_gains", "PLASTIC_CHROMATICITY", "BALANCE_MIN_OBJECTS"]
+           "palette_gains", "same_plastic", "PLASTIC_CHROMATICITY", "BALANCE_MIN_OBJECTS"]
 
 #: Chromaticity (each of r, g, b over their sum) within this of a plastic's is that plastic, lit or
 #: in shade: shade scales the channels, their ratios stay.
@@ -67,6 +67,12 @@ def chromaticity(image: np.ndarray) -> np.ndarray:
     """float32 (..., 3): each pixel's channels over their sum (unchanged by shading)."""
     rgb = image.astype(np.float32)
     return rgb / np.maximum(rgb.sum(axis=-1, keepdims=True), 1.0)
+
+
+def same_plastic(a, b, tol: float = PLASTIC_CHROMATICITY) -> np.ndarray:
+    """Whether chromaticities ``a`` and ``b`` (..., 3, broadcast against each other;
+    :func:`chromaticity`) are of one plastic: within ``tol`` on every channel."""
+    return np.all(np.abs(np.asarray(a) - np.asarray(b)) < tol, axis=-1)
 
 
 def classify_pixels(lab: np.ndarray, models: list[ColourModel], max_distance: float,

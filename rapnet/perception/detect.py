@@ -31,7 +31,7 @@ from typing import Callable, Optional, Sequence
 import cv2
 import numpy as np
 
-from rapnet.perception.colour import PLASTIC_CHROMATICITY, chromaticity, classify_pixels, palette_gains, to_lab
+from rapnet.perception.colour import chromaticity, classify_pixels, palette_gains, same_plastic, to_lab
 from rapnet.perception.config import PerceptionConfig
 from rapnet.perception.geometry import Floor
 from rapnet.perception.types import Detection, Status
@@ -206,7 +206,7 @@ def _tray_plastic(ch: np.ndarray, floor: np.ndarray) -> np.ndarray:
     the floor's plastic in shade: 40 L* darker and more, their Lab chroma shrunk with it, their
     chromaticity the floor's."""
     ref = np.median(ch[floor], axis=0) if floor.any() else np.full(3, np.inf, np.float32)
-    return np.all(np.abs(ch - ref) < PLASTIC_CHROMATICITY, axis=2)
+    return same_plastic(ch, ref)
 
 
 def _over_wall(piece: np.ndarray, wall: np.ndarray, labels: np.ndarray) -> np.ndarray:
@@ -273,7 +273,7 @@ def _colour_pieces(blob: np.ndarray, labels: np.ndarray, lab: np.ndarray, merge_
         for b in range(a + 1, len(pieces)):
             if not (small[a] or small[b]) and (grown[a] & pieces[b]).any() and \
                     np.linalg.norm(means[a] - means[b]) < merge_de and \
-                    (chroma is None or np.abs(chroma[a] - chroma[b]).max() < PLASTIC_CHROMATICITY):
+                    (chroma is None or same_plastic(chroma[a], chroma[b])):
                 parent[root(a)] = root(b)
     # a small piece (a shaded edge, a stud's highlight) joins the one neighbour nearest its colour:
     # joining every neighbour made it a bridge between two bricks of different plastics

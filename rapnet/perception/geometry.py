@@ -12,7 +12,7 @@ from typing import NamedTuple, Optional
 import cv2
 import numpy as np
 
-from rapnet.perception.colour import PLASTIC_CHROMATICITY, chromaticity
+from rapnet.perception.colour import PLASTIC_CHROMATICITY, chromaticity, same_plastic
 from rapnet.types import StereoCalibration
 
 __all__ = ["Rig", "Floor", "points_from_disparity", "fit_plane", "plane_height", "find_floor", "fill_holes"]
@@ -320,7 +320,7 @@ def _tray_rectangle(seg: np.ndarray, med: np.ndarray, plane: tuple[np.ndarray, f
         floor = chroma[::4, ::4][inside[::4, ::4].astype(bool)]
         if not len(floor):
             continue
-        plastic = min(float(np.all(np.abs(floor - r) < chroma_tol, axis=1).mean()) for r in refs)
+        plastic = min(float(same_plastic(floor, r, chroma_tol).mean()) for r in refs)
         score = pair[0] * (0.1 + plastic)
         if score > best_score:
             best, best_score = quad, score
@@ -374,7 +374,7 @@ def _plastic_hull(seg: np.ndarray, chroma: np.ndarray, min_len: int, tries: int 
         cv2.line(line, (x0, y0), (x1, y1), 1, 3)
         on = line.astype(bool)
         ref = np.median(chroma[on], axis=0)
-        plastic = np.all(np.abs(chroma - ref) < PLASTIC_CHROMATICITY, axis=2).astype(np.uint8)
+        plastic = same_plastic(chroma, ref).astype(np.uint8)
         plastic = cv2.morphologyEx(plastic, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
         _, labels = cv2.connectedComponents(plastic, connectivity=8)
         ks = np.unique(labels[on & (plastic > 0)])

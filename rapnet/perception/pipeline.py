@@ -275,7 +275,7 @@ def fragment_pairs(targets: list, band_m: float, image: Optional[np.ndarray] = N
     side classed as the darker colour beside its lit top, dark red beside bright red)."""
     import cv2
 
-    from rapnet.perception.colour import PLASTIC_CHROMATICITY, chromaticity
+    from rapnet.perception.colour import chromaticity, same_plastic
 
     pairs = []
     kern = np.ones((3, 3), np.uint8)
@@ -301,8 +301,7 @@ def fragment_pairs(targets: list, band_m: float, image: Optional[np.ndarray] = N
                 grown = cv2.dilate(a.detection.mask.astype(np.uint8), kern).astype(bool)
             if not (grown & b.detection.mask).any():
                 continue
-            if b.detection.colour != a.detection.colour and \
-                    np.abs(plastic(a) - plastic(b)).max() >= PLASTIC_CHROMATICITY:
+            if b.detection.colour != a.detection.colour and not same_plastic(plastic(a), plastic(b)):
                 continue
             pairs.append((abs(ha - hb), a, b))
     return [(a, b) for _, a, b in sorted(pairs, key=lambda p: p[0])]
