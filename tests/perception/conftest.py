@@ -60,10 +60,10 @@ def floor_plane():
     return (np.array([0.0, 0.0, -1.0]), Z_FLOOR)
 
 
-def config_for(colours: dict) -> PerceptionConfig:
-    """A config whose colour models sit on the given BGR colours (tight Gaussians)."""
+def config_for(colours: dict, cov=np.eye(3) * 4.0) -> PerceptionConfig:
+    """A config whose colour models sit on the given BGR colours (tight Gaussians, or of ``cov``)."""
     models = []
     for name, bgr in colours.items():
         lab = to_lab(np.array([[bgr]], np.uint8))[0, 0]
-        models.append(ColourModel(name, tuple(lab), tuple(map(tuple, np.eye(3) * 4.0))))
+        models.append(ColourModel(name, tuple(lab), tuple(map(tuple, np.asarray(cov, np.float64)))))
     return PerceptionConfig(colours=tuple(models), z_range_m=(0.3, 0.5), detection_method="sad")

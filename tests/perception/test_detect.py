@@ -4,8 +4,7 @@ import math
 import cv2
 import numpy as np
 
-from rapnet.perception.colour import ColourModel, chromaticity, to_lab
-from rapnet.perception.config import PerceptionConfig
+from rapnet.perception.colour import chromaticity, to_lab
 from rapnet.perception.detect import ColourShapeDetector
 from rapnet.perception.geometry import Floor, Rig, find_floor
 from rapnet.perception.pipeline import BrickLocator
@@ -440,11 +439,7 @@ def test_a_small_piece_between_two_bricks_of_different_plastics_does_not_join_th
 def test_brick_colours_are_decided_under_the_models_lighting_not_the_cameras():
     colours = {"bright_yellow": (55, 205, 242), "orange": (24, 138, 254), "bright_blue": (191, 85, 0),
                "bright_green": (74, 159, 75), "white": (242, 243, 242)}
-    models = []
-    for name, bgr in colours.items():   # broad models, as fitted over many exposures
-        lab = to_lab(np.array([[bgr]], np.uint8))[0, 0]
-        models.append(ColourModel(name, tuple(lab), tuple(map(tuple, np.diag([60.0, 25.0, 25.0])))))
-    cfg = PerceptionConfig(colours=tuple(models), z_range_m=(0.3, 0.5), detection_method="sad")
+    cfg = config_for(colours, cov=np.diag([60.0, 25.0, 25.0]))   # broad models, as fitted over many exposures
     names = ["bright_yellow", "bright_blue", "bright_green", "white"]
     img, disp, masks = synthetic_scene([(colours[n], (-0.045 + 0.03 * k, 0.0), 0.0238, 0.0158, 0.0, 0.0096)
                                         for k, n in enumerate(names)], floor_bgr=(120, 120, 120))
