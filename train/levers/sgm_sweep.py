@@ -27,18 +27,17 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from rapnet.chain import region_chain, volume_chain
 from rapnet.fused import sgm_winners_applies
 from rapnet.io import iter_scenes
 from rapnet.metrics import evaluate
 from rapnet.stereo import StereoMatcher, load_config
 
 
-def after_cost(cfg, cv, left_grey: np.ndarray, d_max: int) -> np.ndarray:
-    """The disparity ``StereoMatcher.compute`` makes of cost volume ``cv`` (d_min 0) under ``cfg``."""
-    if sgm_winners_applies(cfg, True):
-        return region_chain(cfg, True, cv, left_grey, d_max, 0)
-    return volume_chain(cfg, cv, left_grey, d_max)[0]
+def after_cost(cfg, cv, left_grey: np.ndarray) -> np.ndarray:
+    """The disparity ``StereoMatcher.compute`` makes of cost volume ``cv`` (d_min 0) under ``cfg``:
+    a whole frame is the region at column 0 where the fused SGM + winners pass applies."""
+    x0 = 0 if sgm_winners_applies(cfg, True) else None
+    return StereoMatcher(cfg).optimise(cv, left_grey, x0=x0).data
 
 
 def floats(text: str) -> list[float]:
@@ -65,7 +64,7 @@ def main(argv=None) -> int:
         for s in tqdm(list(iter_scenes(folder)), desc=f"cost {Path(folder).name}", unit="pair"):
             grey, _ = matcher.prepare(s.left, s.right)
             cv = matcher.cost_volume(s.left, s.right, 0, int(s.ndisp))
-            pairs.append((Path(folder).name, cv, grey, int(s.ndisp), s.gt, s.nonocc))
+            pairs.append((Path(folder).name, cv, grey, s.gt, s.nonocc))
     out.parent.mkdir(parents=True, exist_ok=True)
     grid = list(itertools.product(a.p1, a.p2, a.p2_gamma, a.paths))
     for p1, p2, gamma, paths in tqdm(grid, desc="settings", unit="setting"):
@@ -76,8 +75,8 @@ def main(argv=None) -> int:
         cfg = load_config(a.preset, optimise=dict(name="sgm", **setting))
         t0 = time.perf_counter()
         per: dict[str, list[float]] = {}
-        for name, cv, grey, d_max, gt, nonocc in pairs:
-            d = after_cost(cfg, cv, grey, d_max).astype(np.float32, copy=False)
+        for name, cv, grey, gt, nonocc in pairs:
+            d = after_cost(cfg, cv, grey)
             per.setdefault(name, []).append(float(evaluate(d, gt, nonocc)["bad_2"]))
         rec = {"preset": a.preset, "setting": key, "params": setting,
                "bad_2": {k: float(np.mean(v)) for k, v in per.items()}, "per_scene": per,
