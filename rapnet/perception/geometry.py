@@ -12,10 +12,12 @@ from typing import NamedTuple, Optional
 import cv2
 import numpy as np
 
+from rapnet.errors import ShapeError
 from rapnet.perception.colour import PLASTIC_CHROMATICITY, chromaticity, same_plastic
 from rapnet.types import StereoCalibration
 
-__all__ = ["Rig", "Floor", "points_from_disparity", "fit_plane", "plane_height", "find_floor", "fill_holes"]
+__all__ = ["Rig", "Floor", "points_from_disparity", "fit_plane", "plane_height", "find_floor", "fill_holes",
+           "plastic_quad", "TRAY_CHROMATICITY", "TRAY_FILL"]
 
 
 @dataclass(frozen=True)
@@ -124,7 +126,8 @@ class Floor:
         from_table: the plane is the well-matched surface around the tray raised by the
             floor's known thickness (:func:`find_floor` with ``tray_floor_m``): sound enough
             to measure heights against as a known floor's.
-        rectangle: the region is the rectangle of two opposite walls, not a hull of runs
+        rectangle: the region is a quadrilateral, the rectangle of two opposite walls or the
+            one the tray's plastic fills in the image (:func:`plastic_quad`), not a hull of runs
             (which a wall the disparity misses leaves a wedge or spreads over a table).
         inside: optional bool (H, W), the pixels that see into the tray up to its walls' tops
             (``region`` and the walls' inner faces; a known tray's
@@ -354,6 +357,77 @@ def _tray_walls(high: np.ndarray, height: np.ndarray, min_len: int, plane: tuple
     return (hull if cv2.contourArea(hull) > 4 * min_len * min_len else None), False
 
 
+#: A plain tray's plastic, lit or in shade, within this chromaticity of its commonest colour: wider
+#: than :data:`~rapnet.perception.colour.PLASTIC_CHROMATICITY`, as a brightly lit rim's channels
+#: clip at white and drift further than shade moves them.
+TRAY_CHROMATICITY = 0.05
+
+#: A :func:`plastic_quad` whose plastic fills its quadrilateral (and lies in it) at least this well
+#: is the tray.
+TRAY_FILL = 0.85
+
+
+def plastic_quad(image: np.ndarray, colours: int = 6, min_share: float = 0.05, max_share: float = 0.6,
+                 tol: float = TRAY_CHROMATICITY, scale: int = 2) -> tuple[Optional[np.ndarray], float]:
+    """The quadrilateral (4, 2) int32 that a plain tray's plastic fills in the image, and how well.
+
+    A plain tray is one plastic, its floor and its walls' tops and inner faces: lit or in
+    shade, its pixels keep their chromaticity. Its outline in the image does not depend on
+    a disparity, which a plain floor and walls along the image's rows leave to guesses
+    (and a table's texture fills with runs at the walls' height). Each of the image's
+    ``colours`` commonest chromaticities (in bins of 0.02; dark pixels, whose chromaticity
+    is noise, left out) is taken as a plastic; its largest connected areas, holes filled
+    (the bricks on a floor inside walls of its plastic), are fitted with a quadrilateral
+    (their hull simplified to four corners, or its minimum-area rectangle). The score is
+    the share of the quadrilateral the area fills times the share of the area inside it: 1
+    for a tray seen whole, less for a table's patch of one colour, which is no
+    quadrilateral. Areas that reach the image's border (a table's stripe is a filled
+    quadrilateral too) and hulls covering less than ``min_share`` or more than ``max_share``
+    of the image are no tray: the tray must be seen whole. Worked at 1/``scale`` of the
+    resolution.
+
+    Returns (None, 0.0) when no colour's area qualifies.
+    """
+    if image.ndim != 3 or image.shape[2] != 3:
+        raise ShapeError(f"plastic_quad needs a BGR image (H, W, 3), got shape {image.shape}")
+    small = np.ascontiguousarray(image[::scale, ::scale])
+    H, W = small.shape[:2]
+    ch = chromaticity(small)
+    lit = small.astype(np.float32).sum(axis=-1) > 60
+    q = np.round(ch[..., :2] / 0.02).astype(np.int32)
+    key = q[..., 0] * 100 + q[..., 1]
+    keys, counts = np.unique(key[lit], return_counts=True)
+    best, best_score = None, 0.0
+    for k in keys[np.argsort(-counts)][:colours]:
+        ref = np.median(ch[lit & (key == k)], axis=0)
+        plastic = (same_plastic(ch, ref, tol) & lit).astype(np.uint8)
+        plastic = cv2.morphologyEx(plastic, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+        _, labels, stats, _ = cv2.connectedComponentsWithStats(plastic, connectivity=8)
+        for c in np.argsort(-stats[1:, cv2.CC_STAT_AREA])[:3] + 1:
+            if stats[c, cv2.CC_STAT_AREA] < 0.3 * min_share * H * W:
+                break
+            x, y, w, h = stats[c, :4]
+            if x == 0 or y == 0 or x + w == W or y + h == H:  # cut by the image's border: a table's band
+                continue
+            area = fill_holes(labels == c)
+            hull = cv2.convexHull(np.argwhere(area)[:, ::-1].astype(np.int32))
+            if not min_share * H * W <= cv2.contourArea(hull) <= max_share * H * W:
+                continue
+            quad = cv2.approxPolyDP(hull, 0.02 * cv2.arcLength(hull, True), True).reshape(-1, 2)
+            if len(quad) != 4:
+                quad = cv2.boxPoints(cv2.minAreaRect(hull))
+            quad = np.round(quad).astype(np.int32)
+            filled = np.zeros((H, W), np.uint8)
+            cv2.fillConvexPoly(filled, quad, 1)
+            both = float((area & filled.astype(bool)).sum())
+            score = both / max(1.0, float(filled.sum())) * both / max(1.0, float(area.sum()))
+            if score > best_score:
+                best, best_score = quad, score
+    if best is None:
+        return None, 0.0
+    return best * scale, best_score
+
+
 def _plastic_hull(seg: np.ndarray, chroma: np.ndarray, min_len: int, tries: int = 5, max_share: float = 0.6,
                   min_fill: float = 0.3) -> Optional[np.ndarray]:
     """The convex hull (K, 2) int32 of the tray's plastic that a wall run shows, or None.
@@ -394,9 +468,11 @@ def find_floor(disp: np.ndarray, rig: Rig, wall_height_m: float = 0.018, step: i
                image: Optional[np.ndarray] = None) -> Optional[Floor]:
     """The tray (its walls: long straight runs well above the dominant plane) and floor.
 
-    The tray's outline is the rectangle of two opposite walls where the runs show two, else
-    (with ``image``) the hull of one wall's plastic, else the convex hull of the runs at one
-    height (:func:`_tray_walls`; ``Floor.rectangle`` says whether it is the rectangle).
+    With ``image``, the tray's outline is first the quadrilateral its plastic fills
+    (:func:`plastic_quad`, where it scores :data:`TRAY_FILL` or more). Otherwise it is the
+    rectangle of two opposite walls where the runs show two, else (with ``image``) the hull of
+    one wall's plastic, else the convex hull of the runs at one height (:func:`_tray_walls`;
+    ``Floor.rectangle`` says whether it is a quadrilateral).
 
     Args:
         disp: float32 (H, W) disparity of the left view (NaN invalid).
@@ -409,8 +485,9 @@ def find_floor(disp: np.ndarray, rig: Rig, wall_height_m: float = 0.018, step: i
             given and the tray is found, the floor is that surface's plane (fitted outside
             the tray, where a table's texture gives sound disparities) raised by it: a
             plain tray floor has no texture to match, so its own disparities are guesses.
-        image: optional BGR left view; its colours choose among candidate pairs of walls
-            (the tray's floor is the walls' plastic) and give one wall's tray its outline.
+        image: optional BGR left view; a plain tray's plastic gives its outline, and its
+            colours choose among candidate pairs of walls (the tray's floor is the walls'
+            plastic) and give one wall's tray its outline.
 
     Returns None when fewer than 100 pixels have a disparity.
     """
@@ -429,7 +506,10 @@ def find_floor(disp: np.ndarray, rig: Rig, wall_height_m: float = 0.018, step: i
     region, tray_found = np.ones(disp.shape, bool), False
     H, W = disp.shape
     chroma = None if image is None else chromaticity(image)
-    hull, rectangle = _tray_walls(high, hmed, max(12, int(0.15 * min(H, W))), first[:2], rig, chroma=chroma)
+    hull, fill = (None, 0.0) if image is None else plastic_quad(image)
+    rectangle = hull is not None and fill >= TRAY_FILL
+    if not rectangle:
+        hull, rectangle = _tray_walls(high, hmed, max(12, int(0.15 * min(H, W))), first[:2], rig, chroma=chroma)
     if hull is not None:
         filled = np.zeros(high.shape, np.uint8)
         cv2.fillConvexPoly(filled, hull, 1)

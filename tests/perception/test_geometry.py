@@ -3,7 +3,7 @@
 import cv2
 import numpy as np
 
-from rapnet.perception.geometry import Rig, find_floor
+from rapnet.perception.geometry import TRAY_FILL, Rig, _tray_walls, find_floor, plastic_quad
 
 from .conftest import B, CX, CY, F
 
@@ -135,6 +135,72 @@ def test_a_tray_that_shows_one_wall_is_the_hull_of_that_wall_s_plastic():
     inside, table = _floor_inside()
     blind = find_floor(disp, rig, 0.018, tray_floor_m=0.006)
     assert blind.tray_found and not blind.rectangle and blind.region[table].any()   # the runs' hull
+    # the walls' step alone (the tray's plastic quadrilateral aside): the hull of the wall's plastic
+    first = (np.array([0.0, 0.0, -1.0]), Z_TABLE)
+    h = -(F * B / disp) + Z_TABLE
+    hull, rectangle = _tray_walls(h > 0.018, h, 36, first, rig, chroma=image / np.maximum(image.sum(-1, keepdims=True), 1))
+    assert hull is not None and not rectangle
+    outline = np.zeros((H, W), np.uint8)
+    cv2.fillConvexPoly(outline, hull, 1)
+    assert outline.astype(bool)[inside].mean() > 0.95 and not outline.astype(bool)[table[:, :] & (np.arange(W) > x1 + 2)].any()
     f = find_floor(disp, rig, 0.018, tray_floor_m=0.006, image=image)
-    assert f.tray_found and not f.rectangle
+    assert f.tray_found
     assert f.region[inside].mean() > 0.8 and not f.region[table].any()
+
+
+def _striped_table(H=240, W=320, seed=0):
+    """A table of diagonal stripes in two colours, with noise: no colour of it fills a quadrilateral."""
+    rng = np.random.default_rng(seed)
+    yy, xx = np.mgrid[0:H, 0:W]
+    image = np.where(((xx + yy) // 23 % 2 == 0)[..., None], np.array([200, 90, 40]), np.array([60, 170, 60]))
+    return np.clip(image + rng.normal(0, 6, (H, W, 3)), 0, 255).astype(np.uint8)
+
+
+def _plain_tray_image(seed=0):
+    """A plain magenta tray on the striped table: its walls' tops lit, their inner faces in shade
+    (one plastic: the channels scaled), and bricks of other colours on its floor."""
+    image = _striped_table(seed=seed)
+    x0, y0, x1, y1 = TRAY
+    plastic = np.array([190, 60, 200], np.float64)
+    image[y0:y1, x0:x1] = plastic * 0.8
+    image[y0:y0 + 6, x0:x1] = image[y0:y1, x0:x0 + 6] = image[y0:y1, x1 - 6:x1] = plastic
+    image[y0 + 6:y0 + 16, x0 + 6:x1 - 6] = plastic * 0.45   # the far wall's inner face
+    image[y0 + 30:y0 + 50, x0 + 30:x0 + 70] = (20, 20, 200)
+    image[y0 + 70:y0 + 86, x0 + 90:x0 + 140] = (30, 200, 230)
+    return image
+
+
+def test_a_plain_tray_whose_walls_the_disparity_misses_is_the_quadrilateral_of_its_plastic():
+    """A plain floor and walls along the image's rows leave the disparity nothing to match:
+    here it shows the table alone, with speckles. The image shows the tray's plastic,
+    lit and in shade, filling a quadrilateral around the bricks."""
+    disp = _tray_disparity()
+    x0, y0, x1, y1 = TRAY
+    disp[y0 - 4:y1 + 4, x0 - 4:x1 + 4] = F * B / Z_TABLE   # no walls, no floor step
+    rig = Rig(F, B, CX, CY)
+    blind = find_floor(disp, rig, 0.018, tray_floor_m=0.006)
+    assert not blind.tray_found
+    image = _plain_tray_image()
+    quad, fill = plastic_quad(image)
+    assert fill >= TRAY_FILL and len(quad) == 4
+    assert np.abs(np.sort(quad[:, 0]) - [x0, x0, x1, x1]).max() <= 3
+    assert np.abs(np.sort(quad[:, 1]) - [y0, y0, y1, y1]).max() <= 3
+    f = find_floor(disp, rig, 0.018, tray_floor_m=0.006, image=image)
+    inside, table = _floor_inside()
+    assert f.tray_found and f.rectangle and f.from_table
+    assert f.region[inside].mean() > 0.95 and not f.region[table].any()
+
+
+def test_a_table_colour_that_fills_no_quadrilateral_is_no_tray():
+    """A round patch of one colour on the table, or a textured table alone: no tray from the image
+    (the disparity's walls, where there are any, decide)."""
+    image = _striped_table()
+    assert plastic_quad(image)[1] < TRAY_FILL
+    cv2.circle(image, (160, 120), 70, (190, 60, 200), -1)
+    assert plastic_quad(image)[1] < TRAY_FILL
+    noise = np.random.default_rng(1).integers(0, 256, (240, 320, 3), dtype=np.uint8)
+    assert plastic_quad(noise) == (None, 0.0) or plastic_quad(noise)[1] < TRAY_FILL
+    disp = _tray_disparity()
+    f = find_floor(disp, Rig(F, B, CX, CY), 0.018, tray_floor_m=0.006, image=image)
+    inside, _ = _floor_inside()
+    assert f.tray_found and f.region[inside].mean() > 0.8   # the walls in the disparity
