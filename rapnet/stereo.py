@@ -160,19 +160,37 @@ class StereoMatcher:
         d_min, d_max = self._range(d_min, d_max)
         if census_sgm_applies(cfg, self.fast):
             return self._compute_fast(L, R, d_min, d_max, t0)
-        cv = call_cost(cfg.cost.name, L, R, d_min, d_max, cfg.cost.params)
+        fused = sgm_winners_applies(cfg, self.fast)
+        cap = ranges = None
+        if fused and cfg.cost.name == "luo-onnx":
+            cv, cap, ranges = self._onnx_frame(L, R, d_min, d_max)
+        else:
+            cv = call_cost(cfg.cost.name, L, R, d_min, d_max, cfg.cost.params)
         t1 = time.perf_counter()
-        if sgm_winners_applies(cfg, self.fast):
+        if fused:
             # a whole frame is the region that starts at column 0: the fused SGM + winners
             # pass, without the aggregated float volume (same winners, subpixel within
             # 1e-5 px); its map steps run inside, so "optimise" holds them too
-            disp = region_chain(cfg, True, cv, L, d_max, 0)
+            disp = region_chain(cfg, True, cv, L, d_max, 0, cap, ranges)
             t2 = time.perf_counter()
         else:
             disp, t2 = volume_chain(cfg, cv, L, d_max)
         t3 = time.perf_counter()
         self.timings = {"cost": t1 - t0, "optimise": t2 - t1, "refine": t3 - t2, "total": t3 - t0}
         return Disparity(disp.astype(np.float32, copy=False))
+
+    def _onnx_frame(self, L: np.ndarray, R: np.ndarray, d_min: int, d_max: int):
+        """A ``luo-onnx`` cost of the whole frame as the ROI path computes a region's (the same
+        costs: every window edge is an image border), with what the fused pass would otherwise
+        find by reading the volume again: the largest finite cost (from the correlation's rows)
+        and the finite index range of each column. (volume, cap, ranges)."""
+        from rapnet.roi import onnx_cost
+
+        cost = onnx_cost(self)
+        H, W = L.shape[:2]
+        row_max = np.empty(H, np.float32)
+        cv = cost.region_volume(L, R, (0, 0, W, H), (0, W), d_min, d_max, row_max=row_max)
+        return cv, float(row_max.max()), cost.region_ranges(W, 0, (0, W), W, d_min, d_max)
 
     def optimise(self, cost_volume: CostVolume, left: np.ndarray, *, x0: int | None = None,
                  cap: float | None = None, ranges: tuple[np.ndarray, np.ndarray] | None = None) -> Disparity:

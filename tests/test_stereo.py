@@ -179,6 +179,22 @@ def test_full_frame_fused_sgm_agrees_with_the_volume_chain(overrides):
     assert np.nanmean(np.abs(fast[:, 16:] - 6) < 1) > 0.95
 
 
+@pytest.mark.parametrize("preset", ["luo9s-onnx-sgm", "luo-onnx-roi"])
+def test_a_learned_full_frame_is_the_region_path_s_volume_and_the_volume_chain_s_map(preset):
+    """A ``luo-onnx`` SGM preset takes its whole frame as the ROI path takes a region (the
+    cost's row maxima and column ranges with it, so the fused pass reads the volume once): the
+    map is the general chain's on the registered cost's volume."""
+    rng = np.random.default_rng(6)
+    base = rng.integers(0, 256, (36, 96), dtype=np.uint8)
+    left, right = base[:, :84], base[:, 5:89]
+    fast = StereoMatcher.from_preset(preset)
+    slow = StereoMatcher(fast.config, fast=False)
+    got, want = fast.compute(left, right, 0, 16).data, slow.compute(left, right, 0, 16).data
+    np.testing.assert_array_equal(np.isnan(got), np.isnan(want))
+    assert np.nanmax(np.abs(got - want)) < 1e-4
+    assert np.nanmean(np.abs(got[:, 16:] - 5) < 1) > 0.9
+
+
 @pytest.mark.parametrize("preset,overrides", [
     ("sad", {}),
     ("census-sgm", {}),  # fast=False below: the general chain
