@@ -12,7 +12,10 @@ In one run, on one frame pair (a development scene resized to 640x480, or random
 * **efficiency**: GFLOP/s of the feature tower on onnxruntime and torch
   (:func:`rapnet.nets.luo.tower_flops`) beside a float32 matrix product in numpy;
 * **ROI stages**: the ``luo-onnx-roi`` path cut into its stages (:func:`roi_stage_calls`),
-  each timed alone on the same box.
+  each timed alone on the same box;
+* **shipped presets**: a tower's own presets as they ship (:data:`SHIPPED_PRESETS`, e.g.
+  ``luo9s-onnx-sgm`` on the full frame and ``luo9s-onnx-roi`` on the box, with their own
+  SGM paths and refinement), the figures the robot PC's budget is read against.
 
 ``--size`` times another frame size; the box and both disparity ranges scale with it.
 
@@ -35,9 +38,12 @@ from typing import Callable, Optional
 import numpy as np
 
 __all__ = ["matmul_gflops", "frame_pair", "time_calls", "open_graph", "roi_stage_calls", "scaled_setup",
-           "run_speed", "markdown", "main"]
+           "run_speed", "markdown", "main", "SHIPPED_PRESETS"]
 
 ROOT = Path(__file__).resolve().parents[2]
+
+#: Each tower's stereo presets as they ship: (full frame, ROI).
+SHIPPED_PRESETS = {"luo9s": ("luo9s-onnx-sgm", "luo9s-onnx-roi"), "luo9n": ("luo-onnx-sgm", "luo-onnx-roi")}
 
 
 def matmul_gflops(n: int = 2048, repeat: int = 5) -> float:
@@ -268,12 +274,21 @@ def run_speed(presets: list[str], weights: dict[str, str], threads: int = 2, rep
                 "roi onnx-roi lean": lambda: match_roi(roi_lean, left, right, box, a, b),
                 "roi torch-wta": lambda: match_roi(tw, left, right, box, a, b),
             }
+            if preset in SHIPPED_PRESETS:
+                full_name, roi_name = SHIPPED_PRESETS[preset]
+                spec = {"model": str(path), "threads": threads}
+                shipped_full = StereoMatcher.from_preset(full_name, cost=spec)
+                shipped_roi = StereoMatcher.from_preset(roi_name, cost=spec)
+                calls["full shipped"] = lambda: shipped_full.compute(left, right, 0, full_ndisp)
+                calls["roi shipped"] = lambda: match_roi(shipped_roi, left, right, box, a, b)
             res = time_calls(calls, repeat)
             res["roi stages"] = _time_stages(roi_stage_calls(roi_preset, left, right, box, a, b), repeat)
             flops = tower_flops(net.preset, H, W)
             res["gflops_onnx"] = flops / res["onnx features"]["best_s"] / 1e9
             res["gflops_torch"] = flops / res["torch features"]["best_s"] / 1e9
             res["weights"] = label
+            if preset in SHIPPED_PRESETS:
+                res["shipped"] = list(SHIPPED_PRESETS[preset])
             doc["presets"][preset] = res
     doc["classical"] = time_calls({
         "full sad": lambda: sad.compute(left, right, 0, full_ndisp),
@@ -316,6 +331,16 @@ def markdown(doc: dict) -> str:
     c = doc["classical"]
     lines.append(f"| - | SAD 9x9 WTA | {ms(c['full sad'])} | {ms(c['roi sad'])} |")
     lines.append(f"| - | OpenCV SGBM 3-way | {ms(c['full sgbm'])} | {ms(c['roi sgbm'])} |")
+    shipped = {p: r for p, r in doc["presets"].items() if "full shipped" in r}
+    if shipped:
+        mp = doc["size"][0] * doc["size"][1] / 1e6
+        lines += ["", "The shipped presets as they run (full frame: its own SGM and refinement; ROI: the box's "
+                  "preset through `match_roi`), ms and seconds per megapixel of the best run:", "",
+                  "| tower (weights) | full-frame preset | full frame | s/MP | ROI preset | ROI |", "|---|---|---|---|---|---|"]
+        for p, r in shipped.items():
+            full_name, roi_name = r["shipped"]
+            lines.append(f"| {p} ({r['weights']}) | {full_name} | {ms(r['full shipped'])} | "
+                         f"{r['full shipped']['best_s'] / mp:.2f} | {roi_name} | {ms(r['roi shipped'])} |")
     lines += ["", f"numpy float32 2048^2 matmul: {doc['matmul_gflops']:.1f} GFLOP/s", "",
               "| preset | tower onnx ms | GFLOP/s onnx | tower torch ms | GFLOP/s torch |", "|---|---|---|---|---|"]
     for p, r in doc["presets"].items():

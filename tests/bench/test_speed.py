@@ -49,6 +49,11 @@ def test_markdown_has_every_row():
     assert "LR check in the box) | 100 / 200 | 100 / 200 |" in text
     assert "| luo9n (random init) | onnx-roi lean (4-path SGM + subpixel) | - | 100 / 200 |" in text
     assert "| luo9n | 100 / 200 | 10 / 20 | 110 |" in text  # stages and the sum of their bests
+    assert "shipped presets" not in text   # a run without them
+    preset.update({"full shipped": {"best_s": 0.3072, "median_s": 0.4}, "roi shipped": {"best_s": 0.05, "median_s": 0.06},
+                   "shipped": ["luo-onnx-sgm", "luo-onnx-roi"]})
+    text = markdown(doc)
+    assert "| luo9n (random init) | luo-onnx-sgm | 307 / 400 | 1.00 | luo-onnx-roi | 50 / 60 |" in text
 
 
 def test_scaled_setup_keeps_the_640x480_suite():
@@ -67,7 +72,9 @@ def test_bench_cli_runs_the_speed_suite(tmp_path):
     doc = json.loads(out.read_text())
     assert doc["size"] == [96, 72] and doc["box"] == list(scaled_setup((96, 72))["box"])
     r = doc["presets"]["luo9n"]
-    for key in ("roi onnx-roi", "roi onnx-roi lean", "full onnx-roi", "roi onnx-sgm", "full sgbm"):
+    assert r["shipped"] == ["luo-onnx-sgm", "luo-onnx-roi"]
+    for key in ("roi onnx-roi", "roi onnx-roi lean", "full onnx-roi", "roi onnx-sgm", "full sgbm", "full shipped",
+                "roi shipped"):
         t = r[key] if key in r else doc["classical"][key]
         assert 0 < t["best_s"] <= t["median_s"]
     assert set(r["roi stages"]) == {"features", "cost", "optimise + refine"}
