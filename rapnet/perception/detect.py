@@ -44,6 +44,10 @@ MAX_HEIGHT_WALLS = 3.0
 #: How much darker and lighter (CIE L*) than a plain floor a pixel of its chroma may be and
 #: still be floor (see ``ColourShapeDetector._floor_model``).
 FLOOR_DARKER, FLOOR_LIGHTER = 40.0, 20.0
+
+#: A blob whose median Lab lightness is below this (about 11 of 255 in every channel) is unlit,
+#: a deep shadow: it shows no colour to tell, black plastic included (lit, it reads L 10-35).
+UNLIT_L = 3.0
 #: A plain floor that bricks cut into at most this many large pieces still counts as plain
 #: (see ``ColourShapeDetector._floor_model``).
 CROWDED_FLOOR_PIECES = 6
@@ -463,6 +467,13 @@ class ColourShapeDetector:
         """A detection of ``mask`` with the colour nearest to its median Lab (or unknown)."""
         cfg = self.config
         med = np.median(lab[mask], axis=0)
+        if med[0] < UNLIT_L:
+            det = self._detection(mask, "unknown", 0.0)
+            if det.status == Status.OK:
+                det.status, det.reason = Status.UNKNOWN_COLOUR, (
+                    f"a {int(mask.sum())} px blob too dark to tell its colour (median lightness {med[0]:.1f} of 100): "
+                    "unlit, a deep shadow")
+            return det
         d = [float(np.sqrt((med - c.mean) @ c.inv_cov @ (med - c.mean))) for c in cfg.colours]
         if not d or min(d) > cfg.max_colour_distance:
             det = self._detection(mask, "unknown", 0.0)

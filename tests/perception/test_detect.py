@@ -360,6 +360,30 @@ def test_a_bricks_shadow_on_a_plain_floor_is_floor():
     assert (dets[0].mask & shadow).sum() < 0.05 * shadow.sum()
 
 
+def test_an_unlit_shadow_is_no_black_brick_and_a_lit_black_brick_is():
+    """A deep shadow on a plain floor is pitch black (every channel 0), and a plain floor's
+    guessed disparities may lift it: it shows no colour, so it is no claim of a black brick. A
+    black brick in the light (its channels about 30) is one."""
+    tan, black = (80, 141, 177), (30, 30, 30)
+    img, disp, masks = synthetic_scene([(RED, (0.02, 0.0), 0.0318, 0.0158, 0.3, 0.0096),
+                                        (black, (-0.03, 0.02), 0.0318, 0.0158, -0.2, 0.0096)], floor_bgr=tan)
+    shadow = np.zeros(masks.shape, bool)
+    shadow[150:175, 40:80] = True
+    shadow &= masks == 0
+    img[shadow] = 0
+    floor, _ = _plain_floor(disp, 0.0)
+    h = floor.height.copy()
+    h[shadow] = 0.0096   # read at a brick's height
+    cfg = config_for({"bright_red": RED, "black": black}, cov=np.diag([190.0, 26.0, 23.0]))  # the shipped black's spread
+    dets = ColourShapeDetector(cfg, Floor(floor.plane, floor.region, h, True)).detect(img, disp)
+    ok = sorted(d.colour for d in dets if d.status == Status.OK)
+    assert ok == ["black", "bright_red"]
+    lit = next(d for d in dets if d.colour == "black")
+    assert (lit.mask & (masks == 2)).sum() > 0.9 * (masks == 2).sum()
+    dark = [d for d in dets if (d.mask & shadow).sum() > 0.5 * d.mask.sum()]
+    assert len(dark) == 1 and dark[0].status == Status.UNKNOWN_COLOUR and "too dark" in dark[0].reason
+
+
 def test_a_brick_unlike_a_known_plain_floor_is_kept_where_no_match_lifts_it():
     """A plain red brick on its side whose detection disparity and ROI heights both read the floor
     (its long edges along the rows): over an estimated floor it cannot be told from a print and is
