@@ -27,7 +27,7 @@ from rapnet.io.transform import load_transform
 from rapnet.perception.config import PerceptionConfig
 from rapnet.perception.detect import ColourShapeDetector
 from rapnet.perception.geometry import Floor, Rig, find_floor
-from rapnet.perception.localise import measure_brick, symmetry_rad, yaw_mod
+from rapnet.perception.localise import BRICK_H_M, measure_brick, symmetry_rad, yaw_mod
 from rapnet.perception.types import Status, Target
 from rapnet.perception.workspace import Workspace, known_floor
 from rapnet.roi import Box, match_roi_depth
@@ -266,13 +266,22 @@ class BrickLocator:
         return t
 
 
+#: A piece at most a brick's height below a touching one, of one colour or plastic with it, smaller
+#: and at most this share of its brightness, is its shaded side (:func:`fragment_pairs`).
+SIDE_SHADE = 0.7
+
+
 def fragment_pairs(targets: list, band_m: float, image: Optional[np.ndarray] = None) -> list:
     """Pairs (a, b) of targets that may be pieces of one brick, nearest in height first: masks
     touching (within one pixel), both measured (a top height above the floor), their tops within
     ``band_m`` of each other, and one colour; or, with ``image`` (the BGR view the masks are of),
     two colours of one plastic lit and in shade (their pixels' median chromaticities,
     :func:`rapnet.perception.colour.chromaticity`, within ``PLASTIC_CHROMATICITY``: a brick's shaded
-    side classed as the darker colour beside its lit top, dark red beside bright red)."""
+    side classed as the darker colour beside its lit top, dark red beside bright red). With
+    ``image``, a piece lower than the other by more than ``band_m`` but at most a brick's height
+    pairs too where it is the smaller and at most ``SIDE_SHADE`` of the other's brightness (the
+    median sum of its channels): the side the camera sees below a top, in shade; measured alone,
+    the top loses the side the localisation takes off its outline."""
     import cv2
 
     from rapnet.perception.colour import chromaticity, same_plastic
@@ -295,7 +304,10 @@ def fragment_pairs(targets: list, band_m: float, image: Optional[np.ndarray] = N
             hb = b.extra.get("height_above_floor_m")
             if hb is None or b.detection.mask is None or b.detection.colour == "unknown":
                 continue
-            if abs(ha - hb) > band_m or (b.detection.colour != a.detection.colour and image is None):
+            if b.detection.colour != a.detection.colour and image is None:
+                continue
+            if abs(ha - hb) > band_m and not (image is not None and abs(ha - hb) <= BRICK_H_M and _shaded_side(
+                    *((a, b) if ha < hb else (b, a)), image)):
                 continue
             if grown is None:
                 grown = cv2.dilate(a.detection.mask.astype(np.uint8), kern).astype(bool)
@@ -305,6 +317,15 @@ def fragment_pairs(targets: list, band_m: float, image: Optional[np.ndarray] = N
                 continue
             pairs.append((abs(ha - hb), a, b))
     return [(a, b) for _, a, b in sorted(pairs, key=lambda p: p[0])]
+
+
+def _shaded_side(low, high, image: np.ndarray) -> bool:
+    """Whether ``low`` may be the shaded side below ``high``'s top: smaller, and at most
+    ``SIDE_SHADE`` of its brightness."""
+    if low.detection.mask.sum() >= high.detection.mask.sum():
+        return False
+    lum = [float(np.median(image[t.detection.mask].astype(np.float32).sum(axis=-1))) for t in (low, high)]
+    return lum[0] <= SIDE_SHADE * lum[1]
 
 
 def _heights_agree(m, mask: np.ndarray, height: np.ndarray, cfg: PerceptionConfig) -> bool:

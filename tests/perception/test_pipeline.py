@@ -225,6 +225,30 @@ def test_a_shaded_side_in_the_darker_colour_of_its_plastic_pairs_with_its_top():
     assert [(p.id, q.id) for p, q in fragment_pairs(ts, 0.003, img)] == [(1, 3), (1, 2)]
 
 
+def test_a_shaded_side_below_its_top_pairs_with_it_and_a_lit_lower_brick_does_not():
+    """A grey top at 9.6 mm and its side in shade, 5 mm lower (classed a darker colour): one brick.
+    A lit brick of the same grey lying beside it on the floor, as low, is another brick; so is a dark
+    piece larger than the top, or one lower than a brick's height."""
+    from rapnet.perception.pipeline import fragment_pairs
+
+    img = np.zeros((40, 80, 3), np.uint8)
+    top, side, lit, deep = (np.zeros((40, 80), bool) for _ in range(4))
+    top[10:20, 5:25] = True
+    side[20:24, 5:25] = True     # below the top, at 40 % of its light
+    lit[10:17, 25:35] = True     # beside the top, as bright
+    deep[24:28, 5:25] = True     # below the side: 12 mm under the top
+    img[top], img[side], img[lit], img[deep] = (150, 150, 150), (60, 60, 62), (150, 150, 150), (40, 40, 41)
+    ts = [_frag(1, "light_bluish_grey", top, 0.0096), _frag(2, "dark_bluish_grey", side, 0.0046),
+          _frag(3, "light_bluish_grey", lit, 0.0046)]
+    assert [(p.id, q.id) for p, q in fragment_pairs(ts, 0.003, img)] == [(1, 2)]
+    assert fragment_pairs(ts, 0.003) == []    # without the image: neither colour nor shade is known
+    big = np.zeros((40, 80), bool)
+    big[20:40, 5:25] = True
+    img[big] = (60, 60, 62)
+    assert fragment_pairs([ts[0], _frag(2, "dark_bluish_grey", big, 0.0046)], 0.003, img) == []
+    assert fragment_pairs([ts[0], _frag(4, "dark_bluish_grey", side | deep, -0.0024)], 0.003, img) == []
+
+
 def test_a_given_detection_disparity_is_read_over_the_same_reachable_depths(monkeypatch):
     """A caller that shares one detection disparity among locators (the localisation suite) gets
     what the locator finds with its own: the left columns no right pixel sees are the search
