@@ -468,20 +468,13 @@ class ColourShapeDetector:
         cfg = self.config
         med = np.median(lab[mask], axis=0)
         if med[0] < UNLIT_L:
-            det = self._detection(mask, "unknown", 0.0)
-            if det.status == Status.OK:
-                det.status, det.reason = Status.UNKNOWN_COLOUR, (
-                    f"a {int(mask.sum())} px blob too dark to tell its colour (median lightness {med[0]:.1f} of 100): "
-                    "unlit, a deep shadow")
-            return det
+            return self._unknown_colour(mask, f"a {int(mask.sum())} px blob too dark to tell its colour (median "
+                                              f"lightness {med[0]:.1f} of 100): unlit, a deep shadow")
         d = [float(np.sqrt((med - c.mean) @ c.inv_cov @ (med - c.mean))) for c in cfg.colours]
         if not d or min(d) > cfg.max_colour_distance:
-            det = self._detection(mask, "unknown", 0.0)
-            if det.status == Status.OK:
-                det.status, det.reason = Status.UNKNOWN_COLOUR, (
-                    f"a {int(mask.sum())} px blob above the floor (median Lab {np.round(med, 1).tolist()}) matches "
-                    f"none of the configured colours within {cfg.max_colour_distance} sigma")
-            return det
+            return self._unknown_colour(mask, f"a {int(mask.sum())} px blob above the floor (median Lab "
+                                              f"{np.round(med, 1).tolist()}) matches none of the configured colours "
+                                              f"within {cfg.max_colour_distance} sigma")
         i = int(np.argmin(d))
         return self._detection(mask, cfg.colours[i].name, float(np.exp(-0.5 * (d[i] / cfg.max_colour_distance) ** 2)))
 
@@ -536,6 +529,14 @@ class ColourShapeDetector:
             return None
         self._floor_hull, self._floor_lab = hull, centre
         return like
+
+    def _unknown_colour(self, mask: np.ndarray, reason: str) -> Detection:
+        """A detection of ``mask`` of no colour, UNKNOWN_COLOUR with ``reason`` (unless the border
+        cuts it, which it says first)."""
+        det = self._detection(mask, "unknown", 0.0)
+        if det.status == Status.OK:
+            det.status, det.reason = Status.UNKNOWN_COLOUR, reason
+        return det
 
     def _detection(self, mask: np.ndarray, colour: str, score: float) -> Detection:
         cfg = self.config

@@ -505,10 +505,10 @@ def find_floor(disp: np.ndarray, rig: Rig, wall_height_m: float = 0.018, step: i
     high[:, :max(0, int(invalid_left_px))] = False
     region, tray_found = np.ones(disp.shape, bool), False
     H, W = disp.shape
-    chroma = None if image is None else chromaticity(image)
     hull, fill = (None, 0.0) if image is None else plastic_quad(image)
     rectangle = hull is not None and fill >= TRAY_FILL
     if not rectangle:
+        chroma = None if image is None else chromaticity(image)
         hull, rectangle = _tray_walls(high, hmed, max(12, int(0.15 * min(H, W))), first[:2], rig, chroma=chroma)
     if hull is not None:
         filled = np.zeros(high.shape, np.uint8)

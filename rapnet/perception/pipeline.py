@@ -290,10 +290,17 @@ def fragment_pairs(targets: list, band_m: float, image: Optional[np.ndarray] = N
     kern = np.ones((3, 3), np.uint8)
     med: dict[int, np.ndarray] = {}
 
+    lum: dict[int, float] = {}
+
     def plastic(t):  # only the pixels of masks that a pair of two colours asks about
         if id(t) not in med:
             med[id(t)] = np.median(chromaticity(image[t.detection.mask]), axis=0)
         return med[id(t)]
+
+    def brightness(t):  # only of masks that a pair a brick's height apart asks about
+        if id(t) not in lum:
+            lum[id(t)] = float(np.median(image[t.detection.mask].astype(np.float32).sum(axis=-1)))
+        return lum[id(t)]
 
     for i, a in enumerate(targets):
         ha = a.extra.get("height_above_floor_m")
@@ -306,12 +313,14 @@ def fragment_pairs(targets: list, band_m: float, image: Optional[np.ndarray] = N
                 continue
             if b.detection.colour != a.detection.colour and image is None:
                 continue
-            if abs(ha - hb) > band_m and not (image is not None and abs(ha - hb) <= BRICK_H_M and _shaded_side(
-                    *((a, b) if ha < hb else (b, a)), image)):
+            apart = abs(ha - hb) > band_m   # then only as a shaded side below its top
+            if apart and (image is None or abs(ha - hb) > BRICK_H_M):
                 continue
             if grown is None:
                 grown = cv2.dilate(a.detection.mask.astype(np.uint8), kern).astype(bool)
             if not (grown & b.detection.mask).any():
+                continue
+            if apart and not _shaded_side(*((a, b) if ha < hb else (b, a)), brightness):
                 continue
             if b.detection.colour != a.detection.colour and not same_plastic(plastic(a), plastic(b)):
                 continue
@@ -319,13 +328,12 @@ def fragment_pairs(targets: list, band_m: float, image: Optional[np.ndarray] = N
     return [(a, b) for _, a, b in sorted(pairs, key=lambda p: p[0])]
 
 
-def _shaded_side(low, high, image: np.ndarray) -> bool:
+def _shaded_side(low, high, brightness) -> bool:
     """Whether ``low`` may be the shaded side below ``high``'s top: smaller, and at most
-    ``SIDE_SHADE`` of its brightness."""
+    ``SIDE_SHADE`` of its ``brightness`` (target -> median sum of its pixels' channels)."""
     if low.detection.mask.sum() >= high.detection.mask.sum():
         return False
-    lum = [float(np.median(image[t.detection.mask].astype(np.float32).sum(axis=-1))) for t in (low, high)]
-    return lum[0] <= SIDE_SHADE * lum[1]
+    return brightness(low) <= SIDE_SHADE * brightness(high)
 
 
 def _heights_agree(m, mask: np.ndarray, height: np.ndarray, cfg: PerceptionConfig) -> bool:
