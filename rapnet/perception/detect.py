@@ -37,7 +37,7 @@ from rapnet.perception.geometry import Floor
 from rapnet.perception.types import Detection, Status
 from rapnet.roi import Box
 
-__all__ = ["ColourShapeDetector", "blob_box", "MAX_HEIGHT_WALLS"]
+__all__ = ["ColourShapeDetector", "blob_box", "nearest_colour", "MAX_HEIGHT_WALLS"]
 
 #: Heights above this many tray-wall heights are a matcher's guesses, not objects in the tray.
 MAX_HEIGHT_WALLS = 3.0
@@ -293,6 +293,16 @@ def _colour_pieces(blob: np.ndarray, labels: np.ndarray, lab: np.ndarray, merge_
     return [g for g in groups.values() if g.sum() >= min_area]
 
 
+def nearest_colour(lab: np.ndarray, config: PerceptionConfig) -> Optional[tuple[str, float]]:
+    """The configured colour nearest (Mahalanobis) to one Lab colour (3,) and its score
+    (``exp(-d^2 / 2 max^2)``), or None when even that one is beyond ``max_colour_distance``."""
+    d = [float(np.sqrt((lab - c.mean) @ c.inv_cov @ (lab - c.mean))) for c in config.colours]
+    if not d or min(d) > config.max_colour_distance:
+        return None
+    i = int(np.argmin(d))
+    return config.colours[i].name, float(np.exp(-0.5 * (d[i] / config.max_colour_distance) ** 2))
+
+
 class ColourShapeDetector:
     """The classical brick detector (satisfies :class:`rapnet.perception.types.Detector`).
 
@@ -470,13 +480,12 @@ class ColourShapeDetector:
         if med[0] < UNLIT_L:
             return self._unknown_colour(mask, f"a {int(mask.sum())} px blob too dark to tell its colour (median "
                                               f"lightness {med[0]:.1f} of 100): unlit, a deep shadow")
-        d = [float(np.sqrt((med - c.mean) @ c.inv_cov @ (med - c.mean))) for c in cfg.colours]
-        if not d or min(d) > cfg.max_colour_distance:
+        near = nearest_colour(med, cfg)
+        if near is None:
             return self._unknown_colour(mask, f"a {int(mask.sum())} px blob above the floor (median Lab "
                                               f"{np.round(med, 1).tolist()}) matches none of the configured colours "
                                               f"within {cfg.max_colour_distance} sigma")
-        i = int(np.argmin(d))
-        return self._detection(mask, cfg.colours[i].name, float(np.exp(-0.5 * (d[i] / cfg.max_colour_distance) ** 2)))
+        return self._detection(mask, *near)
 
     def _floor_model(self, lab: np.ndarray, ch: Optional[np.ndarray] = None) -> Optional[np.ndarray]:
         """Pixels of the plain floor's colour, or None when the floor is textured (or unknown).

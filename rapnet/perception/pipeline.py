@@ -33,7 +33,7 @@ from rapnet.perception.workspace import Workspace, known_floor
 from rapnet.roi import Box, match_roi_depth
 from rapnet.types import StereoCalibration
 
-__all__ = ["BrickLocator", "LocateResult", "load_transform", "fragment_pairs"]
+__all__ = ["BrickLocator", "LocateResult", "load_transform", "fragment_pairs", "recoloured"]
 
 
 @dataclass
@@ -142,6 +142,7 @@ class BrickLocator:
         targets = [self._target(i + 1, det, left, right, rig, floor, detection_disparity)
                    for i, det in enumerate(dets)]
         targets = self._merge_fragments(targets, left, right, rig, floor, detection_disparity)
+        recoloured(targets, left, self.config)
         t3 = time.perf_counter()
         return LocateResult(targets, detection_disparity, floor,
                             {"detection_disparity": t1 - t0, "detect": t2 - t1, "localise": t3 - t2,
@@ -326,6 +327,43 @@ def fragment_pairs(targets: list, band_m: float, image: Optional[np.ndarray] = N
                 continue
             pairs.append((abs(ha - hb), a, b))
     return [(a, b) for _, a, b in sorted(pairs, key=lambda p: p[0])]
+
+
+#: Gains from the located bricks count a brick this many sigma or more from every colour as no
+#: plastic (:func:`recoloured`; the detector's first estimate over all its blobs allows 3).
+SURE_BALANCE_CAP = 2.0
+
+
+def recoloured(targets: list, image: np.ndarray, config: PerceptionConfig) -> np.ndarray:
+    """Decide the targets' colours again under the camera gains of the bricks located for sure.
+
+    The detector estimates the frame's gains (:func:`~rapnet.perception.colour.palette_gains`)
+    from all its blobs: distractors, pieces of tray walls and blobs of two bricks among them.
+    Located as one known brick (status ``ok``), a blob is far likelier a brick of one plastic;
+    the gains from those alone, with a tighter cap on how far an object may pull, name more
+    colours right. Each target of a known colour takes the colour nearest its mask's median
+    under those gains (where one is within ``max_colour_distance``); its size and pose stay.
+
+    Returns the gains (B, G, R; ones where fewer than ``BALANCE_MIN_OBJECTS`` targets are sure,
+    or the config balances nothing), and changes ``targets`` in place.
+    """
+    from rapnet.perception.colour import BALANCE_MIN_OBJECTS, palette_gains, to_lab
+    from rapnet.perception.detect import UNLIT_L, nearest_colour
+
+    known = [t for t in targets if t.detection.mask is not None and t.detection.colour != "unknown"
+             and t.detection.mask.any()]
+    med = {id(t): np.median(image[t.detection.mask].astype(np.float64), axis=0) for t in known}
+    sure = [med[id(t)] for t in known if t.status == Status.OK]
+    if config.balance_prior is None or len(sure) < BALANCE_MIN_OBJECTS:
+        return np.ones(3)
+    gains = palette_gains(np.array(sure), list(config.colours), float(config.balance_prior),
+                          cap_sigma=SURE_BALANCE_CAP)
+    for t in known:
+        lab = to_lab((np.clip(med[id(t)] / gains, 0, 255) / 255.0).astype(np.float32)[None, None])[0, 0]
+        near = None if lab[0] < UNLIT_L else nearest_colour(lab, config)
+        if near is not None:
+            t.detection.colour, t.detection.score = near
+    return gains
 
 
 def _shaded_side(low, high, brightness) -> bool:

@@ -198,6 +198,7 @@ def test_an_empty_tray_in_the_detection_disparity_is_looked_at_again(monkeypatch
     monkeypatch.setattr(loc, "_detect", lambda left, right, rig, floor, disp: found.get(id(disp), []))
     monkeypatch.setattr(loc, "_target", lambda tid, det, *a: SimpleNamespace(id=tid, det=det))
     monkeypatch.setattr(loc, "_merge_fragments", lambda targets, *a: targets)
+    monkeypatch.setattr(P, "recoloured", lambda targets, *a: None)
 
     res = loc.locate(img, img, first)
     assert res.detection_disparity is first and res.floor.tray_found and res.targets == []
@@ -308,3 +309,45 @@ def test_a_tray_outline_that_is_no_rectangle_is_looked_at_again(monkeypatch):
     assert not P.find_floor(first, rig, 0.018, invalid_left_px=d1, tray_floor_m=0.006).rectangle
     res = loc.locate(img, img, first)
     assert res.detection_disparity is second and res.floor.rectangle
+
+
+def test_colours_are_decided_again_under_the_gains_of_the_bricks_located_for_sure():
+    """Bricks seen through a warm white balance, named by the detector with its gains over every
+    blob: the gains of the ``ok`` targets alone (a distractor's or a wall piece's blob does not
+    enter) name each brick its plastic; an unknown colour stays unknown; with fewer than three
+    sure bricks nothing changes."""
+    from rapnet.perception.pipeline import recoloured
+    from rapnet.perception.types import Detection, Target
+    from rapnet.perception.detect import blob_box
+
+    from .conftest import config_for
+
+    palette = {"white": (242, 243, 242), "light_bluish_grey": (169, 165, 160), "bright_yellow": (55, 205, 242),
+               "orange": (24, 138, 254), "bright_blue": (191, 85, 0), "bright_red": (9, 26, 201)}
+    cfg = config_for(palette, cov=np.diag([40.0, 12.0, 12.0]))
+    gains = np.array([0.8, 1.0, 1.2])   # B, G, R
+    img = np.zeros((40, 200, 3), np.uint8)
+
+    def target(tid, true, named, status=Status.OK, bgr=None):
+        m = np.zeros(img.shape[:2], bool)
+        m[5:35, 10 * tid:10 * tid + 8] = True
+        img[m] = np.clip(np.asarray(bgr if bgr is not None else palette[true]) * gains, 0, 255).astype(np.uint8)
+        return Target(tid, Detection(blob_box(m), named, mask=m), status)
+
+    sure = [target(1, "white", "white"), target(2, "bright_yellow", "orange"), target(3, "bright_blue", "bright_blue"),
+            target(4, "light_bluish_grey", "white"), target(5, "bright_red", "orange")]
+    odd = [target(6 + i, None, "bright_blue", Status.UNKNOWN_SIZE, bgr=(250, 120, 60)) for i in range(4)]
+    unknown = target(10, None, "unknown", bgr=(90, 200, 90))
+    ts = sure + odd + [unknown]
+    g = recoloured(ts, img, cfg)
+    assert np.allclose(g, gains, rtol=0.08)
+    assert [t.detection.colour for t in sure] == ["white", "bright_yellow", "bright_blue", "light_bluish_grey", "bright_red"]
+    assert unknown.detection.colour == "unknown"
+    # the odd blobs did not pull: the same gains without them
+    assert np.array_equal(recoloured([target(*a) for a in ((1, "white", "white"), (2, "bright_yellow", "orange"),
+                                                           (3, "bright_blue", "bright_blue"),
+                                                           (4, "light_bluish_grey", "white"),
+                                                           (5, "bright_red", "orange"))], img, cfg), g)
+    few = [target(1, "white", "light_bluish_grey"), target(2, "bright_yellow", "orange")]
+    assert np.array_equal(recoloured(few, img, cfg), np.ones(3))
+    assert [t.detection.colour for t in few] == ["light_bluish_grey", "orange"]
