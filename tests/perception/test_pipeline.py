@@ -304,6 +304,7 @@ def test_a_tray_outline_that_is_no_rectangle_is_looked_at_again(monkeypatch):
     monkeypatch.setattr(loc, "_detect", lambda left, right, rig, floor, disp: ["brick"])
     monkeypatch.setattr(loc, "_target", lambda tid, det, *a: SimpleNamespace(id=tid, det=det))
     monkeypatch.setattr(loc, "_merge_fragments", lambda targets, *a: targets)
+    monkeypatch.setattr(P, "recoloured", lambda targets, *a: None)
     rig = P.Rig.from_calibration(calib)
     d1 = loc._search_range(W)[1]
     assert not P.find_floor(first, rig, 0.018, invalid_left_px=d1, tray_floor_m=0.006).rectangle
