@@ -21,6 +21,9 @@ def register(subparsers) -> None:
     f.add_argument("--out", required=True, metavar="bricks.yaml", help="config file to write")
     f.add_argument("--base", metavar="YAML", help="config whose thresholds to keep (default: the shipped bricks.yaml)")
     f.add_argument("--per-brick", type=int, default=200, help="pixels sampled per brick (default 200)")
+    f.add_argument("--classifier", action="store_true",
+                   help=("fit the colour classifier instead: keep --base's colour models and learn to name each "
+                         "face's median colour under its frame's gains (written beside --out as .colour.npz)"))
     f.set_defaults(func=run_fit)
     p.set_defaults(func=lambda a: (p.print_help(), 2)[1])
 
@@ -28,15 +31,21 @@ def register(subparsers) -> None:
 def run_fit(args: argparse.Namespace) -> int:
     from rapnet.perception.config import PerceptionConfig, default_config_path, load_perception_config, \
         save_perception_config
-    from rapnet.perception.fit import fit_config, scene_dirs
+    from rapnet.perception.fit import fit_classifier, fit_config, scene_dirs
 
     base = load_perception_config(args.base) if args.base else (
         load_perception_config() if default_config_path().is_file() else PerceptionConfig())
     dirs = scene_dirs(args.data)
-    cfg = fit_config(dirs, base, args.per_brick)
-    header = (f"# Brick detector config: colour models fitted by `rapnet perception fit` on {len(dirs)} labelled\n"
-              "# samples; lengths in mm, depths in m (see rapnet.perception.config.PerceptionConfig).")
+    if args.classifier:
+        cfg = fit_classifier(dirs, base)
+        what = (f"a colour classifier on {cfg.notes['classifier_faces']} faces of {len(dirs)} samples "
+                f"(training accuracy {cfg.notes['classifier_train_accuracy']})")
+    else:
+        cfg = fit_config(dirs, base, args.per_brick)
+        what = f"{len(cfg.colours)} colours on {len(dirs)} samples: {', '.join(cfg.colour_names)}"
+    header = ("# Brick detector config, fitted by `rapnet perception fit` on labelled samples; lengths in mm,\n"
+              "# depths in m (see rapnet.perception.config.PerceptionConfig).")
     save_perception_config(args.out, cfg, header)
-    print(f"fitted {len(cfg.colours)} colours on {len(dirs)} samples: {', '.join(cfg.colour_names)}")
+    print(f"fitted {what}")
     print(f"wrote {args.out}")
     return 0

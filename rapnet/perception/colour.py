@@ -17,8 +17,9 @@ import numpy as np
 
 from rapnet.errors import ConfigError, ShapeError
 
-__all__ = ["ColourModel", "to_lab", "chromaticity", "classify_pixels", "fit_colour_model", "hue_distance_deg",
-           "palette_gains", "same_plastic", "PLASTIC_CHROMATICITY", "BALANCE_MIN_OBJECTS"]
+__all__ = ["ColourModel", "ColourClassifier", "to_lab", "chromaticity", "classify_pixels", "fit_colour_model",
+           "fit_colour_classifier", "hue_distance_deg", "palette_gains", "same_plastic", "PLASTIC_CHROMATICITY",
+           "BALANCE_MIN_OBJECTS"]
 
 #: Chromaticity (each of r, g, b over their sum) within this of a plastic's is that plastic, lit or
 #: in shade: shade scales the channels, their ratios stay.
@@ -180,3 +181,138 @@ def hue_distance_deg(h1, h2):
     """Hue difference in degrees on the colour circle (0..180), wrapping at 360."""
     d = np.abs(np.asarray(h1, np.float64) - np.asarray(h2, np.float64)) % 360.0
     return np.minimum(d, 360.0 - d)
+
+
+@dataclass(frozen=True, eq=False)
+class ColourClassifier:
+    """Names the plastic of one object's colour: a small ReLU network fitted on labelled bricks.
+
+    The Gaussians (:class:`ColourModel`) score a colour by its distance to each plastic's
+    mean alone; where two plastics overlap under the scene's light (white, light grey and
+    tan; orange, yellow and lime) the best boundary between them is not the Gaussians'. This
+    one is learned from the colours of many labelled top faces (:func:`fit_colour_classifier`).
+    Its input is an object's colour under the models' lighting (the frame's gains divided
+    out), as Lab; its features are Lab / 50 and the log of the BGR values over 255.
+
+    Attributes:
+        names: the plastics, one per output.
+        mean, std: (6,) feature normalisation.
+        layers: ((W (in, out), b (out,)), ...), ReLU between them.
+    """
+
+    names: tuple
+    mean: np.ndarray
+    std: np.ndarray
+    layers: tuple
+
+    def __post_init__(self) -> None:
+        dims = [6] + [int(np.shape(b)[0]) for _, b in self.layers]
+        ok = (len(self.layers) >= 1 and np.shape(self.mean) == (6,) and np.shape(self.std) == (6,)
+              and all(np.shape(W) == (dims[i], dims[i + 1]) for i, (W, _) in enumerate(self.layers))
+              and dims[-1] == len(self.names) and len(set(self.names)) == len(self.names))
+        if not ok:
+            raise ConfigError(f"colour classifier: layer shapes {[np.shape(W) for W, _ in self.layers]} do not chain "
+                              f"from 6 features to {len(self.names)} names")
+        arrays = [self.mean, self.std] + [a for layer in self.layers for a in layer]
+        if not all(np.all(np.isfinite(a)) for a in arrays) or not np.all(np.asarray(self.std) > 0):
+            raise ConfigError("colour classifier: weights must be finite and std positive")
+
+    @staticmethod
+    def features(lab: np.ndarray) -> np.ndarray:
+        """(N, 6) float32 features of (N, 3) Lab colours (OpenCV float Lab)."""
+        lab = np.asarray(lab, np.float32).reshape(-1, 3)
+        bgr = np.clip(cv2.cvtColor(lab[None], cv2.COLOR_Lab2BGR)[0], 1.0 / 255.0, 1.0)
+        return np.hstack([lab / 50.0, np.log(bgr)]).astype(np.float32)
+
+    def probabilities(self, lab: np.ndarray) -> np.ndarray:
+        """(N, len(names)) softmax over the plastics of (N, 3) Lab colours."""
+        x = (self.features(lab) - self.mean) / self.std
+        for i, (W, b) in enumerate(self.layers):
+            x = x @ W + b
+            if i < len(self.layers) - 1:
+                x = np.maximum(x, 0.0)
+        x = x - x.max(axis=1, keepdims=True)
+        e = np.exp(x)
+        return e / e.sum(axis=1, keepdims=True)
+
+    def save(self, path) -> None:
+        """Write as ``.npz`` (atomically)."""
+        import io
+
+        from rapnet.io import atomic_write_bytes
+
+        arrays = {"names": np.array(self.names), "mean": self.mean, "std": self.std}
+        for i, (W, b) in enumerate(self.layers):
+            arrays[f"W{i}"], arrays[f"b{i}"] = W, b
+        buf = io.BytesIO()
+        np.savez(buf, **arrays)
+        atomic_write_bytes(path, buf.getvalue())
+
+    @classmethod
+    def load(cls, path) -> "ColourClassifier":
+        """Read a file :meth:`save` wrote.
+
+        Raises:
+            ConfigError: missing, truncated or not such a file.
+        """
+        import zipfile
+        from pathlib import Path
+
+        p = Path(path)
+        if not p.is_file():
+            raise ConfigError(f"colour classifier not found: {p} (write one with `rapnet perception fit --classifier`)")
+        try:
+            with np.load(p, allow_pickle=False) as z:
+                n = sum(1 for k in z.files if k.startswith("W"))
+                layers = tuple((z[f"W{i}"].astype(np.float32), z[f"b{i}"].astype(np.float32)) for i in range(n))
+                return cls(tuple(str(v) for v in z["names"]), z["mean"].astype(np.float32),
+                           z["std"].astype(np.float32), layers)
+        except (OSError, ValueError, KeyError, zipfile.BadZipFile, EOFError) as e:
+            raise ConfigError(f"colour classifier {p} is unreadable ({type(e).__name__}: {e}); "
+                              f"refit it with `rapnet perception fit --classifier`") from None
+
+
+def fit_colour_classifier(lab: np.ndarray, labels, hidden: int = 64, epochs: int = 800, seed: int = 0,
+                          names=None) -> ColourClassifier:
+    """A :class:`ColourClassifier` fitted to (N, 3) Lab colours and their plastics' names.
+
+    Two hidden layers of ``hidden`` ReLUs, full-batch Adam (lr 3e-3, weight decay 1e-4) on
+    the cross entropy for ``epochs`` steps, seeded: the same data give the same weights.
+    ``names`` (default: the labels' own, sorted) fixes the outputs; a name without samples
+    still gets one (it is never the most probable).
+
+    Raises:
+        ConfigError: fewer than 10 colours, or labels and colours of different lengths.
+    """
+    import torch
+
+    lab = np.asarray(lab, np.float32).reshape(-1, 3)
+    labels = [str(v) for v in labels]
+    if len(labels) != len(lab) or len(lab) < 10:
+        raise ConfigError(f"colour classifier: {len(lab)} colours and {len(labels)} labels; need >= 10 of each, paired")
+    names = tuple(sorted(set(labels)) if names is None else names)
+    unknown = sorted(set(labels) - set(names))
+    if unknown:
+        raise ConfigError(f"colour classifier: labels {unknown} are not among the names {list(names)}")
+    x = ColourClassifier.features(lab)
+    mean, std = x.mean(axis=0), x.std(axis=0) + 1e-6
+    y = torch.tensor([names.index(v) for v in labels])
+    xt = torch.tensor((x - mean) / std)
+    gen = torch.Generator().manual_seed(seed)
+    sizes = (6, hidden, hidden, len(names))
+    lin = [torch.nn.Linear(a, b) for a, b in zip(sizes[:-1], sizes[1:])]
+    with torch.no_grad():
+        for m in lin:
+            bound = 1.0 / np.sqrt(m.in_features)
+            m.weight.uniform_(-bound, bound, generator=gen)
+            m.bias.uniform_(-bound, bound, generator=gen)
+    net = torch.nn.Sequential(lin[0], torch.nn.ReLU(), lin[1], torch.nn.ReLU(), lin[2])
+    opt = torch.optim.Adam(net.parameters(), 3e-3, weight_decay=1e-4)
+    for _ in range(int(epochs)):
+        opt.zero_grad()
+        loss = torch.nn.functional.cross_entropy(net(xt), y)
+        loss.backward()
+        opt.step()
+    layers = tuple((m.weight.detach().numpy().T.astype(np.float32).copy(), m.bias.detach().numpy().astype(np.float32))
+                   for m in lin)
+    return ColourClassifier(names, mean.astype(np.float32), std.astype(np.float32), layers)

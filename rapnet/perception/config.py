@@ -17,7 +17,7 @@ import yaml
 from rapnet.config_build import build_dataclass
 from rapnet.errors import ConfigError
 from rapnet.io.yamlfile import read_yaml_mapping
-from rapnet.perception.colour import ColourModel
+from rapnet.perception.colour import ColourClassifier, ColourModel
 
 __all__ = ["PerceptionConfig", "BRICK_SIZES", "default_config_path", "load_perception_config",
            "save_perception_config"]
@@ -68,6 +68,12 @@ class PerceptionConfig:
             detected blobs against the colour models (:func:`~rapnet.perception.colour.palette_gains`),
             and the blobs' colours are decided under the models' lighting; this is the spread
             (of log gains) a camera drifts by. None: colours as the camera gives them.
+        colour_classifier: names each object's plastic from its colour under the models'
+            lighting (:class:`~rapnet.perception.colour.ColourClassifier`, one output per colour
+            model), where the Gaussians only gate (an object farther than
+            ``max_colour_distance`` from every model stays of unknown colour). None: the
+            nearest Gaussian names it. In the file: the path of its ``.npz``, relative to the
+            YAML.
     """
 
     colours: tuple = ()
@@ -92,6 +98,7 @@ class PerceptionConfig:
     min_visible_fraction: float = 0.3
     top_band_mm: float = 3.0
     balance_prior: Optional[float] = 0.3
+    colour_classifier: Optional[ColourClassifier] = None
     notes: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -121,6 +128,12 @@ class PerceptionConfig:
             raise ConfigError(f"floor_edge: expected null or a positive Lab gradient, got {self.floor_edge}")
         if self.tray_floor_mm is not None and not 0 <= float(self.tray_floor_mm) < 100:
             raise ConfigError(f"tray_floor_mm: expected null or a height in [0, 100) mm, got {self.tray_floor_mm}")
+        if self.colour_classifier is not None:
+            if not isinstance(self.colour_classifier, ColourClassifier):
+                raise ConfigError("colour_classifier: expected a ColourClassifier")
+            if sorted(self.colour_classifier.names) != sorted(names):
+                raise ConfigError(f"colour_classifier: its colours {sorted(self.colour_classifier.names)} are not the "
+                                  f"colour models' {sorted(names)}; refit it with `rapnet perception fit --classifier`")
         bad = [s for s in self.sizes if s not in BRICK_SIZES]
         if bad or not self.sizes:
             raise ConfigError(f"sizes: expected a non-empty subset of {list(BRICK_SIZES)}, got {list(self.sizes)}")
@@ -156,14 +169,25 @@ def load_perception_config(path: str | os.PathLike | None = None) -> PerceptionC
         if not isinstance(spec, dict) or set(spec) - {"lab", "cov", "pixels"} or "lab" not in spec or "cov" not in spec:
             raise ConfigError(f"{p}: colours.{name}: expected {{lab: [L, a, b], cov: [[..], [..], [..]]}}")
         models.append(ColourModel(str(name), tuple(spec["lab"]), tuple(map(tuple, spec["cov"]))))
-    return build_dataclass(PerceptionConfig, {**raw, "colours": tuple(models)}, str(p))
+    clf = raw.pop("colour_classifier", None)
+    if clf is not None:
+        if not isinstance(clf, str):
+            raise ConfigError(f"{p}: colour_classifier: expected the path of a .npz (relative to the YAML), got {clf!r}")
+        clf = ColourClassifier.load(p.parent / clf)
+    return build_dataclass(PerceptionConfig, {**raw, "colours": tuple(models), "colour_classifier": clf}, str(p))
 
 
 def save_perception_config(path: str | os.PathLike, cfg: PerceptionConfig, header: str = "") -> None:
-    """Write ``cfg`` as YAML (atomically), in the layout :func:`load_perception_config` reads."""
+    """Write ``cfg`` as YAML (atomically), in the layout :func:`load_perception_config` reads; a colour
+    classifier goes beside it as ``<stem>.colour.npz`` (written first, also atomically)."""
     from rapnet.io import atomic_write_text
 
-    out = {k: (list(v) if isinstance(v, tuple) else v) for k, v in cfg.__dict__.items() if k != "colours"}
+    out = {k: (list(v) if isinstance(v, tuple) else v) for k, v in cfg.__dict__.items()
+           if k not in ("colours", "colour_classifier")}
+    if cfg.colour_classifier is not None:  # beside the YAML, which names it
+        name = Path(path).with_suffix(".colour.npz").name
+        cfg.colour_classifier.save(Path(path).parent / name)
+        out["colour_classifier"] = name
     out["colours"] = {c.name: {"lab": [round(v, 3) for v in c.mean],
                                "cov": [[round(v, 4) for v in row] for row in c.cov]} for c in cfg.colours}
     text = yaml.safe_dump(out, sort_keys=False, default_flow_style=None, width=120)

@@ -294,11 +294,18 @@ def _colour_pieces(blob: np.ndarray, labels: np.ndarray, lab: np.ndarray, merge_
 
 
 def nearest_colour(lab: np.ndarray, config: PerceptionConfig) -> Optional[tuple[str, float]]:
-    """The configured colour nearest (Mahalanobis) to one Lab colour (3,) and its score
-    (``exp(-d^2 / 2 max^2)``), or None when even that one is beyond ``max_colour_distance``."""
+    """The colour of one object's Lab colour (3,) and its score, or None when even the nearest
+    model (Mahalanobis) is beyond ``max_colour_distance``. The config's colour classifier names
+    it where there is one (score: its probability); else the nearest model (score
+    ``exp(-d^2 / 2 max^2)``)."""
     d = [float(np.sqrt((lab - c.mean) @ c.inv_cov @ (lab - c.mean))) for c in config.colours]
     if not d or min(d) > config.max_colour_distance:
         return None
+    clf = config.colour_classifier
+    if clf is not None:
+        p = clf.probabilities(np.asarray(lab, np.float32)[None])[0]
+        k = int(np.argmax(p))
+        return clf.names[k], float(p[k])
     i = int(np.argmin(d))
     return config.colours[i].name, float(np.exp(-0.5 * (d[i] / config.max_colour_distance) ** 2))
 

@@ -50,3 +50,81 @@ def test_balance_prior_must_be_positive_or_off():
     assert PerceptionConfig(balance_prior=None).balance_prior is None
     with pytest.raises(ConfigError, match="balance_prior"):
         PerceptionConfig(balance_prior=0.0)
+
+
+def _grey_models():
+    """Two greys 20 L* apart whose Gaussians put the boundary half way (L 70)."""
+    from rapnet.perception.colour import ColourModel
+
+    cov = tuple(map(tuple, np.diag([30.0, 4.0, 4.0])))
+    return [ColourModel("dark", (60.0, 0.0, 0.0), cov), ColourModel("light", (80.0, 0.0, 0.0), cov)]
+
+
+def _grey_samples(n=400, seed=0):
+    """Labelled greys: 'dark' up to L 75 (a light that brightens it), 'light' from L 76."""
+    rng = np.random.default_rng(seed)
+    L = np.concatenate([rng.uniform(52, 75, n), rng.uniform(76, 90, n)])
+    lab = np.stack([L, rng.normal(0, 0.5, 2 * n), rng.normal(0, 0.5, 2 * n)], axis=1).astype(np.float32)
+    return lab, ["dark"] * n + ["light"] * n
+
+
+def test_a_colour_classifier_learns_the_boundary_the_gaussians_miss():
+    """The nearest Gaussian names a brightly lit dark grey (L 73) light; a classifier fitted on
+    labelled colours learns the boundary near L 75.5, and with it in the config the pipeline's
+    naming follows it, while a colour far from every model stays of no colour."""
+    from rapnet.perception.colour import fit_colour_classifier
+    from rapnet.perception.detect import nearest_colour
+
+    models = _grey_models()
+    lab, names = _grey_samples()
+    clf = fit_colour_classifier(lab, names, epochs=300, names=("dark", "light"))
+    probe = np.array([[73.0, 0.0, 0.0], [66.0, 0.0, 0.0], [85.0, 0.0, 0.0]], np.float32)
+    assert [models[i].name for i in classify_pixels(probe[None], models, np.inf)[0][0]] == ["light", "dark", "light"]
+    assert [clf.names[i] for i in clf.probabilities(probe).argmax(axis=1)] == ["dark", "dark", "light"]
+    plain = PerceptionConfig(colours=tuple(models))
+    with_clf = PerceptionConfig(colours=tuple(models), colour_classifier=clf)
+    assert nearest_colour(probe[0], plain)[0] == "light"
+    name, score = nearest_colour(probe[0], with_clf)
+    assert name == "dark" and 0.5 < score <= 1.0
+    assert nearest_colour(np.array([70.0, 60.0, 0.0], np.float32), with_clf) is None  # a red: no grey
+
+
+def test_a_colour_classifier_round_trips_and_a_broken_one_is_a_clear_error(tmp_path):
+    """Saved beside its config and read back: the same probabilities. A truncated file, or one whose
+    colours are not the config's, is a ConfigError that says what to do."""
+    from rapnet.perception.colour import ColourClassifier, fit_colour_classifier
+    from rapnet.perception.config import save_perception_config
+
+    models = _grey_models()
+    lab, names = _grey_samples(100)
+    clf = fit_colour_classifier(lab, names, epochs=50, names=("dark", "light"))
+    save_perception_config(tmp_path / "greys.yaml", PerceptionConfig(colours=tuple(models), colour_classifier=clf))
+    assert (tmp_path / "greys.colour.npz").is_file()
+    back = load_perception_config(tmp_path / "greys.yaml")
+    assert back.colour_classifier.names == ("dark", "light")
+    assert np.allclose(back.colour_classifier.probabilities(lab[:20]), clf.probabilities(lab[:20]), atol=1e-6)
+    data = (tmp_path / "greys.colour.npz").read_bytes()
+    (tmp_path / "greys.colour.npz").write_bytes(data[: len(data) // 2])
+    with pytest.raises(ConfigError, match="unreadable.*refit"):
+        load_perception_config(tmp_path / "greys.yaml")
+    with pytest.raises(ConfigError, match="not the colour models"):
+        PerceptionConfig(colours=tuple(models[:1]), colour_classifier=clf)
+    with pytest.raises(ConfigError, match="do not chain"):
+        ColourClassifier(("dark", "light"), clf.mean, clf.std, clf.layers[:2])
+
+
+@pytest.mark.slow
+def test_a_colour_classifier_is_fitted_to_labelled_renders(tmp_path):
+    """`fit_classifier` on two bin renders: one output per colour model, the models kept, and it
+    names the faces it learnt from (a misalignment of colours and labels would not)."""
+    from rapnet.bench.localisation import render_cache
+    from rapnet.perception.fit import collect_face_colours, fit_classifier
+
+    dirs = render_cache(tmp_path / "r", 2, seed=5151)
+    base = load_perception_config()
+    lab, names = collect_face_colours(dirs, base)
+    assert len(names) == len(lab) >= 20
+    cfg = fit_classifier(dirs, base, epochs=400)
+    assert sorted(cfg.colour_classifier.names) == sorted(base.colour_names)
+    assert cfg.colours == base.colours and cfg.notes["classifier_faces"] == len(names)
+    assert cfg.notes["classifier_train_accuracy"] >= 0.9
