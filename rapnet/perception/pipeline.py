@@ -329,6 +329,14 @@ def fragment_pairs(targets: list, band_m: float, image: Optional[np.ndarray] = N
     return [(a, b) for _, a, b in sorted(pairs, key=lambda p: p[0])]
 
 
+def _shaded_side(low, high, brightness) -> bool:
+    """Whether ``low`` may be the shaded side below ``high``'s top: smaller, and at most
+    ``SIDE_SHADE`` of its ``brightness`` (target -> median sum of its pixels' channels)."""
+    if low.detection.mask.sum() >= high.detection.mask.sum():
+        return False
+    return brightness(low) <= SIDE_SHADE * brightness(high)
+
+
 #: Gains from the located bricks count a brick this many sigma or more from every colour as no
 #: plastic (:func:`recoloured`; the detector's first estimate over all its blobs allows 3).
 SURE_BALANCE_CAP = 2.0
@@ -352,26 +360,17 @@ def recoloured(targets: list, image: np.ndarray, config: PerceptionConfig) -> np
 
     known = [t for t in targets if t.detection.mask is not None and t.detection.colour != "unknown"
              and t.detection.mask.any()]
-    med = {id(t): np.median(image[t.detection.mask].astype(np.float64), axis=0) for t in known}
-    sure = [med[id(t)] for t in known if t.status == Status.OK]
-    if config.balance_prior is None or len(sure) < BALANCE_MIN_OBJECTS:
+    sure = [t.status == Status.OK for t in known]
+    if config.balance_prior is None or sum(sure) < BALANCE_MIN_OBJECTS:
         return np.ones(3)
-    gains = palette_gains(np.array(sure), list(config.colours), float(config.balance_prior),
-                          cap_sigma=SURE_BALANCE_CAP)
-    for t in known:
-        lab = to_lab((np.clip(med[id(t)] / gains, 0, 255) / 255.0).astype(np.float32)[None, None])[0, 0]
+    med = np.array([np.median(image[t.detection.mask].astype(np.float64), axis=0) for t in known])
+    gains = palette_gains(med[sure], list(config.colours), float(config.balance_prior), cap_sigma=SURE_BALANCE_CAP)
+    labs = to_lab((np.clip(med / gains, 0, 255) / 255.0).astype(np.float32)[None])[0]
+    for t, lab in zip(known, labs):
         near = None if lab[0] < UNLIT_L else nearest_colour(lab, config)
         if near is not None:
             t.detection.colour, t.detection.score = near
     return gains
-
-
-def _shaded_side(low, high, brightness) -> bool:
-    """Whether ``low`` may be the shaded side below ``high``'s top: smaller, and at most
-    ``SIDE_SHADE`` of its ``brightness`` (target -> median sum of its pixels' channels)."""
-    if low.detection.mask.sum() >= high.detection.mask.sum():
-        return False
-    return brightness(low) <= SIDE_SHADE * brightness(high)
 
 
 def _heights_agree(m, mask: np.ndarray, height: np.ndarray, cfg: PerceptionConfig) -> bool:
