@@ -206,6 +206,9 @@ class RoiResult:
         d_min, d_max: the disparity range searched.
         left_window, right_window: (x, y, w, h) of the crops that were matched.
         timings: seconds of "crop", "match", "total".
+        unary: with ``unary=True`` on a ``luo-onnx`` preset, the (H, W) winner-take-all
+            disparity (parabola sub-pixel) of the same cost volume before SGM, NaN outside the
+            box; else None.
     """
 
     disparity: Disparity
@@ -215,6 +218,7 @@ class RoiResult:
     left_window: tuple[int, int, int, int]
     right_window: tuple[int, int, int, int]
     timings: dict
+    unary: Optional[np.ndarray] = None
 
 
 def _onnx_margin(config, m: Margin, extra: int = 0) -> Margin:
@@ -258,8 +262,9 @@ def onnx_cost(matcher):
                        p.get("aggregate", 1), p.get("census", 0), p.get("census_weight", 1.0))
 
 
-def _onnx_region(matcher, left, right, box: Box, d_min: int, d_max: int, m: Margin):
-    """luo-onnx: features only where needed, then the preset's chain on the region volume."""
+def _onnx_region(matcher, left, right, box: Box, d_min: int, d_max: int, m: Margin, unary: bool = False):
+    """luo-onnx: features only where needed, then the preset's chain on the region volume
+    (and, with ``unary``, the volume's own sub-pixel winners)."""
     W = left.shape[1]
     cost = onnx_cost(matcher)
     (lx0, y0, w, h), (r0, r1) = region_windows(box, m, left.shape[:2], d_min, d_max)
@@ -268,12 +273,18 @@ def _onnx_region(matcher, left, right, box: Box, d_min: int, d_max: int, m: Marg
     cv = cost.region_volume(L, R, (lx0, y0, w, h), (r0, r1), d_min, d_max, row_max=row_max)
     ranges = cost.region_ranges(w, lx0, (r0, r1), W, d_min, d_max)
     region = np.ascontiguousarray(L[y0:y0 + h, lx0:lx0 + w])
+    wta = None
+    if unary:  # before optimise, which may work on the volume in place
+        from rapnet.optim.refine import subpixel
+        from rapnet.optim.wta import wta_index
+
+        wta = subpixel(cv, wta_index(cv))
     disp = matcher.optimise(cv, region, x0=lx0, cap=float(row_max.max()), ranges=ranges).data
-    return disp, (lx0, y0, w, h), (r0, y0, r1 - r0, h)
+    return disp, (lx0, y0, w, h), (r0, y0, r1 - r0, h), wta
 
 
 def match_roi(matcher, left: np.ndarray, right: np.ndarray, box, d_min: int, d_max: int,
-              extra_margin: int = 0, margin: Optional[Margin] = None) -> RoiResult:
+              extra_margin: int = 0, margin: Optional[Margin] = None, unary: bool = False) -> RoiResult:
     """Disparity of ``box`` over disparities ``[d_min, d_max)``, in full-image coordinates.
 
     Args:
@@ -283,6 +294,7 @@ def match_roi(matcher, left: np.ndarray, right: np.ndarray, box, d_min: int, d_m
         d_min, d_max: integer disparities searched (e.g. from :func:`disparity_search_range`).
         extra_margin: pixels of context added on every side (see the module docstring).
         margin: explicit context instead of :func:`chain_margin`'s.
+        unary: also return the cost's own winners (:attr:`RoiResult.unary`; ``luo-onnx`` only).
 
     Returns:
         :class:`RoiResult`; its disparity is NaN outside the box.
@@ -306,7 +318,7 @@ def match_roi(matcher, left: np.ndarray, right: np.ndarray, box, d_min: int, d_m
     out = np.full((H, W), np.nan, np.float32)
     if onnx:
         t1 = time.perf_counter()
-        disp, lwin, rwin = _onnx_region(matcher, left, right, box, d_min, d_max, m)
+        disp, lwin, rwin, wta = _onnx_region(matcher, left, right, box, d_min, d_max, m, unary)
         lx0, y0 = lwin[0], lwin[1]
     else:
         # one crop for both views: the region, widened left by the farthest match
@@ -322,13 +334,17 @@ def match_roi(matcher, left: np.ndarray, right: np.ndarray, box, d_min: int, d_m
     t2 = time.perf_counter()
     by, bx = box.y - y0, box.x - lx0
     out[box.y:box.y + box.h, box.x:box.x + box.w] = disp[by:by + box.h, bx:bx + box.w]
+    un = None
+    if onnx and unary:
+        un = np.full((H, W), np.nan, np.float32)
+        un[box.y:box.y + box.h, box.x:box.x + box.w] = wta[by:by + box.h, bx:bx + box.w]
     t3 = time.perf_counter()
     return RoiResult(Disparity(out), box, d_min, d_max, lwin, rwin,
-                     {"crop": t1 - t0, "match": t2 - t1, "total": t3 - t0})
+                     {"crop": t1 - t0, "match": t2 - t1, "total": t3 - t0}, un)
 
 
 def match_roi_depth(matcher, left: np.ndarray, right: np.ndarray, box, calib: StereoCalibration,
-                    z_min: float, z_max: float, extra_margin: int = 0) -> RoiResult:
+                    z_min: float, z_max: float, extra_margin: int = 0, unary: bool = False) -> RoiResult:
     """:func:`match_roi` over the disparities of depths [z_min, z_max] metres of ``calib``'s rig.
 
     Raises:
@@ -337,4 +353,4 @@ def match_roi_depth(matcher, left: np.ndarray, right: np.ndarray, box, calib: St
     check_pair_images(left, right)
     check_box(box, left.shape[:2])
     d_min, d_max = disparity_search_range(calib, z_min, z_max, width=left.shape[1])
-    return match_roi(matcher, left, right, box, d_min, d_max, extra_margin)
+    return match_roi(matcher, left, right, box, d_min, d_max, extra_margin, unary=unary)

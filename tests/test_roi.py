@@ -228,3 +228,19 @@ def test_roi_command(tmp_path, pair):
     assert np.array_equal(d[10:30, 40:70], full[10:30, 40:70]) and np.isnan(d[:10]).all()
     assert main(["roi", str(tmp_path / "l.png"), str(tmp_path / "r.png"), "--box", "40,10,0,20",
                  "--method", "sad"]) == 2  # BoxError -> exit 2 with a message
+
+
+def test_the_roi_path_returns_the_costs_own_winners_beside_sgm(pair, onnx_model):
+    """unary=True: the region volume's sub-pixel winners, as the wta preset of that cost gives them."""
+    left, right = pair
+    box, (a, b) = (40, 10, 30, 20), (2, 14)
+    cost = {"model": str(onnx_model), "aggregate": 3}
+    sgm = StereoMatcher.from_preset("luo-onnx-sgm", cost=cost)
+    r = match_roi(sgm, left, right, box, a, b, unary=True)
+    assert match_roi(sgm, left, right, box, a, b).unary is None
+    _check_outside_nan(r.unary, box)
+    assert np.array_equal(r.disparity.data, match_roi(sgm, left, right, box, a, b).disparity.data, equal_nan=True)
+    wta = StereoMatcher.from_preset("luo-onnx-wta", cost=cost, refine=[{"name": "subpixel", "method": "parabola"}])
+    want = _inside(match_roi(wta, left, right, box, a, b).disparity.data, box)
+    assert np.nanmax(np.abs(_inside(r.unary, box) - want)) < 1e-4
+    assert np.nanmedian(np.abs(_inside(r.unary, box) - 6)) < 0.5   # the pair's true disparity

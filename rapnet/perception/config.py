@@ -64,6 +64,9 @@ class PerceptionConfig:
         min_valid_fraction: fewer valid disparities inside a mask -> ``no_disparity``.
         min_visible_fraction: a smaller part of the decided brick's top face -> ``occluded``.
         top_band_mm: points this far below the robust top of a blob belong to its top face.
+        unary_top: with a learned (``luo-onnx``) ROI preset, a top face's height is corrected by
+            the matching cost's own sub-pixel winners (``measure_brick``'s ``unary``): SGM pulls a
+            plain top towards the floor around it. Classical presets are not affected.
         balance_prior: the camera's exposure and white balance are estimated per frame from the
             detected blobs against the colour models (:func:`~rapnet.perception.colour.palette_gains`),
             and the blobs' colours are decided under the models' lighting; this is the spread
@@ -97,6 +100,7 @@ class PerceptionConfig:
     min_valid_fraction: float = 0.25
     min_visible_fraction: float = 0.3
     top_band_mm: float = 3.0
+    unary_top: bool = True
     balance_prior: Optional[float] = 0.3
     colour_classifier: Optional[ColourClassifier] = None
     notes: dict = field(default_factory=dict)
@@ -122,6 +126,8 @@ class PerceptionConfig:
         if self.recheck_height_mm is not None and not 0 < float(self.recheck_height_mm) <= float(self.min_height_mm):
             raise ConfigError(f"recheck_height_mm: expected null or a height in (0, min_height_mm] mm, "
                               f"got {self.recheck_height_mm}")
+        if not isinstance(self.unary_top, bool):
+            raise ConfigError(f"unary_top: expected true or false, got {self.unary_top!r}")
         if self.balance_prior is not None and not float(self.balance_prior) > 0:
             raise ConfigError(f"balance_prior: expected null or a positive spread of log gains, got {self.balance_prior}")
         if self.floor_edge is not None and not float(self.floor_edge) > 0:

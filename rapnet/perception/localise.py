@@ -3,7 +3,11 @@
 For one mask: the valid disparities inside it are lifted to 3D; the top's points are those
 within ``top_band_mm`` below the robust top (80th percentile of height above
 the floor); a plane ``d = a*u + b*v + c`` is fitted to their sub-pixel disparities by
-least squares with two rounds of outlier rejection (3 MAD). The top face is the whole mask's
+least squares with two rounds of outlier rejection (3 MAD). Where the matcher also gives its
+cost's own winners (``unary``, a learned preset's ROI path), the plane is moved by their median
+offset from it over the fitted pixels: SGM carries the floor's disparity onto a plain top, whose
+learned cost is flat, and reads it low by about 0.4 px (1.5 mm at 0.4 m); the winners are noisy
+but not biased. Which pixels lie on the top is still told by the regularised map. The top face is the whole mask's
 outline (the colour's, sharper than any disparity edge) lifted onto that plane by ray
 intersection, less the side faces the camera sees beyond the edges that face it: a side ``t``
 deep (the brick's thickness above the surface around it, at most the thickness of the face
@@ -183,7 +187,7 @@ def _thickness(mask: np.ndarray, floor_height: Optional[np.ndarray], top_h: floa
 
 def measure_brick(mask: np.ndarray, disp: np.ndarray, rig: Rig, floor_plane, cfg: PerceptionConfig,
                   floor_height: Optional[np.ndarray] = None, confidence: Optional[np.ndarray] = None,
-                  exact_floor: bool = False) -> Measurement:
+                  exact_floor: bool = False, unary: Optional[np.ndarray] = None) -> Measurement:
     """Locate the top face of the brick under ``mask`` (see the module docstring).
 
     Args:
@@ -199,6 +203,9 @@ def measure_brick(mask: np.ndarray, disp: np.ndarray, rig: Rig, floor_plane, cfg
             tray raised by the floor's thickness: :attr:`Floor.exact`), not a fit to the floor: a top lower
             than ``ON_FLOOR_M`` is a brick lying on the floor, and its height above the floor
             is its thickness (exact, where the step to the surface around it is noisy).
+        unary: optional (H, W) disparity of the matching cost alone (winner-take-all, sub-pixel)
+            beside ``disp``'s regularised one: the top face's height is moved by the median
+            difference between the two over the fitted top pixels (:func:`_unary_offset`).
     """
     H, W = mask.shape
     m = fill_holes(mask)
@@ -224,19 +231,45 @@ def measure_brick(mask: np.ndarray, disp: np.ndarray, rig: Rig, floor_plane, cfg
     if band.sum() < 6:
         band = np.ones_like(band)
     coef, keep, spread_px = _plane_fit(u[band], v[band], dv[band])
+    coef_h = coef
+    if unary is not None:
+        fit = np.nonzero(ok)[0][np.nonzero(band)[0][keep]]
+        coef_h = coef + np.array([0.0, 0.0, _unary_offset(unary[ys[fit], xs[fit]], coef, xs[fit], ys[fit])])
     return _footprint(m, xs, ys, disp, coef, spread_px, int(keep.sum()), rig, floor_plane, cfg,
-                      floor_height, confidence, n_ok, exact_floor)
+                      floor_height, confidence, n_ok, exact_floor, coef_h)
+
+
+#: The unary disparities within this many pixels of the fitted top plane count (:func:`_unary_offset`).
+UNARY_REACH_PX = 1.5
+
+
+def _unary_offset(unary: np.ndarray, coef, xs, ys) -> float:
+    """Median of ``unary`` minus the plane ``coef`` over the top's pixels, in pixels (0 if too few).
+
+    SGM carries the disparity of the floor around a plain top onto it (the learned cost is flat
+    there, so the smoothness term decides): the top reads low, towards the floor. The cost's own
+    winners are noisier but unbiased; their median offset from the fitted plane, over the pixels
+    within ``UNARY_REACH_PX`` of it, moves the plane back. Fewer than 12 such pixels, or under a
+    third of the top's, leave it alone."""
+    r = np.asarray(unary, np.float64) - (coef[0] * xs + coef[1] * ys + coef[2])
+    r = r[np.isfinite(r) & (np.abs(r) <= UNARY_REACH_PX)]
+    if len(r) < max(12, len(xs) / 3):
+        return 0.0
+    return float(np.median(r))
 
 
 def _footprint(m, xs, ys, disp, coef, spread_px, n_fit, rig: Rig, floor_plane, cfg, floor_height, confidence,
-               n_ok, exact_floor: bool = False) -> Measurement:
-    dp = coef[0] * xs + coef[1] * ys + coef[2]  # the plane's disparity at every mask pixel
-    if not np.all(dp > 0):
+               n_ok, exact_floor: bool = False, coef_h=None) -> Measurement:
+    # the plane fitted to ``disp`` tells which mask pixels lie on the top; ``coef_h`` (the same plane
+    # moved by the unary cost, or it) places the top in 3D
+    dp_fit = coef[0] * xs + coef[1] * ys + coef[2]
+    dp = dp_fit if coef_h is None else coef_h[0] * xs + coef_h[1] * ys + coef_h[2]
+    if not (np.all(dp > 0) and np.all(dp_fit > 0)):
         return Measurement(Status.NO_DISPARITY, "the top-face plane leaves the valid disparities", valid_pixels=n_ok)
     # the size's footprint: the mask pixels on the plane (within the band, or without a disparity)
     d = disp[ys, xs]
-    band_px = dp * dp / rig.fb * cfg.mm("top_band_mm")  # top_band in disparity at that depth
-    on = ~np.isfinite(d) | (np.abs(d - dp) <= band_px)
+    band_px = dp_fit * dp_fit / rig.fb * cfg.mm("top_band_mm")  # top_band in disparity at that depth
+    on = ~np.isfinite(d) | (np.abs(d - dp_fit) <= band_px)
     foot = np.zeros_like(m)
     foot[ys[on], xs[on]] = True
     foot = cv2.morphologyEx(foot.astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8)).astype(bool)

@@ -7,7 +7,8 @@
 3. For each detection, ROI stereo with the localisation preset: its box (plus a few
    pixels) over the same disparity range (:func:`rapnet.roi.match_roi_depth`), only the
    object's pixels.
-4. :func:`~rapnet.perception.localise.measure_brick` on the mask and the ROI disparity;
+4. :func:`~rapnet.perception.localise.measure_brick` on the mask and the ROI disparity (with a
+   learned preset and ``unary_top``, the ROI cost's own winners beside it, for the top's height);
    the target's pose in the camera frame and, with ``T_base_cam``, in the base frame.
 
 Bad input never raises here: a rig without rectification gives colour-only detections
@@ -166,7 +167,7 @@ class BrickLocator:
         if cache is not None and key in cache:
             return cache[key]
         z0, z1 = self.config.z_range_m
-        r = match_roi_depth(self.matcher, left, right, box, self.calib, z0, z1)
+        r = match_roi_depth(self.matcher, left, right, box, self.calib, z0, z1, unary=self.config.unary_top)
         if cache is not None:
             cache[key] = r
         return r
@@ -235,8 +236,9 @@ class BrickLocator:
             return Target(tid, det, det.status, det.reason)
         r = self._match_box(left, right, self._roi_box(det.box, left.shape))
         disp = np.where(det.mask, r.disparity.data, np.nan).astype(np.float32)
+        un = None if r.unary is None else np.where(det.mask, r.unary, np.nan).astype(np.float32)
         m = measure_brick(det.mask, disp, rig, floor.plane, self.config, floor.height, r.disparity.confidence,
-                          floor.exact)
+                          floor.exact, un)
         source, doubt = "roi", ""
         if detection_disparity is not None and not _heights_agree(m, det.mask, floor.height, self.config):
             # the ROI match jumped to a wrong disparity (a repeated pattern, a textureless top), or

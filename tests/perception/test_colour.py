@@ -128,3 +128,9 @@ def test_a_colour_classifier_is_fitted_to_labelled_renders(tmp_path):
     assert sorted(cfg.colour_classifier.names) == sorted(base.colour_names)
     assert cfg.colours == base.colours and cfg.notes["classifier_faces"] == len(names)
     assert cfg.notes["classifier_train_accuracy"] >= 0.9
+
+
+def test_unary_top_must_be_a_switch():
+    assert PerceptionConfig().unary_top is True and PerceptionConfig(unary_top=False).unary_top is False
+    with pytest.raises(ConfigError, match="unary_top"):
+        PerceptionConfig(unary_top="yes")

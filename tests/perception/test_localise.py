@@ -235,3 +235,39 @@ def test_a_brick_across_the_radius_far_off_axis_is_sized_by_its_outline_and_doub
     m = measure_brick(mask, disp, rig, floor_plane, PerceptionConfig(), np.where(mask, 0.0096, 0.0).astype(np.float32),
                       exact_floor=exact)
     assert m.size == "1x4" and m.doubt == ""
+
+
+def test_the_unary_winners_move_a_top_that_sgm_pulled_towards_the_floor(rig, floor_plane):
+    h = 0.0096
+    img, disp, masks = synthetic_scene([((0, 0, 200), (0.0, 0.0), 0.0318, 0.0158, 0.3, h)])
+    mask = masks == 1
+    truth = disp.copy()
+    # SGM's pull: the top reads 0.4 px towards the floor; the cost's own winners are right on
+    # average but noisy, and a fifth of them are lost to another disparity
+    rng = np.random.default_rng(1)
+    pulled = np.where(mask, truth - 0.4, truth).astype(np.float32)
+    unary = (truth + rng.normal(0, 0.3, truth.shape)).astype(np.float32)
+    ys, xs = np.nonzero(mask)
+    lost = rng.choice(len(ys), len(ys) // 5, replace=False)
+    unary[ys[lost], xs[lost]] += rng.choice([-6.0, 5.0], len(lost)).astype(np.float32)
+    cfg = PerceptionConfig()
+    low = measure_brick(mask, pulled, rig, floor_plane, cfg, None)
+    moved = measure_brick(mask, pulled, rig, floor_plane, cfg, None, unary=np.where(mask, unary, np.nan))
+    assert low.status == moved.status == Status.OK and moved.size == "2x4"
+    z = Z_FLOOR - h
+    assert low.centre_cam_m[2] - z > 0.0015                 # the pull: about 1.9 mm deeper at 0.4 m
+    assert abs(moved.centre_cam_m[2] - z) < 0.0004
+    assert abs(moved.height_above_floor_m - h) < 0.0004
+    # the on-top pixels are still told by the regularised map: the footprint is the same
+    assert np.allclose(moved.footprint_m, low.footprint_m, atol=0.0006)
+
+
+def test_too_few_unary_winners_near_the_top_leave_it_alone(rig, floor_plane):
+    img, disp, masks = synthetic_scene([((0, 0, 200), (0.0, 0.0), 0.0318, 0.0158, 0.3, 0.0096)])
+    mask = masks == 1
+    pulled = np.where(mask, disp - 0.4, disp).astype(np.float32)
+    far = np.where(mask, disp + 4.0, np.nan).astype(np.float32)  # every winner off the plane
+    cfg = PerceptionConfig()
+    a = measure_brick(mask, pulled, rig, floor_plane, cfg, None)
+    b = measure_brick(mask, pulled, rig, floor_plane, cfg, None, unary=far)
+    assert np.allclose(a.centre_cam_m, b.centre_cam_m) and a.height_above_floor_m == b.height_above_floor_m

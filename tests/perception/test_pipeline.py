@@ -70,10 +70,11 @@ def _located(monkeypatch, roi_top_m: float):
     roi_disp = np.full((20, 20), 7.0, np.float32)
     det_disp = np.full((20, 20), 3.0, np.float32)
 
-    def match(matcher, left, right, box, calib, z0, z1):
-        return SimpleNamespace(disparity=SimpleNamespace(data=roi_disp, confidence=None), timings={"total": 0.001})
+    def match(matcher, left, right, box, calib, z0, z1, unary=False):
+        return SimpleNamespace(disparity=SimpleNamespace(data=roi_disp, confidence=None), timings={"total": 0.001},
+                               unary=None)
 
-    def measure(mask, disp, rig, plane, cfg, height, confidence=None, exact_floor=False):
+    def measure(mask, disp, rig, plane, cfg, height, confidence=None, exact_floor=False, unary=None):
         roi = np.nanmax(disp) == 7.0
         return Measurement(Status.OK, centre_cam_m=np.array([0.0, 0.0, 0.4]), yaw_cam_rad=0.0,
                            long_axis_cam=np.array([1.0, 0.0, 0.0]), footprint_m=(0.0318, 0.0158),
