@@ -7,9 +7,10 @@ least squares with two rounds of outlier rejection (3 MAD). Where the matcher al
 cost's own winners (``unary``, a learned preset's ROI path), the plane is moved by their median
 offset from it over the fitted pixels: SGM carries the floor's disparity onto a plain top, whose
 learned cost is flat, and reads it low by about 0.4 px (1.5 mm at 0.4 m); the winners are noisy
-but not biased. Which pixels lie on the top is still told by the regularised map. The top face is the whole mask's
-outline (the colour's, sharper than any disparity edge) lifted onto that plane by ray
-intersection, less the side faces the camera sees beyond the edges that face it: a side ``t``
+but not biased. Which pixels lie on the top is still told by the regularised map. The top
+face is the whole mask's outline (the colour's, sharper than any disparity edge) lifted onto
+that plane by ray intersection, less the side faces the camera sees beyond the edges that face
+it: a side ``t``
 deep (the brick's thickness above the surface around it, at most the thickness of the face
 fitted) below an edge whose distance from the camera's foot on the top plane is ``D``, seen from
 ``h`` above that plane, reaches ``D * t / (h + t)`` beyond the edge, about 2.5 mm for a brick
