@@ -17,7 +17,7 @@ import numpy as np
 
 from rapnet.errors import ConfigError, ShapeError
 
-__all__ = ["ColourModel", "ColourClassifier", "to_lab", "chromaticity", "classify_pixels", "fit_colour_model",
+__all__ = ["ColourModel", "ColourClassifier", "to_lab", "balanced_lab", "chromaticity", "classify_pixels", "fit_colour_model",
            "fit_colour_classifier", "hue_distance_deg", "palette_gains", "same_plastic", "PLASTIC_CHROMATICITY",
            "BALANCE_MIN_OBJECTS"]
 
@@ -62,6 +62,16 @@ def to_lab(image: np.ndarray) -> np.ndarray:
         raise ShapeError(f"colour detection needs a BGR image (H, W, 3), got shape {image.shape}")
     img = image.astype(np.float32) / (255.0 if image.dtype == np.uint8 else 1.0)
     return cv2.cvtColor(img, cv2.COLOR_BGR2Lab)
+
+
+def balanced_lab(bgr: np.ndarray, gains) -> np.ndarray:
+    """Lab (float32, same leading shape) of BGR values (0-255, (..., 3): an image or a list of
+    colours) under the colour models' lighting: the camera's channel ``gains``
+    (:func:`palette_gains`) divided out, clipped to the 8-bit range."""
+    bgr = np.asarray(bgr)
+    shape = bgr.shape
+    img = (np.clip(bgr.reshape(1, -1, 3) / np.asarray(gains, np.float64), 0, 255) / 255.0).astype(np.float32)
+    return to_lab(img).reshape(shape)
 
 
 def chromaticity(image: np.ndarray) -> np.ndarray:

@@ -31,7 +31,7 @@ from typing import Callable, Optional, Sequence
 import cv2
 import numpy as np
 
-from rapnet.perception.colour import chromaticity, classify_pixels, palette_gains, same_plastic, to_lab
+from rapnet.perception.colour import balanced_lab, chromaticity, classify_pixels, palette_gains, same_plastic, to_lab
 from rapnet.perception.config import PerceptionConfig
 from rapnet.perception.geometry import Floor
 from rapnet.perception.types import Detection, Status
@@ -386,7 +386,7 @@ class ColourShapeDetector:
         self.gains = palette_gains(med, list(cfg.colours), float(cfg.balance_prior))
         if np.allclose(self.gains, 1.0):
             return found
-        lab = to_lab((np.clip(image / self.gains, 0, 255) / 255.0).astype(np.float32))
+        lab = balanced_lab(image, self.gains)
         return [self._classified(d.mask, lab) for d in found]
 
     def _steps(self, piece: np.ndarray, height: Optional[np.ndarray]) -> list[np.ndarray]:

@@ -19,7 +19,7 @@ import cv2
 import numpy as np
 
 from rapnet.errors import DatasetError
-from rapnet.perception.colour import fit_colour_classifier, fit_colour_model, palette_gains, to_lab
+from rapnet.perception.colour import balanced_lab, fit_colour_classifier, fit_colour_model, palette_gains, to_lab
 from rapnet.perception.config import PerceptionConfig
 from rapnet.perception.truth import brick_truths, load_rendered_scene
 
@@ -87,9 +87,8 @@ def collect_face_colours(dirs, base: PerceptionConfig) -> tuple[np.ndarray, list
         if not faces:
             continue
         med = np.array([m for _, m in faces])
-        if base.balance_prior is not None:
-            med = med / palette_gains(med, models, float(base.balance_prior))
-        labs.append(to_lab((np.clip(med, 0, 255) / 255.0).astype(np.float32)[None])[0])
+        gains = np.ones(3) if base.balance_prior is None else palette_gains(med, models, float(base.balance_prior))
+        labs.append(balanced_lab(med, gains))
         names += [c for c, _ in faces]
     return (np.concatenate(labs) if labs else np.zeros((0, 3), np.float32)), names
 

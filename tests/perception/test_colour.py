@@ -134,3 +134,16 @@ def test_unary_top_must_be_a_switch():
     assert PerceptionConfig().unary_top is True and PerceptionConfig(unary_top=False).unary_top is False
     with pytest.raises(ConfigError, match="unary_top"):
         PerceptionConfig(unary_top="yes")
+
+
+def test_balanced_lab_divides_the_gains_out_of_an_image_or_a_list_of_colours():
+    from rapnet.perception.colour import balanced_lab, to_lab
+
+    img = np.random.default_rng(3).integers(0, 256, (4, 5, 3), dtype=np.uint8)
+    assert np.allclose(balanced_lab(img, np.ones(3)), to_lab(img), atol=1e-4)
+    gains = np.array([1.25, 1.0, 0.8])
+    lit = np.clip(img * gains, 0, 255)
+    colours = balanced_lab(lit.reshape(-1, 3), gains)
+    assert colours.shape == (20, 3)
+    keep = np.all(img * gains <= 255, axis=-1).reshape(-1)   # not clipped by the camera
+    assert np.allclose(colours[keep], to_lab(img).reshape(-1, 3)[keep], atol=1e-3)
