@@ -315,7 +315,6 @@ def match_roi(matcher, left: np.ndarray, right: np.ndarray, box, d_min: int, d_m
     m = margin or chain_margin(matcher.config, d_min, d_max, extra_margin)
     if onnx and margin is None:  # the features' context comes from the full images
         m = _onnx_margin(matcher.config, chain_margin(matcher.config, d_min, d_max), extra_margin)
-    out = np.full((H, W), np.nan, np.float32)
     if onnx:
         t1 = time.perf_counter()
         disp, lwin, rwin, wta = _onnx_region(matcher, left, right, box, d_min, d_max, m, unary)
@@ -333,11 +332,13 @@ def match_roi(matcher, left: np.ndarray, right: np.ndarray, box, d_min: int, d_m
         disp = matcher.compute(lc, rc, d_min, d_max).data
     t2 = time.perf_counter()
     by, bx = box.y - y0, box.x - lx0
-    out[box.y:box.y + box.h, box.x:box.x + box.w] = disp[by:by + box.h, bx:bx + box.w]
-    un = None
-    if onnx and unary:
-        un = np.full((H, W), np.nan, np.float32)
-        un[box.y:box.y + box.h, box.x:box.x + box.w] = wta[by:by + box.h, bx:bx + box.w]
+
+    def in_image(region: np.ndarray) -> np.ndarray:  # the box of a region map, NaN around it
+        out = np.full((H, W), np.nan, np.float32)
+        out[box.y:box.y + box.h, box.x:box.x + box.w] = region[by:by + box.h, bx:bx + box.w]
+        return out
+
+    out, un = in_image(disp), (in_image(wta) if onnx and unary else None)
     t3 = time.perf_counter()
     return RoiResult(Disparity(out), box, d_min, d_max, lwin, rwin,
                      {"crop": t1 - t0, "match": t2 - t1, "total": t3 - t0}, un)

@@ -206,7 +206,8 @@ def measure_brick(mask: np.ndarray, disp: np.ndarray, rig: Rig, floor_plane, cfg
             is its thickness (exact, where the step to the surface around it is noisy).
         unary: optional (H, W) disparity of the matching cost alone (winner-take-all, sub-pixel)
             beside ``disp``'s regularised one: the top face's height is moved by the median
-            difference between the two over the fitted top pixels (:func:`_unary_offset`).
+            difference between the two over the fitted top pixels (:func:`_unary_offset`), the
+            only ones read (pixels of the mask with a valid ``disp``).
     """
     H, W = mask.shape
     m = fill_holes(mask)

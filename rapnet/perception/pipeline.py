@@ -236,9 +236,8 @@ class BrickLocator:
             return Target(tid, det, det.status, det.reason)
         r = self._match_box(left, right, self._roi_box(det.box, left.shape))
         disp = np.where(det.mask, r.disparity.data, np.nan).astype(np.float32)
-        un = None if r.unary is None else np.where(det.mask, r.unary, np.nan).astype(np.float32)
         m = measure_brick(det.mask, disp, rig, floor.plane, self.config, floor.height, r.disparity.confidence,
-                          floor.exact, un)
+                          floor.exact, r.unary)  # read only where ``disp`` is valid
         source, doubt = "roi", ""
         if detection_disparity is not None and not _heights_agree(m, det.mask, floor.height, self.config):
             # the ROI match jumped to a wrong disparity (a repeated pattern, a textureless top), or
@@ -357,7 +356,7 @@ def recoloured(targets: list, image: np.ndarray, config: PerceptionConfig) -> np
     Returns the gains (B, G, R; ones where fewer than ``BALANCE_MIN_OBJECTS`` targets are sure,
     or the config balances nothing), and changes ``targets`` in place.
     """
-    from rapnet.perception.colour import BALANCE_MIN_OBJECTS, palette_gains, to_lab
+    from rapnet.perception.colour import BALANCE_MIN_OBJECTS, balanced_lab, palette_gains
     from rapnet.perception.detect import UNLIT_L, nearest_colour
 
     known = [t for t in targets if t.detection.mask is not None and t.detection.colour != "unknown"
@@ -367,7 +366,7 @@ def recoloured(targets: list, image: np.ndarray, config: PerceptionConfig) -> np
         return np.ones(3)
     med = np.array([np.median(image[t.detection.mask].astype(np.float64), axis=0) for t in known])
     gains = palette_gains(med[sure], list(config.colours), float(config.balance_prior), cap_sigma=SURE_BALANCE_CAP)
-    labs = to_lab((np.clip(med / gains, 0, 255) / 255.0).astype(np.float32)[None])[0]
+    labs = balanced_lab(med, gains)
     for t, lab in zip(known, labs):
         near = None if lab[0] < UNLIT_L else nearest_colour(lab, config)
         if near is not None:
