@@ -23,7 +23,13 @@ def register(subparsers) -> None:
     f.add_argument("--per-brick", type=int, default=200, help="pixels sampled per brick (default 200)")
     f.add_argument("--classifier", action="store_true",
                    help=("fit the colour classifier instead: keep --base's colour models and learn to name each "
-                         "face's median colour under its frame's gains (written beside --out as .colour.npz)"))
+                         "face's median colour under its frame's gains, beside its sides' and which channels the sensor clipped "
+                         "(written beside --out as .colour.npz)"))
+    f.add_argument("--located", metavar="PRESET",
+                   help=("with --classifier: also learn from the bricks as the pipeline locates them with this "
+                         "matcher preset (e.g. luo-onnx-roi): their tops, sides and gains as it reads them"))
+    f.add_argument("--rig", metavar="RIG.yaml",
+                   help="with --located: the rig's calibration (default: the rig.yaml beside each sample folder)")
     f.set_defaults(func=run_fit)
     p.set_defaults(func=lambda a: (p.print_help(), 2)[1])
 
@@ -31,13 +37,16 @@ def register(subparsers) -> None:
 def run_fit(args: argparse.Namespace) -> int:
     from rapnet.perception.config import PerceptionConfig, default_config_path, load_perception_config, \
         save_perception_config
+    from rapnet.errors import ConfigError
     from rapnet.perception.fit import fit_classifier, fit_config, scene_dirs
 
     base = load_perception_config(args.base) if args.base else (
         load_perception_config() if default_config_path().is_file() else PerceptionConfig())
     dirs = scene_dirs(args.data)
+    if (args.located or args.rig) and not args.classifier:
+        raise ConfigError("--located and --rig go with --classifier (they say what the classifier learns from)")
     if args.classifier:
-        cfg = fit_classifier(dirs, base)
+        cfg = fit_classifier(dirs, base, located=args.located, calibration=args.rig, progress=True)
         what = (f"a colour classifier on {cfg.notes['classifier_faces']} faces of {len(dirs)} samples "
                 f"(training accuracy {cfg.notes['classifier_train_accuracy']})")
     else:

@@ -18,8 +18,8 @@ import numpy as np
 from rapnet.errors import ConfigError, ShapeError
 
 __all__ = ["ColourModel", "ColourClassifier", "to_lab", "balanced_lab", "chromaticity", "classify_pixels", "fit_colour_model",
-           "fit_colour_classifier", "hue_distance_deg", "palette_gains", "same_plastic", "PLASTIC_CHROMATICITY",
-           "BALANCE_MIN_OBJECTS"]
+           "fit_colour_classifier", "hue_distance_deg", "palette_gains", "same_plastic", "clipped_channels",
+           "PLASTIC_CHROMATICITY", "BALANCE_MIN_OBJECTS", "CLASSIFIER_INPUTS", "CLIP_LEVEL"]
 
 #: Chromaticity (each of r, g, b over their sum) within this of a plastic's is that plastic, lit or
 #: in shade: shade scales the channels, their ratios stay.
@@ -193,6 +193,13 @@ def hue_distance_deg(h1, h2):
     return np.minimum(d, 360.0 - d)
 
 
+#: The inputs a :class:`ColourClassifier` may read, in the order its features stack them.
+CLASSIFIER_INPUTS = ("top", "side", "clip")
+
+#: An object's median raw channel value at or above this is clipped by the sensor.
+CLIP_LEVEL = 253.0
+
+
 @dataclass(frozen=True, eq=False)
 class ColourClassifier:
     """Names the plastic of one object's colour: a small ReLU network fitted on labelled bricks.
@@ -200,43 +207,86 @@ class ColourClassifier:
     The Gaussians (:class:`ColourModel`) score a colour by its distance to each plastic's
     mean alone; where two plastics overlap under the scene's light (white, light grey and
     tan; orange, yellow and lime) the best boundary between them is not the Gaussians'. This
-    one is learned from the colours of many labelled top faces (:func:`fit_colour_classifier`).
-    Its input is an object's colour under the models' lighting (the frame's gains divided
-    out), as Lab; its features are Lab / 50 and the log of the BGR values over 255.
+    one is learned from the colours of many labelled bricks (:func:`fit_colour_classifier`).
+
+    Its ``inputs`` say what it reads of an object, each under the models' lighting (the frame's
+    gains divided out):
+
+    - ``top``: the median colour of the top face, as Lab (always read);
+    - ``side``: the median colour of the rest of the object's mask (its sides, which the lights
+      and highlights strike differently: a second look at the same plastic), as Lab;
+    - ``clip``: which channels (B, G, R) of the top's median the sensor clipped (raw value at
+      least ``CLIP_LEVEL``): a clipped channel says only that the plastic is at least that bright
+      there, and the network learns what the others still tell (orange with its red clipped
+      looks yellow in Lab).
+
+    Each Lab colour gives Lab / 50 and the log of the BGR values over 255; the clip flags are
+    0 or 1.
 
     Attributes:
         names: the plastics, one per output.
-        mean, std: (6,) feature normalisation.
+        mean, std: feature normalisation (:attr:`n_features`,).
         layers: ((W (in, out), b (out,)), ...), ReLU between them.
+        inputs: which of ``CLASSIFIER_INPUTS`` it reads (``('top',)`` for files without the field).
     """
 
     names: tuple
     mean: np.ndarray
     std: np.ndarray
     layers: tuple
+    inputs: tuple = ("top",)
 
     def __post_init__(self) -> None:
-        dims = [6] + [int(np.shape(b)[0]) for _, b in self.layers]
-        ok = (len(self.layers) >= 1 and np.shape(self.mean) == (6,) and np.shape(self.std) == (6,)
+        object.__setattr__(self, "inputs", tuple(str(v) for v in self.inputs))
+        if (not self.inputs or self.inputs[0] != "top" or any(v not in CLASSIFIER_INPUTS for v in self.inputs)
+                or list(self.inputs) != sorted(self.inputs, key=CLASSIFIER_INPUTS.index)
+                or len(set(self.inputs)) != len(self.inputs)):
+            raise ConfigError(f"colour classifier: inputs {list(self.inputs)} must start with 'top' and take the others "
+                              f"at most once, in the order {list(CLASSIFIER_INPUTS)}")
+        n = self.n_features
+        dims = [n] + [int(np.shape(b)[0]) for _, b in self.layers]
+        ok = (len(self.layers) >= 1 and np.shape(self.mean) == (n,) and np.shape(self.std) == (n,)
               and all(np.shape(W) == (dims[i], dims[i + 1]) for i, (W, _) in enumerate(self.layers))
               and dims[-1] == len(self.names) and len(set(self.names)) == len(self.names))
         if not ok:
             raise ConfigError(f"colour classifier: layer shapes {[np.shape(W) for W, _ in self.layers]} do not chain "
-                              f"from 6 features to {len(self.names)} names")
+                              f"from {n} features (inputs {list(self.inputs)}) to {len(self.names)} names")
         arrays = [self.mean, self.std] + [a for layer in self.layers for a in layer]
         if not all(np.all(np.isfinite(a)) for a in arrays) or not np.all(np.asarray(self.std) > 0):
             raise ConfigError("colour classifier: weights must be finite and std positive")
 
+    @property
+    def n_features(self) -> int:
+        return sum({"top": 6, "side": 6, "clip": 3}[v] for v in self.inputs)
+
     @staticmethod
-    def features(lab: np.ndarray) -> np.ndarray:
-        """(N, 6) float32 features of (N, 3) Lab colours (OpenCV float Lab)."""
+    def _lab_features(lab: np.ndarray) -> np.ndarray:
         lab = np.asarray(lab, np.float32).reshape(-1, 3)
         bgr = np.clip(cv2.cvtColor(lab[None], cv2.COLOR_Lab2BGR)[0], 1.0 / 255.0, 1.0)
         return np.hstack([lab / 50.0, np.log(bgr)]).astype(np.float32)
 
-    def probabilities(self, lab: np.ndarray) -> np.ndarray:
-        """(N, len(names)) softmax over the plastics of (N, 3) Lab colours."""
-        x = (self.features(lab) - self.mean) / self.std
+    def features(self, lab: np.ndarray, side: np.ndarray | None = None,
+                 clipped: np.ndarray | None = None) -> np.ndarray:
+        """(N, :attr:`n_features`) float32 features of N objects.
+
+        Args:
+            lab: (N, 3) top colours (OpenCV float Lab).
+            side: (N, 3) side colours; None reads the top's (an object with no side seen).
+            clipped: (N, 3) bool, the top's clipped channels (B, G, R); None: none clipped.
+        """
+        lab = np.asarray(lab, np.float32).reshape(-1, 3)
+        parts = [self._lab_features(lab)]
+        if "side" in self.inputs:
+            parts.append(self._lab_features(lab if side is None else np.asarray(side, np.float32).reshape(-1, 3)))
+        if "clip" in self.inputs:
+            parts.append(np.zeros((len(lab), 3), np.float32) if clipped is None
+                         else np.asarray(clipped, np.float32).reshape(-1, 3))
+        return np.hstack(parts)
+
+    def probabilities(self, lab: np.ndarray, side: np.ndarray | None = None,
+                      clipped: np.ndarray | None = None) -> np.ndarray:
+        """(N, len(names)) softmax over the plastics of N objects (see :meth:`features`)."""
+        x = (self.features(lab, side, clipped) - self.mean) / self.std
         for i, (W, b) in enumerate(self.layers):
             x = x @ W + b
             if i < len(self.layers) - 1:
@@ -251,7 +301,7 @@ class ColourClassifier:
 
         from rapnet.io import atomic_write_bytes
 
-        arrays = {"names": np.array(self.names), "mean": self.mean, "std": self.std}
+        arrays = {"names": np.array(self.names), "mean": self.mean, "std": self.std, "inputs": np.array(self.inputs)}
         for i, (W, b) in enumerate(self.layers):
             arrays[f"W{i}"], arrays[f"b{i}"] = W, b
         buf = io.BytesIO()
@@ -275,41 +325,58 @@ class ColourClassifier:
             with np.load(p, allow_pickle=False) as z:
                 n = sum(1 for k in z.files if k.startswith("W"))
                 layers = tuple((z[f"W{i}"].astype(np.float32), z[f"b{i}"].astype(np.float32)) for i in range(n))
+                inputs = tuple(str(v) for v in z["inputs"]) if "inputs" in z.files else ("top",)
                 return cls(tuple(str(v) for v in z["names"]), z["mean"].astype(np.float32),
-                           z["std"].astype(np.float32), layers)
+                           z["std"].astype(np.float32), layers, inputs)
         except (OSError, ValueError, KeyError, zipfile.BadZipFile, EOFError) as e:
             raise ConfigError(f"colour classifier {p} is unreadable ({type(e).__name__}: {e}); "
                               f"refit it with `rapnet perception fit --classifier`") from None
 
 
-def fit_colour_classifier(lab: np.ndarray, labels, hidden: int = 64, epochs: int = 800, seed: int = 0,
-                          names=None) -> ColourClassifier:
-    """A :class:`ColourClassifier` fitted to (N, 3) Lab colours and their plastics' names.
+def clipped_channels(bgr: np.ndarray) -> np.ndarray:
+    """bool (..., 3): which channels of raw BGR colours (0-255) the sensor clipped (``CLIP_LEVEL``)."""
+    return np.asarray(bgr, np.float64) >= CLIP_LEVEL
 
-    Two hidden layers of ``hidden`` ReLUs, full-batch Adam (lr 3e-3, weight decay 1e-4) on
-    the cross entropy for ``epochs`` steps, seeded: the same data give the same weights.
-    ``names`` (default: the labels' own, sorted) fixes the outputs; a name without samples
-    still gets one (it is never the most probable).
+
+def fit_colour_classifier(lab: np.ndarray, labels, hidden: int = 64, epochs: int = 800, seed: int = 0,
+                          names=None, side: np.ndarray | None = None,
+                          clipped: np.ndarray | None = None) -> ColourClassifier:
+    """A :class:`ColourClassifier` fitted to N objects' colours and their plastics' names.
+
+    ``lab`` (N, 3) are the top colours; ``side`` (N, 3 Lab) and ``clipped`` (N, 3 bool), where
+    given, become inputs too (:attr:`ColourClassifier.inputs`). Two hidden layers of ``hidden``
+    ReLUs, full-batch Adam (lr 3e-3, weight decay 1e-4) on the cross entropy for ``epochs``
+    steps, seeded: the same data give the same weights. ``names`` (default: the labels' own,
+    sorted) fixes the outputs; a name without samples still gets one (it is never the most
+    probable).
 
     Raises:
-        ConfigError: fewer than 10 colours, or labels and colours of different lengths.
+        ConfigError: fewer than 10 colours, or labels and inputs of different lengths.
     """
     import torch
 
     lab = np.asarray(lab, np.float32).reshape(-1, 3)
     labels = [str(v) for v in labels]
-    if len(labels) != len(lab) or len(lab) < 10:
-        raise ConfigError(f"colour classifier: {len(lab)} colours and {len(labels)} labels; need >= 10 of each, paired")
+    extra = {k: v for k, v in (("side", side), ("clip", clipped)) if v is not None}
+    if len(labels) != len(lab) or len(lab) < 10 or any(len(np.reshape(v, (-1, 3))) != len(lab) for v in extra.values()):
+        raise ConfigError(f"colour classifier: {len(lab)} colours and {len(labels)} labels"
+                          f"{''.join(f', {len(np.reshape(v, (-1, 3)))} {k}' for k, v in extra.items())}; "
+                          "need >= 10 of each, paired")
     names = tuple(sorted(set(labels)) if names is None else names)
     unknown = sorted(set(labels) - set(names))
     if unknown:
         raise ConfigError(f"colour classifier: labels {unknown} are not among the names {list(names)}")
-    x = ColourClassifier.features(lab)
+    inputs = ("top",) + tuple(extra)
+    n_in = sum({"top": 6, "side": 6, "clip": 3}[v] for v in inputs)
+    sizes = (n_in, hidden, hidden, len(names))
+    probe = ColourClassifier(names, np.zeros(n_in, np.float32), np.ones(n_in, np.float32),
+                             tuple((np.zeros((a, b), np.float32), np.zeros(b, np.float32))
+                                   for a, b in zip(sizes[:-1], sizes[1:])), inputs)
+    x = probe.features(lab, side, clipped)
     mean, std = x.mean(axis=0), x.std(axis=0) + 1e-6
     y = torch.tensor([names.index(v) for v in labels])
     xt = torch.tensor((x - mean) / std)
     gen = torch.Generator().manual_seed(seed)
-    sizes = (6, hidden, hidden, len(names))
     lin = [torch.nn.Linear(a, b) for a, b in zip(sizes[:-1], sizes[1:])]
     with torch.no_grad():
         for m in lin:
@@ -325,4 +392,4 @@ def fit_colour_classifier(lab: np.ndarray, labels, hidden: int = 64, epochs: int
         opt.step()
     layers = tuple((m.weight.detach().numpy().T.astype(np.float32).copy(), m.bias.detach().numpy().astype(np.float32))
                    for m in lin)
-    return ColourClassifier(names, mean.astype(np.float32), std.astype(np.float32), layers)
+    return ColourClassifier(names, mean.astype(np.float32), std.astype(np.float32), layers, inputs)

@@ -73,7 +73,8 @@ class PerceptionConfig:
             (of log gains) a camera drifts by. None: colours as the camera gives them.
         colour_classifier: names each object's plastic from its colour under the models'
             lighting (:class:`~rapnet.perception.colour.ColourClassifier`, one output per colour
-            model), where the Gaussians only gate (an object farther than
+            model; a located brick's top face, its sides and the top's clipped channels, see
+            :func:`~rapnet.perception.pipeline.colour_inputs`), where the Gaussians only gate (an object farther than
             ``max_colour_distance`` from every model stays of unknown colour). None: the
             nearest Gaussian names it. In the file: the path of its ``.npz``, relative to the
             YAML.

@@ -31,7 +31,8 @@ from typing import Callable, Optional, Sequence
 import cv2
 import numpy as np
 
-from rapnet.perception.colour import balanced_lab, chromaticity, classify_pixels, palette_gains, same_plastic, to_lab
+from rapnet.perception.colour import (balanced_lab, chromaticity, classify_pixels, clipped_channels, palette_gains,
+                                      same_plastic, to_lab)
 from rapnet.perception.config import PerceptionConfig
 from rapnet.perception.geometry import Floor
 from rapnet.perception.types import Detection, Status
@@ -293,17 +294,20 @@ def _colour_pieces(blob: np.ndarray, labels: np.ndarray, lab: np.ndarray, merge_
     return [g for g in groups.values() if g.sum() >= min_area]
 
 
-def nearest_colour(lab: np.ndarray, config: PerceptionConfig) -> Optional[tuple[str, float]]:
+def nearest_colour(lab: np.ndarray, config: PerceptionConfig, side: Optional[np.ndarray] = None,
+                   clipped: Optional[np.ndarray] = None) -> Optional[tuple[str, float]]:
     """The colour of one object's Lab colour (3,) and its score, or None when even the nearest
     model (Mahalanobis) is beyond ``max_colour_distance``. The config's colour classifier names
-    it where there is one (score: its probability); else the nearest model (score
-    ``exp(-d^2 / 2 max^2)``)."""
+    it where there is one (score: its probability; ``side`` and ``clipped`` are the rest of its
+    inputs, :meth:`~rapnet.perception.colour.ColourClassifier.features`); else the nearest model
+    (score ``exp(-d^2 / 2 max^2)``)."""
     d = [float(np.sqrt((lab - c.mean) @ c.inv_cov @ (lab - c.mean))) for c in config.colours]
     if not d or min(d) > config.max_colour_distance:
         return None
     clf = config.colour_classifier
     if clf is not None:
-        p = clf.probabilities(np.asarray(lab, np.float32)[None])[0]
+        p = clf.probabilities(np.asarray(lab, np.float32)[None], None if side is None else np.asarray(side)[None],
+                              None if clipped is None else np.asarray(clipped)[None])[0]
         k = int(np.argmax(p))
         return clf.names[k], float(p[k])
     i = int(np.argmin(d))
@@ -332,9 +336,11 @@ class ColourShapeDetector:
         self.recheck = recheck
         self._floor_lab: Optional[np.ndarray] = None   # a plain floor's Lab, once _floor_model found one
         self.gains = np.ones(3)   # the last frame's camera gains (B, G, R), see _balanced
+        self._image: Optional[np.ndarray] = None   # the frame detect() reads (raw colours)
 
     def detect(self, image: np.ndarray, disparity: Optional[np.ndarray] = None) -> Sequence[Detection]:
         cfg = self.config
+        self._image = image  # the raw colours, for the channels the sensor clipped (_classified)
         lab = to_lab(image)
         H, W = lab.shape[:2]
         height = self.floor.height if self.floor is not None else None
@@ -487,7 +493,8 @@ class ColourShapeDetector:
         if med[0] < UNLIT_L:
             return self._unknown_colour(mask, f"a {int(mask.sum())} px blob too dark to tell its colour (median "
                                               f"lightness {med[0]:.1f} of 100): unlit, a deep shadow")
-        near = nearest_colour(med, cfg)
+        clipped = None if self._image is None else clipped_channels(np.median(self._image[mask], axis=0))
+        near = nearest_colour(med, cfg, clipped=clipped)
         if near is None:
             return self._unknown_colour(mask, f"a {int(mask.sum())} px blob above the floor (median Lab "
                                               f"{np.round(med, 1).tolist()}) matches none of the configured colours "

@@ -7,23 +7,27 @@ at most ``per_brick`` pixels from each so large bricks do not dominate.
 
 The colour classifier (:func:`fit_classifier`) learns from one colour per face instead: its
 median under the frame's camera gains (:func:`~rapnet.perception.colour.palette_gains` over the
-frame's faces against the config's models), as the pipeline names a located brick.
+frame's faces against the config's models), beside the median of the brick's other visible
+pixels and the face's clipped channels, as the pipeline names a located brick.
 """
 
 from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
+from typing import Optional
 
 import cv2
 import numpy as np
 
 from rapnet.errors import DatasetError
-from rapnet.perception.colour import balanced_lab, fit_colour_classifier, fit_colour_model, palette_gains, to_lab
+from rapnet.perception.colour import (balanced_lab, clipped_channels, fit_colour_classifier, fit_colour_model,
+                                      palette_gains, to_lab)
 from rapnet.perception.config import PerceptionConfig
 from rapnet.perception.truth import brick_truths, load_rendered_scene
 
-__all__ = ["scene_dirs", "collect_colour_pixels", "collect_face_colours", "fit_config", "fit_classifier"]
+__all__ = ["scene_dirs", "collect_colour_pixels", "collect_face_colours", "collect_located_colours", "fit_config",
+           "fit_classifier"]
 
 
 def scene_dirs(folders) -> list[Path]:
@@ -77,39 +81,131 @@ def fit_config(dirs, base: PerceptionConfig, per_brick: int = 200) -> Perception
     return dataclasses.replace(base, colours=models, notes=notes, colour_classifier=None)
 
 
-def collect_face_colours(dirs, base: PerceptionConfig) -> tuple[np.ndarray, list[str]]:
-    """(N, 3) Lab of each labelled top face's median colour under its frame's gains, and its colour name."""
+def collect_face_colours(dirs, base: PerceptionConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:
+    """What the classifier reads of each labelled brick whose top is at least half visible, as the
+    pipeline reads a located one (:func:`~rapnet.perception.pipeline.recoloured`): its top face's
+    median colour and the median of the rest of the brick's pixels (its sides; the top's where
+    fewer than 10), both as Lab under the frame's gains (from the tops), the top's clipped channels
+    (:func:`~rapnet.perception.colour.clipped_channels`), and its colour name.
+
+    Returns:
+        (top Lab (N, 3), side Lab (N, 3), clipped bool (N, 3), names).
+    """
     models = list(base.colours)
-    labs, names = [], []
+    tops, sides, clips, names = [], [], [], []
+    kernel = np.ones((5, 5), np.uint8)
     for d in dirs:
         sc = load_rendered_scene(d)
-        faces = [(b.colour, np.median(sc.left[f].astype(np.float64), axis=0)) for b, f in _faces(sc) if f.sum() >= 10]
+        faces = []
+        for b, f in _faces(sc):
+            if f.sum() < 10:
+                continue
+            top = np.median(sc.left[f].astype(np.float64), axis=0)
+            rest = (sc.masks == b.id) & ~cv2.dilate(f.astype(np.uint8), kernel).astype(bool)
+            side = np.median(sc.left[rest].astype(np.float64), axis=0) if rest.sum() >= 10 else top
+            faces.append((b.colour, top, side))
         if not faces:
             continue
-        med = np.array([m for _, m in faces])
-        gains = np.ones(3) if base.balance_prior is None else palette_gains(med, models, float(base.balance_prior))
-        labs.append(balanced_lab(med, gains))
-        names += [c for c, _ in faces]
-    return (np.concatenate(labs) if labs else np.zeros((0, 3), np.float32)), names
+        top = np.array([t for _, t, _ in faces])
+        gains = np.ones(3) if base.balance_prior is None else palette_gains(top, models, float(base.balance_prior))
+        tops.append(balanced_lab(top, gains))
+        sides.append(balanced_lab(np.array([s for _, _, s in faces]), gains))
+        clips.append(clipped_channels(top))
+        names += [c for c, _, _ in faces]
+    if not names:
+        return np.zeros((0, 3), np.float32), np.zeros((0, 3), np.float32), np.zeros((0, 3), bool), names
+    return np.concatenate(tops), np.concatenate(sides), np.concatenate(clips), names
 
 
-def fit_classifier(dirs, base: PerceptionConfig, epochs: int = 800) -> PerceptionConfig:
+def collect_located_colours(dirs, base: PerceptionConfig, method: str, calibration=None,
+                            progress: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:
+    """What the classifier reads of each brick as the pipeline locates it: the ``method`` preset's
+    :class:`~rapnet.perception.pipeline.BrickLocator` (``base``'s thresholds) runs on each labelled
+    sample, and every located target of a known colour whose mask lies at least half on one brick
+    with a top at least half visible gives that brick's colour to its inputs
+    (:func:`~rapnet.perception.pipeline.colour_inputs`: the top face the localisation found, its
+    side, the clipped channels, under the gains of the frame's sure bricks). The classifier then
+    learns the tops, gains and fragments the pipeline makes, not only the true faces.
+
+    Args:
+        calibration: the rig's calibration (a path or a StereoCalibration); None reads the
+            ``rig.yaml`` beside each sample folder (where ``rapnet render`` writes it).
+
+    Returns:
+        (top Lab (N, 3), side Lab (N, 3), clipped bool (N, 3), names), as :func:`collect_face_colours`.
+
+    Raises:
+        DatasetError: no calibration for a sample.
+    """
+    from tqdm import tqdm
+
+    from rapnet.io import load_calibration
+    from rapnet.perception.pipeline import BrickLocator, colour_inputs
+
+    locators: dict = {}
+
+    def locator(d: Path):
+        key = None if calibration is not None else d.parent / "rig.yaml"
+        if key not in locators:
+            if calibration is not None:
+                calib = load_calibration(calibration) if isinstance(calibration, (str, Path)) else calibration
+            elif key.is_file():
+                calib = load_calibration(key)
+            else:
+                raise DatasetError(f"no rig calibration for {d}: {key} does not exist; pass the rig's YAML (--rig)")
+            locators[key] = BrickLocator(base, calib, method)
+        return locators[key]
+
+    tops, sides, clips, names = [], [], [], []
+    for d in tqdm(dirs, desc="locating", unit="sample", disable=not progress):
+        sc = load_rendered_scene(d)
+        faces = {b.id: b.colour for b, f in _faces(sc) if f.sum() >= 10}
+        res = locator(Path(d)).locate(sc.left, sc.right)
+        inputs = colour_inputs(res.targets, sc.left, base)
+        if inputs is None:
+            continue
+        for t, top, side, clipped in zip(inputs.targets, inputs.top_lab, inputs.side_lab, inputs.clipped):
+            ids, cnt = np.unique(sc.masks[t.detection.mask], return_counts=True)
+            k = int(ids[np.argmax(cnt)])
+            if k in faces and cnt.max() >= 0.5 * cnt.sum():
+                tops.append(top)
+                sides.append(side)
+                clips.append(clipped)
+                names.append(faces[k])
+    if not names:
+        return np.zeros((0, 3), np.float32), np.zeros((0, 3), np.float32), np.zeros((0, 3), bool), names
+    return np.array(tops, np.float32), np.array(sides, np.float32), np.array(clips, bool), names
+
+
+def fit_classifier(dirs, base: PerceptionConfig, epochs: int = 800, located: Optional[str] = None,
+                   calibration=None, progress: bool = False) -> PerceptionConfig:
     """``base`` with a colour classifier fitted to the labelled faces in ``dirs`` (its colour models kept).
+
+    With ``located`` (a matcher preset), the bricks as that preset's pipeline locates them
+    (:func:`collect_located_colours`, ``calibration`` as there) are learnt from beside the true
+    faces.
 
     Raises:
         DatasetError: no face of at least 10 pixels, or faces of colours ``base`` has no model of.
     """
-    lab, names = collect_face_colours(dirs, base)
-    if len(names) < 10:
-        raise DatasetError(f"{len(names)} labelled top faces in {len(dirs)} samples are too few to fit a colour "
+    lab, side, clipped, names = collect_face_colours(dirs, base)
+    n_faces = len(names)
+    if located is not None:
+        more = collect_located_colours(dirs, base, located, calibration, progress)
+        lab, side, clipped = (np.concatenate([a, b]) for a, b in zip((lab, side, clipped), more[:3]))
+        names = names + more[3]
+    if n_faces < 10:
+        raise DatasetError(f"{n_faces} labelled top faces in {len(dirs)} samples are too few to fit a colour "
                            "classifier (need >= 10)")
     unknown = sorted(set(names) - set(base.colour_names))
     if unknown:
         raise DatasetError(f"the labelled bricks have colours {unknown} that the config has no model of; "
                            "fit the models first (`rapnet perception fit` without --classifier)")
-    clf = fit_colour_classifier(lab, names, epochs=epochs, names=tuple(base.colour_names))
-    pred = [clf.names[i] for i in clf.probabilities(lab).argmax(axis=1)]
+    clf = fit_colour_classifier(lab, names, epochs=epochs, names=tuple(base.colour_names), side=side, clipped=clipped)
+    pred = [clf.names[i] for i in clf.probabilities(lab, side, clipped).argmax(axis=1)]
     notes = {**base.notes, "classifier_fitted_on": [str(d) for d in dirs][:50], "classifier_samples": len(dirs),
-             "classifier_faces": len(names),
+             "classifier_faces": n_faces,
              "classifier_train_accuracy": round(float(np.mean([a == b for a, b in zip(pred, names)])), 4)}
+    if located is not None:
+        notes.update(classifier_located_with=located, classifier_located_targets=len(names) - n_faces)
     return dataclasses.replace(base, colour_classifier=clf, notes=notes)

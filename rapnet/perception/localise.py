@@ -154,6 +154,7 @@ class Measurement:
     corners_px: Optional[np.ndarray] = None
     valid_pixels: int = 0
     doubt: str = ""     # why the size is less sure than usual (the two footprints disagree)
+    top_mask: Optional[np.ndarray] = None   # bool (H, W): the mask's pixels on the fitted top plane
 
 
 def _plane_fit(u, v, d, rounds: int = 2):
@@ -354,7 +355,7 @@ def _footprint(m, xs, ys, disp, coef, spread_px, n_fit, rig: Rig, floor_plane, c
     corners = np.array([centre + sx * top_long / 2 * long_ax + sy * top_short / 2 * np.cross(n, long_ax)
                         for sx, sy in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
     meas = Measurement(Status.OK, "", centre, yaw, long_ax, (top_long, top_short), n, sigma, size, top_h, thick, vis,
-                       rig.project(corners), n_ok, doubt)
+                       rig.project(corners), n_ok, doubt, foot)
     if size is None:
         meas.status, meas.reason = Status.UNKNOWN_SIZE, (
             f"footprint {1000 * top_long:.1f} x {1000 * top_short:.1f} mm fits no brick of {list(cfg.sizes)} "

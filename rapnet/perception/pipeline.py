@@ -34,7 +34,8 @@ from rapnet.perception.workspace import Workspace, known_floor
 from rapnet.roi import Box, match_roi_depth
 from rapnet.types import StereoCalibration
 
-__all__ = ["BrickLocator", "LocateResult", "load_transform", "fragment_pairs", "recoloured"]
+__all__ = ["BrickLocator", "LocateResult", "load_transform", "fragment_pairs", "recoloured", "colour_inputs",
+           "ColourInputs"]
 
 
 @dataclass
@@ -255,7 +256,8 @@ class BrickLocator:
         t = Target(tid, det, m.status, m.reason, visible_fraction=m.visible_fraction, doubt=doubt,
                    extra={"roi_ms": 1000 * r.timings["total"], "valid_pixels": m.valid_pixels,
                           "height_above_floor_m": m.height_above_floor_m, "disparity_source": source, "thickness_m": m.thickness_m,
-                          "corners_px": None if m.corners_px is None else m.corners_px.tolist()})
+                          "corners_px": None if m.corners_px is None else m.corners_px.tolist(),
+                          "top_mask": m.top_mask})
         if m.status != Status.OK:  # no position unless it is sound (types.Target's contract)
             return t
         t.centre_cam_m, t.yaw_cam_rad, t.footprint_m, t.sigma_m = m.centre_cam_m, m.yaw_cam_rad, m.footprint_m, m.sigma_m
@@ -343,35 +345,82 @@ def _shaded_side(low, high, brightness) -> bool:
 SURE_BALANCE_CAP = 2.0
 
 
-def recoloured(targets: list, image: np.ndarray, config: PerceptionConfig) -> np.ndarray:
-    """Decide the targets' colours again under the camera gains of the bricks located for sure.
+@dataclass
+class ColourInputs:
+    """What the colour classifier reads of each located target of a known colour
+    (:func:`colour_inputs`): the frame's gains and, per target, its top and side under them."""
+
+    targets: list             # the targets read (a known colour and a mask)
+    gains: np.ndarray         # (3,) B, G, R
+    top_lab: np.ndarray       # (N, 3) Lab of each top face's median colour under the gains
+    side_lab: np.ndarray      # (N, 3) the same of the rest of its mask
+    clipped: np.ndarray       # (N, 3) bool, the top's raw channels the sensor clipped
+
+
+def colour_inputs(targets: list, image: np.ndarray, config: PerceptionConfig) -> Optional[ColourInputs]:
+    """The classifier's inputs for the located targets of a known colour, under the camera gains
+    of the bricks located for sure; None where fewer than ``BALANCE_MIN_OBJECTS`` targets are
+    sure or the config balances nothing.
 
     The detector estimates the frame's gains (:func:`~rapnet.perception.colour.palette_gains`)
     from all its blobs: distractors, pieces of tray walls and blobs of two bricks among them.
     Located as one known brick (status ``ok``), a blob is far likelier a brick of one plastic;
-    the gains from those alone, with a tighter cap on how far an object may pull, name more
-    colours right. Each target of a known colour takes the colour nearest its mask's median
-    under those gains (where one is within ``max_colour_distance``); its size and pose stay.
-
-    Returns the gains (B, G, R; ones where fewer than ``BALANCE_MIN_OBJECTS`` targets are sure,
-    or the config balances nothing), and changes ``targets`` in place.
+    the gains from the top faces of those alone, with a tighter cap on how far an object may
+    pull, name more colours right. A target's top face is the localisation's (the mask's pixels
+    on the fitted top plane, ``extra['top_mask']``), or its whole mask where there is none; the
+    rest of the mask is its side (:func:`_top_and_side`).
     """
-    from rapnet.perception.colour import BALANCE_MIN_OBJECTS, balanced_lab, palette_gains
-    from rapnet.perception.detect import UNLIT_L, nearest_colour
+    from rapnet.perception.colour import BALANCE_MIN_OBJECTS, balanced_lab, clipped_channels, palette_gains
 
     known = [t for t in targets if t.detection.mask is not None and t.detection.colour != "unknown"
              and t.detection.mask.any()]
     sure = [t.status == Status.OK for t in known]
     if config.balance_prior is None or sum(sure) < BALANCE_MIN_OBJECTS:
+        return None
+    top, side = (np.array(v) for v in zip(*[_top_and_side(t, image) for t in known]))
+    gains = palette_gains(top[sure], list(config.colours), float(config.balance_prior), cap_sigma=SURE_BALANCE_CAP)
+    return ColourInputs(known, gains, balanced_lab(top, gains), balanced_lab(side, gains), clipped_channels(top))
+
+
+def recoloured(targets: list, image: np.ndarray, config: PerceptionConfig) -> np.ndarray:
+    """Decide the targets' colours again under the camera gains of the bricks located for sure
+    (:func:`colour_inputs`): each target of a known colour takes the colour nearest its top face
+    (where one is within ``max_colour_distance``), the classifier reading its side and the top's
+    clipped channels beside it (:class:`~rapnet.perception.colour.ColourClassifier`); its size
+    and pose stay.
+
+    Returns the gains (B, G, R; ones where fewer than ``BALANCE_MIN_OBJECTS`` targets are sure,
+    or the config balances nothing), and changes ``targets`` in place.
+    """
+    from rapnet.perception.detect import UNLIT_L, nearest_colour
+
+    inputs = colour_inputs(targets, image, config)
+    if inputs is None:
         return np.ones(3)
-    med = np.array([np.median(image[t.detection.mask].astype(np.float64), axis=0) for t in known])
-    gains = palette_gains(med[sure], list(config.colours), float(config.balance_prior), cap_sigma=SURE_BALANCE_CAP)
-    labs = balanced_lab(med, gains)
-    for t, lab in zip(known, labs):
-        near = None if lab[0] < UNLIT_L else nearest_colour(lab, config)
+    for t, lab, side_lab, clipped in zip(inputs.targets, inputs.top_lab, inputs.side_lab, inputs.clipped):
+        near = None if lab[0] < UNLIT_L else nearest_colour(lab, config, side_lab, clipped)
         if near is not None:
             t.detection.colour, t.detection.score = near
-    return gains
+    return inputs.gains
+
+
+#: A top face or side of fewer pixels than this has no median of its own (:func:`_top_and_side`).
+MIN_FACE_PX = 10
+
+
+def _top_and_side(t, image: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The median BGR of a target's top face and of the rest of its mask (the top's where either has
+    fewer than ``MIN_FACE_PX`` pixels; the top is the whole mask without a localised one)."""
+    import cv2
+
+    mask = t.detection.mask
+    top = t.extra.get("top_mask")
+    top = mask if top is None or int((top & mask).sum()) < MIN_FACE_PX else top & mask
+    top_bgr = np.median(image[top].astype(np.float64), axis=0)
+    rest = mask & ~cv2.dilate(top.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)
+    if int(rest.sum()) < MIN_FACE_PX:
+        return top_bgr, top_bgr
+    return top_bgr, np.median(image[rest].astype(np.float64), axis=0)
 
 
 def _heights_agree(m, mask: np.ndarray, height: np.ndarray, cfg: PerceptionConfig) -> bool:

@@ -122,12 +122,44 @@ def test_a_colour_classifier_is_fitted_to_labelled_renders(tmp_path):
 
     dirs = render_cache(tmp_path / "r", 2, seed=5151)
     base = load_perception_config()
-    lab, names = collect_face_colours(dirs, base)
-    assert len(names) == len(lab) >= 20
+    lab, side, clipped, names = collect_face_colours(dirs, base)
+    assert len(names) == len(lab) == len(side) == len(clipped) >= 20 and clipped.dtype == bool
     cfg = fit_classifier(dirs, base, epochs=400)
     assert sorted(cfg.colour_classifier.names) == sorted(base.colour_names)
     assert cfg.colours == base.colours and cfg.notes["classifier_faces"] == len(names)
     assert cfg.notes["classifier_train_accuracy"] >= 0.9
+    assert cfg.colour_classifier.inputs == ("top", "side", "clip")
+
+
+@pytest.mark.slow
+def test_the_classifier_also_learns_the_bricks_as_the_pipeline_locates_them(tmp_path):
+    """`collect_located_colours` on two bin renders: each located target that lies on one labelled
+    brick gives that brick's colour to what the pipeline reads of it; the fit takes them beside the
+    true faces; a sample folder without its rig is a clear error."""
+    import shutil
+
+    from rapnet.bench.localisation import render_cache
+    from rapnet.errors import DatasetError
+    from rapnet.perception.fit import collect_face_colours, collect_located_colours, fit_classifier
+    from rapnet.perception.truth import brick_truths, load_rendered_scene
+
+    dirs = render_cache(tmp_path / "r", 2, seed=5152)
+    base = load_perception_config()
+    top, side, clipped, names = collect_located_colours(dirs, base, "sad")
+    in_scenes = {b.colour for d in dirs for b in brick_truths(load_rendered_scene(d))}
+    assert len(names) == len(top) == len(side) == len(clipped) >= 10 and set(names) <= in_scenes
+    faces = collect_face_colours(dirs, base)[3]
+    # most located tops are their brick's colour under the frame's gains, as the true faces are
+    clf = base.colour_classifier
+    named = [clf.names[i] for i in clf.probabilities(top, side, clipped).argmax(axis=1)]
+    assert np.mean([a == b for a, b in zip(named, names)]) > 0.6
+    cfg = fit_classifier(dirs, base, epochs=100, located="sad")
+    assert cfg.notes["classifier_faces"] == len(faces)
+    assert cfg.notes["classifier_located_targets"] == len(names) and cfg.notes["classifier_located_with"] == "sad"
+    lone = tmp_path / "lone"
+    shutil.copytree(dirs[0], lone / dirs[0].name)
+    with pytest.raises(DatasetError, match="no rig calibration.*--rig"):
+        collect_located_colours([lone / dirs[0].name], base, "sad")
 
 
 def test_unary_top_must_be_a_switch():
@@ -147,3 +179,55 @@ def test_balanced_lab_divides_the_gains_out_of_an_image_or_a_list_of_colours():
     assert colours.shape == (20, 3)
     keep = np.all(img * gains <= 255, axis=-1).reshape(-1)   # not clipped by the camera
     assert np.allclose(colours[keep], to_lab(img).reshape(-1, 3)[keep], atol=1e-3)
+
+
+def _ambiguous_tops(n=300, seed=0):
+    """Three plastics: 'a' and 'b' share their top colours and differ on their sides; 'b' and 'c'
+    share tops and sides and differ in which channels the sensor clipped on the top."""
+    rng = np.random.default_rng(seed)
+    top = np.stack([rng.normal(75, 2, 3 * n), rng.normal(10, 2, 3 * n), rng.normal(60, 2, 3 * n)], 1)
+    side = np.concatenate([np.stack([rng.normal(55, 2, n), rng.normal(35, 2, n), rng.normal(50, 2, n)], 1),
+                           np.stack([rng.normal(60, 2, 2 * n), rng.normal(0, 2, 2 * n), rng.normal(55, 2, 2 * n)], 1)])
+    clipped = np.zeros((3 * n, 3), bool)
+    clipped[2 * n:, 2] = True
+    return top.astype(np.float32), side.astype(np.float32), clipped, ["a"] * n + ["b"] * n + ["c"] * n
+
+
+def test_a_classifier_reads_the_sides_and_the_clipped_channels_where_the_top_alone_cannot_tell():
+    """Tops of three plastics alike: fitted on the top alone the classifier can only guess, with the
+    sides it tells 'a' from the others, with the clipped channels too all three; and the inputs
+    it was fitted on are the ones it reads back from its file."""
+    from rapnet.perception.colour import ColourClassifier, fit_colour_classifier
+
+    top, side, clipped, names = _ambiguous_tops()
+    truth = np.array(names)
+    test_top, test_side, test_clipped, _ = _ambiguous_tops(seed=1)
+    acc = lambda clf, *x: float(np.mean(np.array(clf.names)[clf.probabilities(test_top, *x).argmax(axis=1)] == truth))
+    alone = fit_colour_classifier(top, names, epochs=300)
+    with_side = fit_colour_classifier(top, names, epochs=300, side=side)
+    both = fit_colour_classifier(top, names, epochs=300, side=side, clipped=clipped)
+    assert alone.inputs == ("top",) and with_side.inputs == ("top", "side") and both.inputs == ("top", "side", "clip")
+    assert acc(alone) < 0.5
+    assert 0.6 < acc(with_side, test_side, test_clipped) < 0.75   # 'a' right, 'b' and 'c' a guess
+    assert acc(both, test_side, test_clipped) > 0.98
+
+
+def test_a_classifier_file_keeps_its_inputs_and_an_old_file_reads_the_top_alone(tmp_path):
+    from rapnet.perception.colour import ColourClassifier, fit_colour_classifier
+
+    top, side, clipped, names = _ambiguous_tops(n=40)
+    both = fit_colour_classifier(top, names, epochs=50, side=side, clipped=clipped)
+    both.save(tmp_path / "c.npz")
+    back = ColourClassifier.load(tmp_path / "c.npz")
+    assert back.inputs == both.inputs
+    assert np.allclose(back.probabilities(top, side, clipped), both.probabilities(top, side, clipped), atol=1e-6)
+    alone = fit_colour_classifier(top, names, epochs=50)
+    arrays = {"names": np.array(alone.names), "mean": alone.mean, "std": alone.std}   # written before inputs existed
+    for i, (W, b) in enumerate(alone.layers):
+        arrays[f"W{i}"], arrays[f"b{i}"] = W, b
+    np.savez(tmp_path / "old.npz", **arrays)
+    assert ColourClassifier.load(tmp_path / "old.npz").inputs == ("top",)
+    with pytest.raises(ConfigError, match="inputs"):
+        ColourClassifier(both.names, both.mean, both.std, both.layers, ("side", "top", "clip"))
+    with pytest.raises(ConfigError, match="do not chain from 12 features"):
+        ColourClassifier(both.names, both.mean[:12], both.std[:12], both.layers, ("top", "side"))

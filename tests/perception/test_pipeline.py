@@ -353,3 +353,41 @@ def test_colours_are_decided_again_under_the_gains_of_the_bricks_located_for_sur
     few = [target(1, "white", "light_bluish_grey"), target(2, "bright_yellow", "orange")]
     assert np.array_equal(recoloured(few, img, cfg), np.ones(3))
     assert [t.detection.colour for t in few] == ["light_bluish_grey", "orange"]
+
+
+def test_a_located_brick_is_named_by_its_top_face_and_not_by_the_shaded_sides_in_its_mask():
+    """A white brick whose mask is mostly its shaded sides (light bluish grey in shade): named by
+    the whole mask's median it is grey; by the top face the localisation found, white. Its
+    neighbours are named as before, with or without a top of their own."""
+    from rapnet.perception.pipeline import recoloured
+    from rapnet.perception.types import Detection, Target
+    from rapnet.perception.detect import blob_box
+
+    from .conftest import config_for
+
+    palette = {"white": (242, 243, 242), "light_bluish_grey": (169, 165, 160), "bright_yellow": (55, 205, 242),
+               "bright_blue": (191, 85, 0), "bright_red": (9, 26, 201)}
+    cfg = config_for(palette, cov=np.diag([40.0, 12.0, 12.0]))
+    img = np.zeros((40, 200, 3), np.uint8)
+
+    def target(tid, colour, top_rows=None, side=None):
+        m = np.zeros(img.shape[:2], bool)
+        m[5:35, 20 * tid:20 * tid + 12] = True
+        img[m] = palette[colour]
+        extra = {}
+        if top_rows is not None:
+            top = np.zeros_like(m)
+            top[5:5 + top_rows, 20 * tid:20 * tid + 12] = True
+            if side is not None:
+                img[m & ~top] = side
+            extra["top_mask"] = top
+        return Target(tid, Detection(blob_box(m), colour, mask=m), Status.OK, extra=extra)
+
+    others = [target(1, "bright_yellow"), target(2, "bright_blue", 30), target(3, "bright_red")]
+    white = target(4, "white", top_rows=12, side=(168, 166, 160))
+    recoloured(others + [white], img, cfg)
+    assert white.detection.colour == "white"
+    assert [t.detection.colour for t in others] == ["bright_yellow", "bright_blue", "bright_red"]
+    white.extra.pop("top_mask")
+    recoloured(others + [white], img, cfg)
+    assert white.detection.colour == "light_bluish_grey"
