@@ -24,7 +24,8 @@ unary_top: true                  # a learned preset's top heights corrected by i
 colour_classifier: bricks.colour.npz  # names each located brick's plastic; the Gaussians gate (see PerceptionConfig)
 notes:
   classifier: {data: 'bin_robot renders of rapnet.bench.localisation.render_cache, seeds 5611-5660, 12 each (600 samples)',
-    command: 'rapnet perception fit --data DIR (x50) --classifier --out bricks.yaml', faces: 12665, train_accuracy: 0.9119}
+    command: 'rapnet perception fit --data DIR (x50) --classifier --located luo-onnx-roi --out bricks.yaml',
+    inputs: [top, side, clip], faces: 12665, located_targets: 13394, train_accuracy: 0.9063}
   fitted_on: [/tmp/p2/fit30/000000, /tmp/p2/fit30/000001, /tmp/p2/fit30/000002, /tmp/p2/fit30/000003, /tmp/p2/fit30/000004,
     /tmp/p2/fit30/000005, /tmp/p2/fit30/000006, /tmp/p2/fit30/000007, /tmp/p2/fit30/000008, /tmp/p2/fit30/000009, /tmp/p2/fit30/000010,
     /tmp/p2/fit30/000011, /tmp/p2/fit30/000012, /tmp/p2/fit30/000013, /tmp/p2/fit30/000014, /tmp/p2/fit30/000015, /tmp/p2/fit30/000016,
