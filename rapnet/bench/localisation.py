@@ -60,7 +60,7 @@ def render_cache(out: Path, count: int, seed: int) -> list[Path]:
 
 def score_scene(scene, targets) -> list[dict]:
     """One row per true brick and per unmatched brick claim (see the module docstring)."""
-    from rapnet.perception.truth import brick_truths
+    from rapnet.perception.truth import brick_truths, object_under
     from rapnet.perception.types import Status
 
     truths = {b.id: b for b in brick_truths(scene)}
@@ -69,13 +69,12 @@ def score_scene(scene, targets) -> list[dict]:
     for t in targets:
         if t.status == Status.UNKNOWN_COLOUR or t.detection.mask is None:
             continue
-        ids, cnt = np.unique(scene.masks[t.detection.mask], return_counts=True)
-        k = int(ids[np.argmax(cnt)])
-        if k in truths and cnt.max() >= 0.5 * cnt.sum():
-            if k not in best or cnt.max() > best[k][0]:
+        k, n = object_under(scene.masks, t.detection.mask)
+        if k in truths:
+            if k not in best or n > best[k][0]:
                 if k in best:
                     rows.append({"kind": "claim", "match": False})
-                best[k] = (int(cnt.max()), t)
+                best[k] = (n, t)
                 continue
         rows.append({"kind": "claim", "match": False})
     for b in truths.values():

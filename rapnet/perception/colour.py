@@ -18,8 +18,9 @@ import numpy as np
 from rapnet.errors import ConfigError, ShapeError
 
 __all__ = ["ColourModel", "ColourClassifier", "to_lab", "balanced_lab", "chromaticity", "classify_pixels", "fit_colour_model",
-           "fit_colour_classifier", "hue_distance_deg", "palette_gains", "same_plastic", "clipped_channels",
-           "PLASTIC_CHROMATICITY", "BALANCE_MIN_OBJECTS", "CLASSIFIER_INPUTS", "CLIP_LEVEL"]
+           "fit_colour_classifier", "classifier_features", "hue_distance_deg", "palette_gains", "same_plastic",
+           "clipped_channels", "top_and_side", "PLASTIC_CHROMATICITY", "BALANCE_MIN_OBJECTS", "CLASSIFIER_INPUTS",
+           "CLIP_LEVEL", "MIN_FACE_PX"]
 
 #: Chromaticity (each of r, g, b over their sum) within this of a plastic's is that plastic, lit or
 #: in shade: shade scales the channels, their ratios stay.
@@ -196,8 +197,38 @@ def hue_distance_deg(h1, h2):
 #: The inputs a :class:`ColourClassifier` may read, in the order its features stack them.
 CLASSIFIER_INPUTS = ("top", "side", "clip")
 
+#: How many features each input gives (:func:`classifier_features`).
+_INPUT_WIDTH = {"top": 6, "side": 6, "clip": 3}
+
 #: An object's median raw channel value at or above this is clipped by the sensor.
 CLIP_LEVEL = 253.0
+
+
+def _lab_features(lab: np.ndarray) -> np.ndarray:
+    """(N, 6): Lab / 50 and the log of the BGR values over 255 of (N, 3) Lab colours."""
+    lab = np.asarray(lab, np.float32).reshape(-1, 3)
+    bgr = np.clip(cv2.cvtColor(lab[None], cv2.COLOR_Lab2BGR)[0], 1.0 / 255.0, 1.0)
+    return np.hstack([lab / 50.0, np.log(bgr)]).astype(np.float32)
+
+
+def classifier_features(inputs, lab: np.ndarray, side: np.ndarray | None = None,
+                        clipped: np.ndarray | None = None) -> np.ndarray:
+    """(N, F) float32 features of N objects for a classifier reading ``inputs``
+    (:attr:`ColourClassifier.inputs`).
+
+    Args:
+        lab: (N, 3) top colours (OpenCV float Lab).
+        side: (N, 3) side colours; None reads the top's (an object with no side seen).
+        clipped: (N, 3) bool, the top's clipped channels (B, G, R); None: none clipped.
+    """
+    lab = np.asarray(lab, np.float32).reshape(-1, 3)
+    parts = [_lab_features(lab)]
+    if "side" in inputs:
+        parts.append(_lab_features(lab if side is None else np.asarray(side, np.float32).reshape(-1, 3)))
+    if "clip" in inputs:
+        parts.append(np.zeros((len(lab), 3), np.float32) if clipped is None
+                     else np.asarray(clipped, np.float32).reshape(-1, 3))
+    return np.hstack(parts)
 
 
 @dataclass(frozen=True, eq=False)
@@ -257,31 +288,12 @@ class ColourClassifier:
 
     @property
     def n_features(self) -> int:
-        return sum({"top": 6, "side": 6, "clip": 3}[v] for v in self.inputs)
-
-    @staticmethod
-    def _lab_features(lab: np.ndarray) -> np.ndarray:
-        lab = np.asarray(lab, np.float32).reshape(-1, 3)
-        bgr = np.clip(cv2.cvtColor(lab[None], cv2.COLOR_Lab2BGR)[0], 1.0 / 255.0, 1.0)
-        return np.hstack([lab / 50.0, np.log(bgr)]).astype(np.float32)
+        return sum(_INPUT_WIDTH[v] for v in self.inputs)
 
     def features(self, lab: np.ndarray, side: np.ndarray | None = None,
                  clipped: np.ndarray | None = None) -> np.ndarray:
-        """(N, :attr:`n_features`) float32 features of N objects.
-
-        Args:
-            lab: (N, 3) top colours (OpenCV float Lab).
-            side: (N, 3) side colours; None reads the top's (an object with no side seen).
-            clipped: (N, 3) bool, the top's clipped channels (B, G, R); None: none clipped.
-        """
-        lab = np.asarray(lab, np.float32).reshape(-1, 3)
-        parts = [self._lab_features(lab)]
-        if "side" in self.inputs:
-            parts.append(self._lab_features(lab if side is None else np.asarray(side, np.float32).reshape(-1, 3)))
-        if "clip" in self.inputs:
-            parts.append(np.zeros((len(lab), 3), np.float32) if clipped is None
-                         else np.asarray(clipped, np.float32).reshape(-1, 3))
-        return np.hstack(parts)
+        """(N, :attr:`n_features`) float32 features of N objects (:func:`classifier_features`)."""
+        return classifier_features(self.inputs, lab, side, clipped)
 
     def probabilities(self, lab: np.ndarray, side: np.ndarray | None = None,
                       clipped: np.ndarray | None = None) -> np.ndarray:
@@ -338,6 +350,22 @@ def clipped_channels(bgr: np.ndarray) -> np.ndarray:
     return np.asarray(bgr, np.float64) >= CLIP_LEVEL
 
 
+#: A face or side of fewer pixels than this has no median of its own (:func:`top_and_side`).
+MIN_FACE_PX = 10
+
+
+def top_and_side(image: np.ndarray, top: np.ndarray, whole: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Median BGR (float64 (3,)) of an object's ``top`` face pixels and of the rest of its
+    ``whole`` mask beyond the top's 2-pixel rim (its sides); the top's for the side where the
+    rest has fewer than ``MIN_FACE_PX`` pixels. The colour classifier's ``top`` and ``side``
+    inputs, before the gains (:class:`ColourClassifier`)."""
+    top_bgr = np.median(image[top].astype(np.float64), axis=0)
+    rest = whole & ~cv2.dilate(top.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)
+    if int(rest.sum()) < MIN_FACE_PX:
+        return top_bgr, top_bgr
+    return top_bgr, np.median(image[rest].astype(np.float64), axis=0)
+
+
 def fit_colour_classifier(lab: np.ndarray, labels, hidden: int = 64, epochs: int = 800, seed: int = 0,
                           names=None, side: np.ndarray | None = None,
                           clipped: np.ndarray | None = None) -> ColourClassifier:
@@ -367,12 +395,8 @@ def fit_colour_classifier(lab: np.ndarray, labels, hidden: int = 64, epochs: int
     if unknown:
         raise ConfigError(f"colour classifier: labels {unknown} are not among the names {list(names)}")
     inputs = ("top",) + tuple(extra)
-    n_in = sum({"top": 6, "side": 6, "clip": 3}[v] for v in inputs)
-    sizes = (n_in, hidden, hidden, len(names))
-    probe = ColourClassifier(names, np.zeros(n_in, np.float32), np.ones(n_in, np.float32),
-                             tuple((np.zeros((a, b), np.float32), np.zeros(b, np.float32))
-                                   for a, b in zip(sizes[:-1], sizes[1:])), inputs)
-    x = probe.features(lab, side, clipped)
+    x = classifier_features(inputs, lab, side, clipped)
+    sizes = (x.shape[1], hidden, hidden, len(names))
     mean, std = x.mean(axis=0), x.std(axis=0) + 1e-6
     y = torch.tensor([names.index(v) for v in labels])
     xt = torch.tensor((x - mean) / std)

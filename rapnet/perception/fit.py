@@ -21,10 +21,10 @@ import cv2
 import numpy as np
 
 from rapnet.errors import DatasetError
-from rapnet.perception.colour import (balanced_lab, clipped_channels, fit_colour_classifier, fit_colour_model,
-                                      palette_gains, to_lab)
+from rapnet.perception.colour import (MIN_FACE_PX, balanced_lab, clipped_channels, fit_colour_classifier,
+                                      fit_colour_model, palette_gains, to_lab, top_and_side)
 from rapnet.perception.config import PerceptionConfig
-from rapnet.perception.truth import brick_truths, load_rendered_scene
+from rapnet.perception.truth import brick_truths, load_rendered_scene, object_under
 
 __all__ = ["scene_dirs", "collect_colour_pixels", "collect_face_colours", "collect_located_colours", "fit_config",
            "fit_classifier"]
@@ -93,17 +93,10 @@ def collect_face_colours(dirs, base: PerceptionConfig) -> tuple[np.ndarray, np.n
     """
     models = list(base.colours)
     tops, sides, clips, names = [], [], [], []
-    kernel = np.ones((5, 5), np.uint8)
     for d in dirs:
         sc = load_rendered_scene(d)
-        faces = []
-        for b, f in _faces(sc):
-            if f.sum() < 10:
-                continue
-            top = np.median(sc.left[f].astype(np.float64), axis=0)
-            rest = (sc.masks == b.id) & ~cv2.dilate(f.astype(np.uint8), kernel).astype(bool)
-            side = np.median(sc.left[rest].astype(np.float64), axis=0) if rest.sum() >= 10 else top
-            faces.append((b.colour, top, side))
+        faces = [(b.colour, *top_and_side(sc.left, f, sc.masks == b.id))
+                 for b, f in _faces(sc) if f.sum() >= MIN_FACE_PX]
         if not faces:
             continue
         top = np.array([t for _, t, _ in faces])
@@ -159,15 +152,14 @@ def collect_located_colours(dirs, base: PerceptionConfig, method: str, calibrati
     tops, sides, clips, names = [], [], [], []
     for d in tqdm(dirs, desc="locating", unit="sample", disable=not progress):
         sc = load_rendered_scene(d)
-        faces = {b.id: b.colour for b, f in _faces(sc) if f.sum() >= 10}
+        faces = {b.id: b.colour for b, f in _faces(sc) if f.sum() >= MIN_FACE_PX}
         res = locator(Path(d)).locate(sc.left, sc.right)
         inputs = colour_inputs(res.targets, sc.left, base)
         if inputs is None:
             continue
         for t, top, side, clipped in zip(inputs.targets, inputs.top_lab, inputs.side_lab, inputs.clipped):
-            ids, cnt = np.unique(sc.masks[t.detection.mask], return_counts=True)
-            k = int(ids[np.argmax(cnt)])
-            if k in faces and cnt.max() >= 0.5 * cnt.sum():
+            k = object_under(sc.masks, t.detection.mask)[0]
+            if k in faces:
                 tops.append(top)
                 sides.append(side)
                 clips.append(clipped)
@@ -190,13 +182,13 @@ def fit_classifier(dirs, base: PerceptionConfig, epochs: int = 800, located: Opt
     """
     lab, side, clipped, names = collect_face_colours(dirs, base)
     n_faces = len(names)
+    if n_faces < 10:  # before the (long) located pass
+        raise DatasetError(f"{n_faces} labelled top faces in {len(dirs)} samples are too few to fit a colour "
+                           "classifier (need >= 10)")
     if located is not None:
         more = collect_located_colours(dirs, base, located, calibration, progress)
         lab, side, clipped = (np.concatenate([a, b]) for a, b in zip((lab, side, clipped), more[:3]))
         names = names + more[3]
-    if n_faces < 10:
-        raise DatasetError(f"{n_faces} labelled top faces in {len(dirs)} samples are too few to fit a colour "
-                           "classifier (need >= 10)")
     unknown = sorted(set(names) - set(base.colour_names))
     if unknown:
         raise DatasetError(f"the labelled bricks have colours {unknown} that the config has no model of; "

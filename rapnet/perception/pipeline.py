@@ -404,23 +404,15 @@ def recoloured(targets: list, image: np.ndarray, config: PerceptionConfig) -> np
     return inputs.gains
 
 
-#: A top face or side of fewer pixels than this has no median of its own (:func:`_top_and_side`).
-MIN_FACE_PX = 10
-
-
 def _top_and_side(t, image: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The median BGR of a target's top face and of the rest of its mask (the top's where either has
-    fewer than ``MIN_FACE_PX`` pixels; the top is the whole mask without a localised one)."""
-    import cv2
+    """The median BGR of a target's top face and of its sides (:func:`~rapnet.perception.colour.top_and_side`);
+    the top is the whole mask without a localised one of at least ``MIN_FACE_PX`` pixels."""
+    from rapnet.perception.colour import MIN_FACE_PX, top_and_side
 
     mask = t.detection.mask
     top = t.extra.get("top_mask")
     top = mask if top is None or int((top & mask).sum()) < MIN_FACE_PX else top & mask
-    top_bgr = np.median(image[top].astype(np.float64), axis=0)
-    rest = mask & ~cv2.dilate(top.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)
-    if int(rest.sum()) < MIN_FACE_PX:
-        return top_bgr, top_bgr
-    return top_bgr, np.median(image[rest].astype(np.float64), axis=0)
+    return top_and_side(image, top, mask)
 
 
 def _heights_agree(m, mask: np.ndarray, height: np.ndarray, cfg: PerceptionConfig) -> bool:

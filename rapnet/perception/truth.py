@@ -20,6 +20,7 @@ import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Optional
 
 import cv2
 import numpy as np
@@ -28,7 +29,7 @@ from rapnet.errors import DatasetError
 from rapnet.perception.geometry import Rig
 from rapnet.perception.localise import symmetry_rad, yaw_mod
 
-__all__ = ["BrickTruth", "RenderedScene", "load_rendered_scene", "brick_truths"]
+__all__ = ["BrickTruth", "RenderedScene", "load_rendered_scene", "brick_truths", "object_under"]
 
 
 @dataclass
@@ -118,6 +119,15 @@ def brick_truths(scene: RenderedScene) -> list[BrickTruth]:
         out.append(BrickTruth(int(o["id"]), str(o["class"])[len("brick_"):], str(o["colour"]), centre, R[:, i],
                               (float(s[i]), float(s[j])), float(s[k]), vis, poly))
     return out
+
+
+def object_under(masks: np.ndarray, mask: np.ndarray) -> tuple[Optional[int], int]:
+    """The instance id (of ``masks``, e.g. a scene's ``masks.png``) that at least half of the
+    pixels of ``mask`` (bool, non-empty) show, and how many of them show it; (None, count of the
+    most shown one) where no instance has half."""
+    ids, cnt = np.unique(masks[mask], return_counts=True)
+    i = int(np.argmax(cnt))
+    return (int(ids[i]) if cnt[i] >= 0.5 * cnt.sum() else None), int(cnt[i])
 
 
 def _visible(poly: np.ndarray, masks: np.ndarray, oid: int, H: int, W: int) -> float:
