@@ -19,6 +19,11 @@
    A blob of a known colour that the detection disparity puts on the floor is rechecked
    with finer (ROI) heights, against ``recheck_height_mm``.
 4. Blobs mostly without a known colour become ``unknown_colour`` detections.
+5. On a plain floor, bricks of the floor's own colour are found by their outlines: groups of
+   strong Lab gradients (``floor_edge``), each as its convex hull, kept where the finer heights
+   lift it. A hull larger than the largest brick can look at the nearest reachable depth is
+   several bricks joined by a line on the floor (the foot of a wall): the areas its closed
+   outlines enclose are taken instead.
 
 Without a disparity (no rectified calibration) the whole image is searched by colour
 alone.
@@ -26,6 +31,7 @@ alone.
 
 from __future__ import annotations
 
+import math
 from typing import Callable, Optional, Sequence
 
 import cv2
@@ -34,11 +40,11 @@ import numpy as np
 from rapnet.perception.colour import (balanced_lab, chromaticity, classify_pixels, clipped_channels, palette_gains,
                                       same_plastic, to_lab)
 from rapnet.perception.config import PerceptionConfig
-from rapnet.perception.geometry import Floor
+from rapnet.perception.geometry import Floor, fill_holes
 from rapnet.perception.types import Detection, Status
 from rapnet.roi import Box
 
-__all__ = ["ColourShapeDetector", "blob_box", "nearest_colour", "MAX_HEIGHT_WALLS"]
+__all__ = ["ColourShapeDetector", "blob_box", "largest_brick_px", "nearest_colour", "MAX_HEIGHT_WALLS"]
 
 #: Heights above this many tray-wall heights are a matcher's guesses, not objects in the tray.
 MAX_HEIGHT_WALLS = 3.0
@@ -55,6 +61,17 @@ CROWDED_FLOOR_PIECES = 6
 #: On a known plain floor a blob this far (Lab a*, b*) from the floor's chroma is an object even
 #: where stereo cannot lift it (see ``ColourShapeDetector._unlike_floor``).
 FLOOR_CHROMA_APART = 20.0
+
+
+def largest_brick_px(config: PerceptionConfig, focal_px: float) -> int:
+    """Pixels the largest of ``config.sizes`` can cover in a view of focal length ``focal_px``:
+    its whole box (sides in view), at the nearest reachable depth, half as much again for the
+    slant of a brick at the edge of the view and for the outline's blur."""
+    from rapnet.perception.localise import brick_faces
+
+    long_m, short_m, thick_m = max((f for s in config.sizes for f in brick_faces(s)), key=lambda f: f[0] * f[1])
+    scale = focal_px / float(config.z_range_m[0])
+    return int(math.ceil(1.5 * (long_m + thick_m) * (short_m + thick_m) * scale * scale))
 
 
 def blob_box(mask: np.ndarray) -> Box:
@@ -182,6 +199,13 @@ def _split_shape(blob: np.ndarray, min_area: int) -> list[np.ndarray]:
     return [p for p in parts if p.sum() >= min_area] or [blob]
 
 
+def _hull(mask: np.ndarray) -> np.ndarray:
+    """The convex hull of ``mask``'s pixels, filled (bool)."""
+    img = np.zeros(mask.shape, np.uint8)
+    cv2.fillConvexPoly(img, cv2.convexHull(np.argwhere(mask)[:, ::-1].astype(np.int32)), 1)
+    return img.astype(bool)
+
+
 def _floor_hull(floor_like: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
     """Convex hulls (bool masks) of the largest floor-coloured area and of the large ones together,
     and how many large ones there are.
@@ -198,10 +222,7 @@ def _floor_hull(floor_like: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
     out = []
     large = 1 + np.flatnonzero(area >= 0.1 * area.max())
     for ks in ([1 + int(np.argmax(area))], large):
-        hull = cv2.convexHull(np.argwhere(np.isin(lab, ks))[:, ::-1].astype(np.int32))
-        img = np.zeros(floor_like.shape, np.uint8)
-        cv2.fillConvexPoly(img, hull, 1)
-        out.append(img.astype(bool))
+        out.append(_hull(np.isin(lab, ks)))
     return out[0], out[1], len(large)
 
 
@@ -327,13 +348,19 @@ class ColourShapeDetector:
             plain brick's top is often beyond a full-frame matcher (its disparity there is
             the floor's, propagated); the blob is kept when the finer heights lift it, or, over
             a known plain floor, when its colour is far from the floor's (``_unlike_floor``).
+        focal_px: optional focal length of the rectified left view, pixels. With it, a group of
+            the floor's own colour (``_floor_coloured``) whose hull is larger than the largest
+            brick can look at the nearest reachable depth (:func:`largest_brick_px`) is taken as
+            several bricks and the floor between them, not as one brick.
     """
 
     def __init__(self, config: PerceptionConfig, floor: Optional[Floor] = None,
-                 recheck: Optional[Callable[[np.ndarray], Optional[np.ndarray]]] = None):
+                 recheck: Optional[Callable[[np.ndarray], Optional[np.ndarray]]] = None,
+                 focal_px: Optional[float] = None):
         self.config = config
         self.floor = floor
         self.recheck = recheck
+        self.max_brick_px = None if focal_px is None else largest_brick_px(config, focal_px)
         self._floor_lab: Optional[np.ndarray] = None   # a plain floor's Lab, once _floor_model found one
         self.gains = np.ones(3)   # the last frame's camera gains (B, G, R), see _balanced
         self._image: Optional[np.ndarray] = None   # the frame detect() reads (raw colours)
@@ -426,17 +453,31 @@ class ColourShapeDetector:
             strong &= ~cv2.dilate(taken, np.ones((7, 7), np.uint8)).astype(bool)
         if not strong.any():
             return []
-        kern = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (7, 7))
-        groups = cv2.morphologyEx(strong.astype(np.uint8), cv2.MORPH_CLOSE, kern)
         out = []
-        for comp in _components(groups, max(8, cfg.min_area_px // 4)):
-            hull = cv2.convexHull(np.argwhere(comp)[:, ::-1].astype(np.int32))
-            img = np.zeros(comp.shape, np.uint8)
-            cv2.fillConvexPoly(img, hull, 1)
+        for hull in self._gradient_hulls(strong):
             # a 3 x 3 gradient reaches a pixel beyond the outline it marks
-            part = cv2.erode(img, np.ones((3, 3), np.uint8)).astype(bool) & inner
+            part = cv2.erode(hull.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool) & inner
             if part.sum() >= cfg.min_area_px:
                 out.append(part)
+        return out
+
+    def _gradient_hulls(self, strong: np.ndarray) -> list[np.ndarray]:
+        """Convex hulls of the groups of ``strong`` pixels (closed over 7 x 7). A hull larger than
+        any brick (``max_brick_px``) spans several bricks and the floor between them: their
+        outlines joined by a line of gradients (the foot of a wall, a shadow's edge). Of such a
+        group, the areas its closed outlines enclose are kept, less lines (opened over 5 x 5),
+        each as its own hull; one still too large is dropped."""
+        groups = cv2.morphologyEx(strong.astype(np.uint8), cv2.MORPH_CLOSE,
+                                  cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (7, 7)))
+        out = []
+        for comp in _components(groups, max(8, self.config.min_area_px // 4)):
+            hull = _hull(comp)
+            if self.max_brick_px is None or int(hull.sum()) <= self.max_brick_px:
+                out.append(hull)
+                continue
+            solid = cv2.morphologyEx(fill_holes(comp).astype(np.uint8), cv2.MORPH_OPEN,
+                                     cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5)))
+            out += [h for h in map(_hull, _components(solid, self.config.min_area_px)) if h.sum() <= self.max_brick_px]
         return out
 
     def _kept(self, part: np.ndarray, height: Optional[np.ndarray], lab: np.ndarray,

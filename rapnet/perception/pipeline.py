@@ -154,7 +154,8 @@ class BrickLocator:
         """The detector's detections on ``floor`` (none without one)."""
         if floor is None:
             return []
-        return list(ColourShapeDetector(self.config, floor, self._recheck(left, right, rig, floor)).detect(left, disp))
+        return list(ColourShapeDetector(self.config, floor, self._recheck(left, right, rig, floor), rig.focal_px)
+                    .detect(left, disp))
 
     def _find_floor(self, disp: np.ndarray, rig: Rig, rng: tuple[int, int], left: np.ndarray) -> Optional[Floor]:
         tf = None if self.config.tray_floor_mm is None else self.config.mm("tray_floor_mm")

@@ -248,6 +248,50 @@ def test_a_brick_of_the_floor_colour_is_found_by_its_outline():
     assert (grey_det.mask & ~brick).sum() < 0.2 * grey_det.mask.sum()
 
 
+def test_a_floor_coloured_brick_joined_to_a_line_across_the_floor_is_its_own_outline():
+    """A dark line on the floor (a wall's foot, a shadow's edge) that touches the floor-coloured
+    brick's outline joins the two in one group of gradients, whose hull spans the floor: mostly
+    floor, the finer heights do not lift it, and the brick is lost. Given the focal length, a hull
+    larger than any brick can look is not taken as one: the brick is found by the area its closed
+    outline encloses, and no detection reaches over the floor."""
+    import dataclasses
+
+    from .conftest import Z_FLOOR, brick_poly
+
+    img, disp, masks, grey = _floor_coloured_brick_scene()
+    poly = np.round(brick_poly((-0.03, -0.01), 0.0318, 0.0158, 0.2, Z_FLOOR - 0.0096)).astype(np.int32)
+    cv2.polylines(img, [poly], True, (150, 150, 150), 1)  # its edges
+    corner = tuple(poly[np.argmin(poly[:, 0])])  # from its leftmost corner, away from it
+    cv2.line(img, corner, (15, 225), (120, 120, 120), 2)
+    cv2.line(img, (15, 225), (15, 30), (120, 120, 120), 2)
+    floor, noisy = _plain_floor(disp, 0.0)
+    cfg = dataclasses.replace(config_for({"bright_red": RED, "light_grey": grey}), floor_edge=45.0)
+    brick = masks == 2
+
+    def recheck(mask):  # the true heights
+        return floor.height
+
+    def grey_masks(dets):
+        return [d.mask for d in dets if d.colour == "light_grey"]
+
+    assert grey_masks(ColourShapeDetector(cfg, floor, recheck).detect(img, noisy)) == []
+    found = grey_masks(ColourShapeDetector(cfg, floor, recheck, focal_px=F).detect(img, noisy))
+    assert len(found) == 1
+    assert (found[0] & brick).sum() > 0.6 * brick.sum()
+    near = cv2.dilate(brick.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)  # its drawn edges
+    assert (found[0] & ~near).sum() < 0.05 * found[0].sum()  # at most the line's foot at the corner
+
+
+def test_the_largest_brick_bounds_a_blob_at_the_nearest_reachable_depth():
+    from rapnet.perception.detect import largest_brick_px
+
+    cfg = config_for({"bright_red": RED})
+    n = largest_brick_px(cfg, F)
+    # a 2x6 (47.8 x 15.8 mm, 9.6 mm thick) at 0.3 m under a 400 px focal length: its box, half again
+    assert n == math.ceil(1.5 * (0.0478 + 0.0096) * (0.0158 + 0.0096) * (F / 0.3) ** 2)
+    assert largest_brick_px(dataclasses.replace(cfg, sizes=("1x2",)), F) < n / 2
+
+
 def test_floor_edges_without_height_are_not_bricks():
     """The outline candidates need the finer heights: the same scene with the grey brick at floor
     level (a print on the floor) and the scratch give no extra detection, nor without a recheck."""
