@@ -105,18 +105,9 @@ def sim_scene(sim, left: np.ndarray, right: np.ndarray, name: str = "cell"):
     """
     from rapnet.perception.geometry import Rig
     from rapnet.perception.truth import RenderedScene
+    from rapnet.sim.capture import cell_objects
 
-    T_cam_base = np.linalg.inv(sim.T_base_cam)
-    objects = [{"id": 0, "class": "tray", "colour": "none", "R_cam": T_cam_base[:3, :3].tolist(),
-                "t_cam_m": T_cam_base[:3, 3].tolist(), "size_m": [0.0, 0.0, 0.0]}]
-    tops = {}
-    for o in sim.truth():
-        if o.size is None or o.region != "tray":
-            continue
-        T = T_cam_base @ o.T_base_obj
-        objects.append({"id": o.id, "class": o.cls, "colour": o.colour, "R_cam": T[:3, :3].tolist(),
-                        "t_cam_m": T[:3, 3].tolist(), "size_m": np.asarray(o.dims_m).tolist()})
-        tops[o.id] = np.asarray(o.top, np.float64)
+    objects, tops = cell_objects(sim)
     calib = sim.rig.calibration()
     cx, cy = calib.principal_point
     masks = sim.truth_views().masks.astype(np.int32)

@@ -1,10 +1,11 @@
-"""``rapnet perception fit``: fit the brick detector's colour models to labelled images."""
+"""``rapnet perception fit``: fit the brick detector's colour models to labelled images;
+``rapnet perception capture``: labelled captures of the simulated cell to fit them on."""
 
 from __future__ import annotations
 
 import argparse
 
-__all__ = ["register", "run_fit"]
+__all__ = ["register", "run_fit", "run_capture"]
 
 
 def register(subparsers) -> None:
@@ -31,6 +32,18 @@ def register(subparsers) -> None:
     f.add_argument("--rig", metavar="RIG.yaml",
                    help="with --located: the rig's calibration (default: the rig.yaml beside each sample folder)")
     f.set_defaults(func=run_fit)
+    c = sub.add_parser(
+        "capture", help="labelled captures of the simulated cell, for fit",
+        description=("Capture the simulated cell's stereo pair once per seed (SimCell seeds SEED .. SEED+COUNT-1) "
+                     "and write each as a labelled sample folder (left/right/masks.png, objects.json, meta.json) "
+                     "with the rig's rig.yaml beside them: what `rapnet perception fit --data` reads, so the "
+                     "colours are learnt under the cell's own light and cameras. Samples already written are kept "
+                     "(run again to resume)."))
+    c.add_argument("--out", required=True, metavar="DIR", help="folder to write the samples into")
+    c.add_argument("--seed", type=int, default=0, help="seed of the first cell (default 0)")
+    c.add_argument("--count", type=int, default=10, help="captures, one cell each (default 10)")
+    c.add_argument("--cell", metavar="CELL.yaml", help="cell config (default: the simulated cell)")
+    c.set_defaults(func=run_capture)
     p.set_defaults(func=lambda a: (p.print_help(), 2)[1])
 
 
@@ -57,4 +70,14 @@ def run_fit(args: argparse.Namespace) -> int:
     save_perception_config(args.out, cfg, header)
     print(f"fitted {what}")
     print(f"wrote {args.out}")
+    return 0
+
+
+def run_capture(args: argparse.Namespace) -> int:
+    from rapnet.sim.capture import write_cell_samples
+
+    dirs = write_cell_samples(args.out, args.seed, args.count, args.cell, progress=True)
+    print(f"wrote {len(dirs)} labelled captures (SimCell seeds {args.seed}..{args.seed + args.count - 1}) "
+          f"and rig.yaml in {args.out}")
+    print(f"fit on them: rapnet perception fit --data {args.out} --classifier --out bricks.yaml")
     return 0

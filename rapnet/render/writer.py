@@ -27,7 +27,7 @@ import numpy as np
 from rapnet.errors import ConfigError, DatasetError
 from rapnet.render.rig import RenderRig
 
-__all__ = ["EXTRAS", "ALL_EXTRAS", "sample_name", "write_sample", "prepare_output", "render_dataset", "pending_indices"]
+__all__ = ["EXTRAS", "ALL_EXTRAS", "sample_name", "write_png", "write_sample", "prepare_output", "render_dataset", "pending_indices"]
 
 _RUN_KEYS = ("family", "seed", "width", "height", "scene_config")
 
@@ -47,7 +47,8 @@ _PNG_OPTS = [cv2.IMWRITE_PNG_COMPRESSION, 1, cv2.IMWRITE_PNG_STRATEGY, cv2.IMWRI
              cv2.IMWRITE_PNG_FILTER, cv2.IMWRITE_PNG_FILTER_PAETH]
 
 
-def _png(path: Path, img: np.ndarray) -> None:
+def write_png(path: Path, img: np.ndarray) -> None:
+    """Write ``img`` (uint8 or uint16) losslessly as PNG; DatasetError if OpenCV cannot."""
     if not cv2.imwrite(str(path), img, _PNG_OPTS):
         raise DatasetError(f"OpenCV could not write {path}")
 
@@ -65,8 +66,8 @@ def write_sample(out: Path, index: int, sample, extras=EXTRAS) -> Path:
     if tmp.exists():
         shutil.rmtree(tmp)
     tmp.mkdir(parents=True)
-    _png(tmp / "left.png", np.ascontiguousarray(sample.left[..., ::-1]))
-    _png(tmp / "right.png", np.ascontiguousarray(sample.right[..., ::-1]))
+    write_png(tmp / "left.png", np.ascontiguousarray(sample.left[..., ::-1]))
+    write_png(tmp / "right.png", np.ascontiguousarray(sample.right[..., ::-1]))
     (tmp / "gt.pfm").write_bytes(encode_pfm(sample.gt))
     if "gt_right" in extras:
         (tmp / "gt_right.pfm").write_bytes(encode_pfm(sample.gt_right))
@@ -75,12 +76,12 @@ def write_sample(out: Path, index: int, sample, extras=EXTRAS) -> Path:
     if "raw" in extras and sample.raw is not None:
         from rapnet.io import save_calibration
 
-        _png(tmp / "raw_left.png", np.ascontiguousarray(sample.raw["left"][..., ::-1]))
-        _png(tmp / "raw_right.png", np.ascontiguousarray(sample.raw["right"][..., ::-1]))
+        write_png(tmp / "raw_left.png", np.ascontiguousarray(sample.raw["left"][..., ::-1]))
+        write_png(tmp / "raw_right.png", np.ascontiguousarray(sample.raw["right"][..., ::-1]))
         (tmp / "raw_depth.pfm").write_bytes(encode_pfm(sample.raw["depth"]))
         save_calibration(tmp / "raw_calib.yaml", sample.raw["calib"])
-    _png(tmp / "nonocc.png", np.where(sample.nonocc, 255, 0).astype(np.uint8))
-    _png(tmp / "masks.png", sample.masks.astype(np.uint16))
+    write_png(tmp / "nonocc.png", np.where(sample.nonocc, 255, 0).astype(np.uint8))
+    write_png(tmp / "masks.png", sample.masks.astype(np.uint16))
     (tmp / "objects.json").write_text(json.dumps(sample.objects, indent=1))
     (tmp / "meta.json").write_text(json.dumps(sample.meta, indent=1))
     if final.exists():  # another worker finished it first: keep theirs
