@@ -206,6 +206,30 @@ def _hull(mask: np.ndarray) -> np.ndarray:
     return img.astype(bool)
 
 
+def split_pieces(blob: np.ndarray, min_area: int, strip_px: int = 5) -> list[np.ndarray]:
+    """``blob`` (bool) less its thin strips (opened over ``strip_px``), cut into the pieces a
+    watershed on its distance transform finds (as :func:`_split_shape` cuts, whatever its fill),
+    each piece at least ``min_area`` pixels; one piece where it finds no cut."""
+    core = cv2.morphologyEx(blob.astype(np.uint8), cv2.MORPH_OPEN,
+                            cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (strip_px, strip_px))).astype(bool)
+    parts = [p for p in _components(core, min_area)]
+    if len(parts) > 1:
+        return parts
+    if not parts:
+        return [blob]
+    core = parts[0]
+    dist = cv2.distanceTransform(core.astype(np.uint8), cv2.DIST_L2, 3)
+    peaks = (dist >= 0.6 * dist.max()).astype(np.uint8)
+    n, markers = cv2.connectedComponents(peaks)
+    if n <= 2:
+        return _corner_cut(core, min_area)
+    markers = markers.astype(np.int32)
+    markers[~core] = n
+    cv2.watershed(cv2.cvtColor((255 * core).astype(np.uint8), cv2.COLOR_GRAY2BGR), markers)
+    out = [(markers == k) & core for k in range(1, n)]
+    return [p for p in out if p.sum() >= min_area] or [blob]
+
+
 def _floor_hull(floor_like: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
     """Convex hulls (bool masks) of the largest floor-coloured area and of the large ones together,
     and how many large ones there are.

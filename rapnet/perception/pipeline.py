@@ -10,12 +10,18 @@
 4. :func:`~rapnet.perception.localise.measure_brick` on the mask and the ROI disparity (with a
    learned preset and ``unary_top``, the ROI cost's own winners beside it, for the top's height);
    the target's pose in the camera frame and, with ``T_base_cam``, in the base frame.
+5. Touching pieces of one brick joined (``_merge_fragments``); a target of no known size that is
+   two bricks of one colour (joined by a few pixels of blur or shade) taken as both, where its
+   mask less thin strips cuts into pieces that each locate as a sure brick (``_split_unknown``);
+   every colour decided again under the gains of the sure bricks (:func:`recoloured`).
 
 Bad input never raises here: a rig without rectification gives colour-only detections
 with status ``no_calibration``; an empty tray gives no targets.
 """
 
 from __future__ import annotations
+
+import dataclasses
 
 import math
 import time
@@ -144,6 +150,7 @@ class BrickLocator:
         targets = [self._target(i + 1, det, left, right, rig, floor, detection_disparity)
                    for i, det in enumerate(dets)]
         targets = self._merge_fragments(targets, left, right, rig, floor, detection_disparity)
+        targets = self._split_unknown(targets, left, right, rig, floor, detection_disparity)
         recoloured(targets, left, self.config)
         t3 = time.perf_counter()
         return LocateResult(targets, detection_disparity, floor,
@@ -208,6 +215,36 @@ class BrickLocator:
                     break
                 failed.add((id(a), id(b)))
         return targets
+
+    def _split_unknown(self, targets: list, left, right, rig: Rig, floor: Floor,
+                       detection_disparity: Optional[np.ndarray]) -> list:
+        """A target of no known size that is two or more bricks of one colour touching at one
+        height (which neither the height steps nor its outline's shape cut): its mask less thin
+        strips (a neighbour's shaded side), cut by a watershed on its distance transform, is
+        taken as the pieces where every piece is a located brick of a known size."""
+        from rapnet.perception.detect import blob_box, split_pieces
+
+        out = []
+        for t in targets:
+            if t.status != Status.UNKNOWN_SIZE or t.detection.mask is None:
+                out.append(t)
+                continue
+            pieces = split_pieces(t.detection.mask, self.config.min_area_px)
+            located = []
+            if len(pieces) >= 2:
+                for k, piece in enumerate(pieces):
+                    det = dataclasses.replace(t.detection, box=blob_box(piece), mask=piece, size=None)
+                    located.append(self._target(t.id if k == 0 else -1, det, left, right, rig, floor,
+                                                detection_disparity))
+            if located and all(x.status == Status.OK and not x.doubt for x in located):
+                out += located
+            else:
+                out.append(t)
+        free = max([t.id for t in out] + [0]) + 1
+        for t in out:
+            if t.id == -1:
+                t.id, free = free, free + 1
+        return out
 
     def _recheck(self, left, right, rig: Rig, floor: Floor):
         """The detector's recheck: heights above ``floor`` from ROI stereo in a blob's box

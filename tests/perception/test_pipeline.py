@@ -1,3 +1,5 @@
+import dataclasses
+
 import numpy as np
 
 from rapnet.perception.config import PerceptionConfig
@@ -199,6 +201,7 @@ def test_an_empty_tray_in_the_detection_disparity_is_looked_at_again(monkeypatch
     monkeypatch.setattr(loc, "_detect", lambda left, right, rig, floor, disp: found.get(id(disp), []))
     monkeypatch.setattr(loc, "_target", lambda tid, det, *a: SimpleNamespace(id=tid, det=det))
     monkeypatch.setattr(loc, "_merge_fragments", lambda targets, *a: targets)
+    monkeypatch.setattr(loc, "_split_unknown", lambda targets, *a: targets)
     monkeypatch.setattr(P, "recoloured", lambda targets, *a: None)
 
     res = loc.locate(img, img, first)
@@ -305,6 +308,7 @@ def test_a_tray_outline_that_is_no_rectangle_is_looked_at_again(monkeypatch):
     monkeypatch.setattr(loc, "_detect", lambda left, right, rig, floor, disp: ["brick"])
     monkeypatch.setattr(loc, "_target", lambda tid, det, *a: SimpleNamespace(id=tid, det=det))
     monkeypatch.setattr(loc, "_merge_fragments", lambda targets, *a: targets)
+    monkeypatch.setattr(loc, "_split_unknown", lambda targets, *a: targets)
     monkeypatch.setattr(P, "recoloured", lambda targets, *a: None)
     rig = P.Rig.from_calibration(calib)
     d1 = loc._search_range(W)[1]
@@ -391,3 +395,79 @@ def test_a_located_brick_is_named_by_its_top_face_and_not_by_the_shaded_sides_in
     white.extra.pop("top_mask")
     recoloured(others + [white], img, cfg)
     assert white.detection.colour == "light_bluish_grey"
+
+
+def _textured_pair(bricks, bridge=None):
+    """(left, right, masks) of a fronto-parallel synthetic scene (textured, so SAD matches
+    it), the right view painted from the left by each pixel's disparity. ``bridge``: a bool
+    mask painted in the first brick's colour at its height (a few pixels that join two bricks
+    across the gap between them, as blur and shade do)."""
+    import cv2
+
+    from .conftest import B, F, Z_FLOOR, synthetic_scene
+
+    img, disp, masks = synthetic_scene(bricks)
+    if bridge is not None:
+        img[bridge] = bricks[0][0]
+        disp[bridge] = F * B / (Z_FLOOR - bricks[0][5])
+    rng = np.random.default_rng(1)
+    img = np.clip(img.astype(int) + rng.integers(-25, 25, img.shape[:2] + (1,)), 0, 255).astype(np.uint8)
+    H, W = disp.shape
+    xs = np.arange(W)[None, :] - disp
+    right = np.zeros_like(img)
+    for y in range(H):
+        order = np.argsort(disp[y])
+        xr = np.round(xs[y, order]).astype(int)
+        ok = (xr >= 0) & (xr < W)
+        right[y, xr[ok]] = img[y, order[ok]]
+    return img, right, masks
+
+
+def test_a_target_of_no_size_that_is_two_bricks_of_one_colour_is_taken_as_both():
+    """Two red bricks a stud apart, a 2x4 and a 2x2, joined by a few pixels across the gap: as one
+    mask they fit no brick; cut at the join, they are the two bricks, each located. A single mask
+    that no cut splits (a brick of a size the config lacks) keeps its UNKNOWN_SIZE."""
+    import math
+
+    from rapnet.perception.detect import blob_box
+    from rapnet.perception.pipeline import BrickLocator
+    from rapnet.perception.types import Detection
+    from rapnet.types import StereoCalibration
+
+    from .conftest import B, F, config_for
+
+    red = (20, 20, 200)
+    bricks = [(red, (-0.012, 0.0), 0.0318, 0.0158, 0.0, 0.0096), (red, (0.0195, 0.003), 0.0158, 0.0158, 0.0, 0.0096)]
+    _, _, masks = _textured_pair(bricks)
+    gap = np.zeros(masks.shape, bool)
+    ys, xs = np.nonzero(masks == 2)
+    gap[ys.min() + 4:ys.min() + 7, int(np.nonzero(masks == 1)[1].max()):xs.min() + 1] = True
+    left, right, masks = _textured_pair(bricks, gap)
+    H, W = masks.shape
+    calib = StereoCalibration.ideal(W, H, 2 * math.degrees(math.atan(W / 2 / F)), B)
+    cfg = config_for({"bright_red": red})
+    loc = BrickLocator(cfg, calib, "sad")
+    res = loc.locate(left, right)
+    union = (masks > 0) | gap
+    from rapnet.perception.geometry import Rig
+
+    rig = Rig.from_calibration(calib)
+    loc._roi_cache = {}
+    whole = loc._target(1, Detection(blob_box(union), "bright_red", 1.0, mask=union), left, right, rig, res.floor,
+                        res.detection_disparity)
+    assert whole.status == Status.UNKNOWN_SIZE
+    pieces = loc._split_unknown([whole], left, right, rig, res.floor, res.detection_disparity)
+    assert sorted(t.detection.size for t in pieces) == ["2x2", "2x4"] and all(t.ok for t in pieces)
+    assert len({t.id for t in pieces}) == 2
+    for t in pieces:   # each piece is one brick's pixels
+        ids, n = np.unique(masks[t.detection.mask], return_counts=True)
+        assert n.max() > 0.9 * n.sum() and ids[np.argmax(n)] > 0
+
+    long_one = dataclasses.replace(cfg, sizes=("1x2", "2x2"))   # no size the 2x4 could be
+    loc2 = BrickLocator(long_one, calib, "sad")
+    loc2._roi_cache = {}
+    alone = masks == 1
+    t = loc2._target(1, Detection(blob_box(alone), "bright_red", 1.0, mask=alone), left, right, rig, res.floor,
+                     res.detection_disparity)
+    assert t.status == Status.UNKNOWN_SIZE
+    assert loc2._split_unknown([t], left, right, rig, res.floor, res.detection_disparity) == [t]
