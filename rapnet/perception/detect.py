@@ -181,11 +181,16 @@ def _corner_cut(blob: np.ndarray, min_area: int, min_fill: float = 0.82, reach: 
 
 
 def _split_shape(blob: np.ndarray, min_area: int) -> list[np.ndarray]:
-    """A blob that fills its minimum-area rectangle poorly, cut by a distance-transform watershed,
-    or where that finds one centre (two bricks of one width side by side at an angle), at its
-    deepest concave corner (:func:`_corner_cut`)."""
+    """A blob that fills its minimum-area rectangle poorly, cut by :func:`_watershed_cut`."""
     if _fill(blob) >= 0.82 or blob.sum() < 2 * min_area:
         return [blob]
+    return _watershed_cut(blob, min_area)
+
+
+def _watershed_cut(blob: np.ndarray, min_area: int) -> list[np.ndarray]:
+    """``blob`` cut by a distance-transform watershed, or where that finds one centre (two bricks
+    of one width side by side at an angle), at its deepest concave corner (:func:`_corner_cut`);
+    pieces of at least ``min_area`` pixels, or the blob whole."""
     dist = cv2.distanceTransform(blob.astype(np.uint8), cv2.DIST_L2, 3)
     peaks = (dist >= 0.6 * dist.max()).astype(np.uint8)
     n, markers = cv2.connectedComponents(peaks)
@@ -207,27 +212,15 @@ def _hull(mask: np.ndarray) -> np.ndarray:
 
 
 def split_pieces(blob: np.ndarray, min_area: int, strip_px: int = 5) -> list[np.ndarray]:
-    """``blob`` (bool) less its thin strips (opened over ``strip_px``), cut into the pieces a
-    watershed on its distance transform finds (as :func:`_split_shape` cuts, whatever its fill),
-    each piece at least ``min_area`` pixels; one piece where it finds no cut."""
+    """``blob`` (bool) less its thin strips (opened over ``strip_px``), in the pieces that leaves
+    or, where it leaves one, cut as :func:`_split_shape` cuts whatever its fill; each piece at
+    least ``min_area`` pixels. One piece where nothing cuts it."""
     core = cv2.morphologyEx(blob.astype(np.uint8), cv2.MORPH_OPEN,
                             cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (strip_px, strip_px))).astype(bool)
-    parts = [p for p in _components(core, min_area)]
-    if len(parts) > 1:
-        return parts
-    if not parts:
-        return [blob]
-    core = parts[0]
-    dist = cv2.distanceTransform(core.astype(np.uint8), cv2.DIST_L2, 3)
-    peaks = (dist >= 0.6 * dist.max()).astype(np.uint8)
-    n, markers = cv2.connectedComponents(peaks)
-    if n <= 2:
-        return _corner_cut(core, min_area)
-    markers = markers.astype(np.int32)
-    markers[~core] = n
-    cv2.watershed(cv2.cvtColor((255 * core).astype(np.uint8), cv2.COLOR_GRAY2BGR), markers)
-    out = [(markers == k) & core for k in range(1, n)]
-    return [p for p in out if p.sum() >= min_area] or [blob]
+    parts = _components(core, min_area)
+    if len(parts) != 1:
+        return parts or [blob]
+    return _watershed_cut(parts[0], min_area)
 
 
 def _floor_hull(floor_like: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
