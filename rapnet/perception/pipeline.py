@@ -22,7 +22,6 @@ with status ``no_calibration``; an empty tray gives no targets.
 from __future__ import annotations
 
 import dataclasses
-
 import math
 import time
 from dataclasses import dataclass, field
@@ -225,6 +224,7 @@ class BrickLocator:
         from rapnet.perception.detect import blob_box, split_pieces
 
         out = []
+        free = max((t.id for t in targets), default=0) + 1   # ids for the second piece on
         for t in targets:
             if t.status != Status.UNKNOWN_SIZE or t.detection.mask is None:
                 out.append(t)
@@ -232,18 +232,15 @@ class BrickLocator:
             pieces = split_pieces(t.detection.mask, self.config.min_area_px)
             located = []
             if len(pieces) >= 2:
-                for k, piece in enumerate(pieces):
+                ids = [t.id] + list(range(free, free + len(pieces) - 1))
+                for tid, piece in zip(ids, pieces):
                     det = dataclasses.replace(t.detection, box=blob_box(piece), mask=piece, size=None)
-                    located.append(self._target(t.id if k == 0 else -1, det, left, right, rig, floor,
-                                                detection_disparity))
+                    located.append(self._target(tid, det, left, right, rig, floor, detection_disparity))
             if located and all(x.status == Status.OK and not x.doubt for x in located):
                 out += located
+                free += len(located) - 1
             else:
                 out.append(t)
-        free = max([t.id for t in out] + [0]) + 1
-        for t in out:
-            if t.id == -1:
-                t.id, free = free, free + 1
         return out
 
     def _recheck(self, left, right, rig: Rig, floor: Floor):

@@ -1,10 +1,12 @@
 """Labelled captures of the simulated cell, as sample folders the perception tools read.
 
-A team fits its brick colours to its own cell, under its own light and cameras: the shipped
-classifier learnt rendered bins, and the cell's tray, lamps and sensor are not theirs. For the
-simulated cell, :func:`write_cell_samples` writes one capture per seed (``seed`` ..
+:func:`write_cell_samples` writes one capture of the simulated cell per seed (``seed`` ..
 ``seed + count - 1``) as a folder ``rapnet perception fit --data`` reads, as it reads rendered
-bin samples (:func:`rapnet.perception.truth.load_rendered_scene`):
+bin samples (:func:`rapnet.perception.truth.load_rendered_scene`), so the colour classifier can
+learn the bricks under a cell's own tray, lamps and sensor: a team that changes the simulated
+cell to match its own fits there. Fit on them beside the renders: the shipped classifier, learnt
+from 600 renders of random trays and lights, names the default cell's bricks better than one
+learnt from 300 of its captures (README, 2026-12-24). A sample holds:
 
 - ``left.png``, ``right.png``: the rectified pair, as :meth:`SimCell.capture` gives it;
 - ``masks.png``: the instance id of every pixel of the left view (uint16; 0 = none);
@@ -24,6 +26,7 @@ import json
 import os
 import shutil
 from pathlib import Path
+
 import numpy as np
 
 __all__ = ["cell_objects", "write_cell_samples"]
@@ -87,7 +90,7 @@ def write_cell_samples(out, seed: int = 0, count: int = 10, cell=None, progress:
         raise ConfigError(f"--count: expected at least 1 capture, got {count}")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    cell_name = "default" if cell is None else str(getattr(cell, "name", cell))
+    cell_name = "default" if cell is None else (str(cell) if isinstance(cell, (str, os.PathLike)) else "given")
     dirs, calibrated = [], (out / "rig.yaml").is_file()
     for i in tqdm(range(count), desc="cell captures", unit="capture", disable=not progress):
         name = sample_name(i)
