@@ -89,6 +89,8 @@ def write_cell_samples(out, seed: int = 0, count: int = 10, cell=None, progress:
     if count < 1:
         raise ConfigError(f"--count: expected at least 1 capture, got {count}")
     out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out {out}: a file, not a folder; name a folder to write the captures into")
     out.mkdir(parents=True, exist_ok=True)
     cell_name = "default" if cell is None else (str(cell) if isinstance(cell, (str, os.PathLike)) else "given")
     dirs, calibrated = [], (out / "rig.yaml").is_file()

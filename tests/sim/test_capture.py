@@ -53,6 +53,8 @@ def test_captures_already_written_are_kept_and_other_seeds_are_refused(captures)
         write_cell_samples(out, seed=40, count=1, progress=False)
     with pytest.raises(ConfigError, match="--count"):
         write_cell_samples(out, seed=11, count=0, progress=False)
+    with pytest.raises(ConfigError, match="a file, not a folder"):
+        write_cell_samples(dirs[0] / "meta.json", seed=11, count=1, progress=False)
 
 
 def test_the_colour_classifier_fits_on_cell_captures(captures):
