@@ -1,17 +1,19 @@
 """Atomic file writes: write to a temporary file beside the target, then rename.
 
-A crash or a full disk leaves either the old file or the new one, never half of one.
+A crash or a full disk leaves either the old file or the new one, never half of one. A folder
+of files (a dataset sample) is written the same way, into a staging folder renamed whole.
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
+import shutil
 import tempfile
 from pathlib import Path
 from typing import Iterator
 
-__all__ = ["atomic_path", "atomic_write_bytes", "atomic_write_text"]
+__all__ = ["atomic_path", "atomic_folder", "atomic_write_bytes", "atomic_write_text"]
 
 
 def _umask() -> int:
@@ -56,3 +58,24 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
 def atomic_write_text(path: str | os.PathLike, text: str) -> None:
     """Write ``text`` (UTF-8) to ``path`` atomically."""
     atomic_write_bytes(path, text.encode("utf-8"))
+
+
+@contextlib.contextmanager
+def atomic_folder(path: str | os.PathLike, staging: str | os.PathLike) -> Iterator[Path]:
+    """Yield the empty folder ``staging`` (a stale one from a run that stopped is cleared); when
+    the block ends without error, rename it onto ``path``. Where a folder is at ``path`` by
+    then (another worker finished it first), that one is kept and the staging folder removed;
+    on an exception the staging folder is removed and ``path`` untouched."""
+    final, tmp = Path(path), Path(staging)
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    tmp.mkdir(parents=True)
+    try:
+        yield tmp
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    if final.exists():
+        shutil.rmtree(tmp)
+    else:
+        os.replace(tmp, final)

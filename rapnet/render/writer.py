@@ -58,36 +58,31 @@ def write_sample(out: Path, index: int, sample, extras=EXTRAS) -> Path:
 
     ``extras`` names the optional files to write (a subset of :data:`EXTRAS`).
     """
+    from rapnet.io import atomic_folder
     from rapnet.io.pfm import encode_pfm
 
     out = Path(out)
     final = out / sample_name(index)
-    tmp = out / ".partial" / f"{sample_name(index)}.{os.getpid()}"
-    if tmp.exists():
-        shutil.rmtree(tmp)
-    tmp.mkdir(parents=True)
-    write_png(tmp / "left.png", np.ascontiguousarray(sample.left[..., ::-1]))
-    write_png(tmp / "right.png", np.ascontiguousarray(sample.right[..., ::-1]))
-    (tmp / "gt.pfm").write_bytes(encode_pfm(sample.gt))
-    if "gt_right" in extras:
-        (tmp / "gt_right.pfm").write_bytes(encode_pfm(sample.gt_right))
-    if "depth" in extras:
-        (tmp / "depth.pfm").write_bytes(encode_pfm(sample.depth))
-    if "raw" in extras and sample.raw is not None:
-        from rapnet.io import save_calibration
+    # another worker that finished it first keeps its own
+    with atomic_folder(final, out / ".partial" / f"{sample_name(index)}.{os.getpid()}") as tmp:
+        write_png(tmp / "left.png", np.ascontiguousarray(sample.left[..., ::-1]))
+        write_png(tmp / "right.png", np.ascontiguousarray(sample.right[..., ::-1]))
+        (tmp / "gt.pfm").write_bytes(encode_pfm(sample.gt))
+        if "gt_right" in extras:
+            (tmp / "gt_right.pfm").write_bytes(encode_pfm(sample.gt_right))
+        if "depth" in extras:
+            (tmp / "depth.pfm").write_bytes(encode_pfm(sample.depth))
+        if "raw" in extras and sample.raw is not None:
+            from rapnet.io import save_calibration
 
-        write_png(tmp / "raw_left.png", np.ascontiguousarray(sample.raw["left"][..., ::-1]))
-        write_png(tmp / "raw_right.png", np.ascontiguousarray(sample.raw["right"][..., ::-1]))
-        (tmp / "raw_depth.pfm").write_bytes(encode_pfm(sample.raw["depth"]))
-        save_calibration(tmp / "raw_calib.yaml", sample.raw["calib"])
-    write_png(tmp / "nonocc.png", np.where(sample.nonocc, 255, 0).astype(np.uint8))
-    write_png(tmp / "masks.png", sample.masks.astype(np.uint16))
-    (tmp / "objects.json").write_text(json.dumps(sample.objects, indent=1))
-    (tmp / "meta.json").write_text(json.dumps(sample.meta, indent=1))
-    if final.exists():  # another worker finished it first: keep theirs
-        shutil.rmtree(tmp)
-        return final
-    os.replace(tmp, final)
+            write_png(tmp / "raw_left.png", np.ascontiguousarray(sample.raw["left"][..., ::-1]))
+            write_png(tmp / "raw_right.png", np.ascontiguousarray(sample.raw["right"][..., ::-1]))
+            (tmp / "raw_depth.pfm").write_bytes(encode_pfm(sample.raw["depth"]))
+            save_calibration(tmp / "raw_calib.yaml", sample.raw["calib"])
+        write_png(tmp / "nonocc.png", np.where(sample.nonocc, 255, 0).astype(np.uint8))
+        write_png(tmp / "masks.png", sample.masks.astype(np.uint16))
+        (tmp / "objects.json").write_text(json.dumps(sample.objects, indent=1))
+        (tmp / "meta.json").write_text(json.dumps(sample.meta, indent=1))
     return final
 
 

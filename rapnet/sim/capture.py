@@ -12,7 +12,7 @@ learnt from 300 of its captures (README, 2026-12-24). A sample holds:
 - ``masks.png``: the instance id of every pixel of the left view (uint16; 0 = none);
 - ``objects.json``: the bricks in the tray, in the left camera frame (``R_cam``, ``t_cam_m``,
   ``size_m``, ``class``, ``colour``), and the tray's up axis as a ``tray`` object;
-- ``meta.json``: the rig (focal length, baseline, principal point), the seed and the cell.
+- ``meta.json``: the rig (as rendered samples give it, :meth:`RenderRig.summary`), the seed and the cell.
 
 ``rig.yaml`` and ``T_base_cam.yaml`` (:meth:`SimCell.write_calibration`) lie beside the samples,
 so ``perception fit --located`` finds the rig. Each sample is written to a hidden folder and
@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 from pathlib import Path
 
 import numpy as np
@@ -51,28 +50,21 @@ def cell_objects(sim) -> tuple[list[dict], dict[int, np.ndarray]]:
 
 
 def _write_one(out: Path, name: str, sim, seed: int, cell_name: str) -> Path:
+    from rapnet.io import atomic_folder
     from rapnet.render.writer import write_png
 
     pair = sim.capture()
     masks = sim.truth_views().masks
     objects, _ = cell_objects(sim)
-    calib = pair.calibration
-    cx, cy = calib.principal_point
-    meta = {"dataset": "sim cell capture", "seed": seed, "cell": cell_name,
-            "width": int(pair.left.shape[1]), "height": int(pair.left.shape[0]),
-            "rig": {"focal_px": float(calib.focal_px), "baseline_m": float(calib.baseline_m),
-                    "cx": float(cx), "cy": float(cy)},
+    meta = {"dataset": "sim cell capture", "seed": seed, "cell": cell_name, "rig": sim.rig.summary(),
             "bricks": len(objects) - 1}
-    final, tmp = out / name, out / f".{name}.tmp"
-    if tmp.exists():
-        shutil.rmtree(tmp)
-    tmp.mkdir(parents=True)
-    write_png(tmp / "left.png", pair.left)
-    write_png(tmp / "right.png", pair.right)
-    write_png(tmp / "masks.png", masks.astype(np.uint16))
-    (tmp / "objects.json").write_text(json.dumps(objects, indent=1))
-    (tmp / "meta.json").write_text(json.dumps(meta, indent=1))
-    os.replace(tmp, final)
+    final = out / name
+    with atomic_folder(final, out / f".{name}.tmp") as tmp:
+        write_png(tmp / "left.png", pair.left)
+        write_png(tmp / "right.png", pair.right)
+        write_png(tmp / "masks.png", masks.astype(np.uint16))
+        (tmp / "objects.json").write_text(json.dumps(objects, indent=1))
+        (tmp / "meta.json").write_text(json.dumps(meta, indent=1))
     return final
 
 
