@@ -8,7 +8,9 @@ disparities of the reachable depths), and plan every located brick
 (:func:`rapnet.arm.planner.plan_picks`: every waypoint checked against the limits before
 any motion). The first planned pick (highest, least covered) is carried out in two halves:
 down, grasp and lift; then, if the vacuum sensor (where the driver has one) says the cup
-holds something, transfer to the bin of the brick's class and release. Then the loop
+holds something, transfer to the bin of the brick's class and release it over the bin's next
+drop point (the loop counts the bricks it has released into each bin, so that they spread
+over its floor: :func:`rapnet.arm.planner.drop_points`). Then the loop
 looks again, since picking one brick from a pile moves the others.
 
 The loop sees the cell only through its cameras, on the simulated cell exactly as on a
@@ -157,6 +159,7 @@ class PickLoop:
         self._step = 0
         self._failed: list[np.ndarray] = []
         self._passed_over = 0
+        self._filled: collections.Counter = collections.Counter()   # bin name -> bricks released into it
         self.planner_config = load_planner_config()
 
     # -- one look -------------------------------------------------------------------
@@ -196,7 +199,7 @@ class PickLoop:
         """
         def plan(ts):
             return plan_picks(self.cell, [from_target(t) for t in ts], start_q=q_view, config=self.planner_config,
-                              tool=self.driver.tool)
+                              tool=self.driver.tool, filled=self._filled)
 
         sure = [t for t in targets if not t.doubt]
         if sure:
@@ -318,6 +321,7 @@ class PickLoop:
             self.log(_pick_line(rec))
             if rec.result == "placed":
                 failures, self._failed = 0, []
+                self._filled[rec.bin] += 1
             else:
                 failures += 1
                 self._failed.append(np.asarray(rec.position))

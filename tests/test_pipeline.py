@@ -9,12 +9,13 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 
-from rapnet.arm.cell import load_cell
+from rapnet.arm.cell import Bin, load_cell
 from rapnet.arm.driver import make_driver
 from rapnet.errors import ConfigError
 from rapnet.perception.pipeline import LocateResult
@@ -70,6 +71,21 @@ def test_loop_sorts_every_brick_it_is_shown(sim):
     assert all(p.cycle_s > 0 for p in res.picks) and len(res.frames) == 6
     regions = {o.region for o in sim.truth() if o.label}
     assert "tray" not in regions and drv.holding() is None
+
+
+def test_bricks_released_into_one_bin_spread_over_its_floor_and_stay_in_it():
+    # one 70 mm bin takes every class: eight bricks released over one point stack into a
+    # tower that topples over the wall
+    from rapnet.sim.world import default_sim_cell_path
+
+    cell = load_cell(default_sim_cell_path())
+    one = dataclasses.replace(cell, bins=(Bin("all", np.array([0.0, 0.215, 0.0]), np.array([0.07, 0.07]), ("*",)),))
+    with SimCell(one, seed=114, bricks=8, rig=SMALL) as s:
+        loop, _ = _loop(s, TruthLocator(s))
+        res = loop.run()
+        assert res.score["bricks"] == 8 and res.score["outcomes"] == {"sorted": 8}, res.score
+        tops = np.array([o.top for o in s.truth() if o.label])
+    assert tops[:, 2].max() < 0.04   # no pile higher than four bricks
 
 
 class BlinkingLocator(TruthLocator):

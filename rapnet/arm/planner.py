@@ -9,9 +9,16 @@ For each brick (a :class:`PickTarget`, base frame, metres/radians) the plan is::
                       a top face estimated a few millimetres too high still gets picked
     lift      linear  back to the approach height
     up        linear  back to the transfer height
-    transfer  joint   over the brick's bin (cell.bin_for(label)) at the transfer height
+    transfer  joint   over the brick's drop point in its bin (cell.bin_for(label)) at the
+                      transfer height, turning the brick's long side along the bin's longer side
     place     linear  down to cell.place_height above the bin floor, then suction off
     retreat   linear  back to the transfer height
+
+Bricks released over one point of a bin stack into a tower that topples over the bin's wall
+(five or six small bricks in a 70 mm bin do). Each bin's drop points (:func:`drop_points`) are a
+grid over its floor, as far apart as the brick's footprint allows with ``DROP_CLEARANCE_M`` to
+the walls; the k-th brick planned into a bin (counting ``filled``, the bricks already in it)
+takes point k of the grid, cycling. A drop point the arm cannot reach falls back to the centre.
 
 Every waypoint, and every point of every straight segment (``linear_step`` apart), is
 solved by IK and so checked against every limit before the first motion: a pick with one
@@ -32,7 +39,7 @@ import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Optional, Sequence
+from typing import Mapping, Optional, Sequence
 
 import numpy as np
 
@@ -43,7 +50,7 @@ from rapnet.errors import ConfigError, RapnetError, UnreachableError, ValueRange
 from rapnet.io.yamlfile import read_yaml_mapping
 
 __all__ = ["PickTarget", "from_target", "PlannerConfig", "load_planner_config", "Waypoint", "PickPlan", "Plan",
-           "plan_picks", "ExecutionReport", "execute", "format_plan", "targets_from_records"]
+           "plan_picks", "drop_points", "DROP_CLEARANCE_M", "ExecutionReport", "execute", "format_plan", "targets_from_records"]
 
 _CONFIGS = Path(__file__).resolve().parent.parent / "configs" / "arm"
 
@@ -195,39 +202,99 @@ def _solve(cell: Cell, p, yaw, period, what, tool=None) -> np.ndarray:
         raise UnreachableError(f"{what} at ({p[0] * 1000:.1f}, {p[1] * 1000:.1f}, {p[2] * 1000:.1f}) mm: {exc}") from None
 
 
-def _plan_one(cell: Cell, t: PickTarget, q0: np.ndarray, cfg: PlannerConfig, tool=None) -> PickPlan:
+#: Room (m) kept between a released brick's footprint and its bin's inner walls.
+DROP_CLEARANCE_M = 0.004
+#: Lego's stud pitch (m): a brick 'AxB' covers A by B pitches.
+_PITCH_M = 0.008
+
+
+def _footprint(label: str) -> Optional[tuple[float, float]]:
+    """(long, short) metres of the upright brick of class ``label`` ('colour/2x4'), or None."""
+    a, sep, b = label.rpartition("/")[2].partition("x")
+    if not (sep and a.isdigit() and b.isdigit() and int(a) > 0 and int(b) > 0):
+        return None
+    return max(int(a), int(b)) * _PITCH_M, min(int(a), int(b)) * _PITCH_M
+
+
+def drop_points(b: Bin, label: str, clearance: float = DROP_CLEARANCE_M) -> tuple[list[np.ndarray], float]:
+    """Release points (3,) on bin ``b``'s floor for a brick of class ``label``, in the order they
+    are used, and the yaw (radians, base frame) that lays its long side along the bin's longer side.
+
+    Along each side of the bin the brick's centre may move as far as its footprint (long side
+    along the bin's longer side) leaves ``clearance`` to the walls; up to three positions per
+    side, at least half the brick's extent along that side apart. Successive points are the
+    farthest from those used before (a pile grows evenly). A brick of no known size, or one that
+    only fits the bin's middle, has the centre only.
+    """
+    along_x = b.inner[0] >= b.inner[1]
+    yaw = 0.0 if along_x else math.pi / 2
+    fp = _footprint(label)
+    if fp is None:
+        return [b.centre.copy()], yaw
+    ext = np.array(fp if along_x else fp[::-1])   # the brick's extent along base x, y
+    room = b.inner / 2 - clearance - ext / 2
+    axes = []
+    for r, e in zip(room, ext):
+        n = 1 if r <= 0 else min(3, int(2 * r / (e / 2)) + 1)
+        axes.append(np.linspace(-r, r, n) if n > 1 else np.zeros(1))
+    grid = [np.array([x, y]) for x in axes[0] for y in axes[1]]
+    order = [min(range(len(grid)), key=lambda i: (grid[i][0], grid[i][1]))]
+    while len(order) < len(grid):
+        left = [i for i in range(len(grid)) if i not in order]
+        order.append(max(left, key=lambda i: (min(np.linalg.norm(grid[i] - grid[j]) for j in order), -i)))
+    return [b.centre + [grid[i][0], grid[i][1], 0.0] for i in order], yaw
+
+
+def _plan_one(cell: Cell, t: PickTarget, q0: np.ndarray, cfg: PlannerConfig, tool=None, slot: int = 0) -> PickPlan:
+    """The pick of ``t``, released over drop point ``slot`` of its bin (its centre, with the
+    brick's own yaw, where the arm cannot reach that point)."""
     b = cell.bin_for(t.label)
+    points, yaw = drop_points(b, t.label)
+    point = points[slot % len(points)]
+    try:
+        return _plan_waypoints(cell, t, b, q0, cfg, tool, point, yaw)
+    except UnreachableError:
+        if np.allclose(point, b.centre):
+            raise
+        return _plan_waypoints(cell, t, b, q0, cfg, tool, b.centre, t.yaw)
+
+
+def _plan_waypoints(cell: Cell, t: PickTarget, b: Bin, q0: np.ndarray, cfg: PlannerConfig, tool,
+                    drop: np.ndarray, drop_yaw: float) -> PickPlan:
     c, step, ratio = t.centre, cfg.linear_step_mm / 1000.0, cfg.speed_ratio
     safe = max(cell.safe_height, c[2] + cell.approach)
-    place = b.centre + [0.0, 0.0, cell.place_height]
+    place = drop + [0.0, 0.0, cell.place_height]
     press = cfg.press_mm / 1000.0
     if c[2] - press < cell.tray_centre[2]:
         raise UnreachableError(f"pick {t.name}: the grasp at z = {1000 * (c[2] - press):.1f} mm would go below "
                                f"the tray's base (z = {1000 * cell.tray_centre[2]:.1f} mm): a target under the tray "
                                f"is a perception error, not a brick")
-    steps = [("over", [c[0], c[1], safe], False, None), ("approach", c + [0, 0, cell.approach], True, "suction_on"),
-             ("grasp", c - [0, 0, press], True, None), ("lift", c + [0, 0, cell.approach], True, None),
-             ("up", [c[0], c[1], safe], True, None), ("transfer", [place[0], place[1], safe], False, None),
-             ("place", place, True, "suction_off"), ("retreat", [place[0], place[1], safe], True, None)]
+    # the held brick turns with the tool: from the transfer on, the tool's yaw lays it along the bin
+    steps = [("over", [c[0], c[1], safe], False, None, t.yaw),
+             ("approach", c + [0, 0, cell.approach], True, "suction_on", t.yaw),
+             ("grasp", c - [0, 0, press], True, None, t.yaw), ("lift", c + [0, 0, cell.approach], True, None, t.yaw),
+             ("up", [c[0], c[1], safe], True, None, t.yaw),
+             ("transfer", [place[0], place[1], safe], False, None, drop_yaw),
+             ("place", place, True, "suction_off", drop_yaw), ("retreat", [place[0], place[1], safe], True, None, drop_yaw)]
     wps: list[Waypoint] = []
     q_prev, p_prev = q0, None
-    for name, pos, linear, action in steps:
+    for name, pos, linear, action, yaw in steps:
         pos = np.asarray(pos, np.float64)
         what = f"pick {t.name}: waypoint {name!r}"
         if linear and p_prev is not None:
-            q, dt = _segment(cell, q_prev, p_prev, pos, t.yaw, t.yaw_period, step, ratio, what, tool)
+            q, dt = _segment(cell, q_prev, p_prev, pos, yaw, t.yaw_period, step, ratio, what, tool)
         else:
-            q = _solve(cell, pos, t.yaw, t.yaw_period, what, tool)
+            q = _solve(cell, pos, yaw, t.yaw_period, what, tool)
             dt = joint_time(cell.arm, q_prev, q) / ratio
         if action:
             dt += cfg.suction_dwell_s
-        wps.append(Waypoint(name, pos, t.yaw, q, linear, action, dt))
+        wps.append(Waypoint(name, pos, yaw, q, linear, action, dt))
         q_prev, p_prev = q, pos
     return PickPlan(t, b, wps)
 
 
 def plan_picks(cell: Cell, targets: Sequence[PickTarget], start_q=None, config: Optional[PlannerConfig] = None,
-               strict: bool = False, tool: Optional[str] = None) -> Plan:
+               strict: bool = False, tool: Optional[str] = None, filled: Optional[Mapping[str, int]] = None) -> Plan:
     """Order the targets and plan every pick, checking every waypoint before any motion.
 
     Args:
@@ -238,6 +305,8 @@ def plan_picks(cell: Cell, targets: Sequence[PickTarget], start_q=None, config: 
         strict: raise on the first refused pick instead of listing it in ``Plan.refused``.
         tool: the tool whose point the targets are for (default the arm's default tool):
             the driver that runs the plan must use the same one.
+        filled: bin name -> bricks already released into it (:func:`drop_points`: the next
+            drop point of each bin follows on from them).
 
     Raises:
         UnreachableError / ConfigError (only with ``strict``): naming the pick, the
@@ -248,15 +317,18 @@ def plan_picks(cell: Cell, targets: Sequence[PickTarget], start_q=None, config: 
     tier = cfg.height_tier_mm / 1000.0
     order = sorted(targets, key=lambda t: (-math.floor(t.height / tier + 1e-9), t.coverage))
     picks, refused = [], []
+    count = dict(filled or {})
     for t in order:
         try:
-            pp = _plan_one(cell, t, q, cfg, tool)
+            name = cell.bin_for(t.label).name
+            pp = _plan_one(cell, t, q, cfg, tool, slot=count.get(name, 0))
         except (UnreachableError, ConfigError) as exc:
             if strict:
                 raise
             refused.append((t, str(exc)))
             continue
         picks.append(pp)
+        count[name] = count.get(name, 0) + 1
         q = pp.waypoints[-1].q
     return Plan(picks, refused, np.asarray(cell.arm.home if start_q is None else start_q, np.float64))
 

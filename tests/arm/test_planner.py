@@ -6,8 +6,8 @@ import pytest
 
 from rapnet.arm.cell import load_cell
 from rapnet.arm.kinematics import check_joints, fk, joint_time
-from rapnet.arm.planner import (PickTarget, PlannerConfig, execute, format_plan, from_target, load_planner_config,
-                                plan_picks)
+from rapnet.arm.planner import (DROP_CLEARANCE_M, PickTarget, PlannerConfig, drop_points, execute, format_plan,
+                                from_target, load_planner_config, plan_picks)
 from rapnet.errors import ConfigError, UnreachableError, ValueRangeError
 from rapnet.perception.types import Detection, Status, Target
 from rapnet.roi import Box
@@ -41,7 +41,8 @@ def test_every_waypoint_is_checked_and_reaches_its_point(cell):
             assert np.abs(fk(cell.arm, w.q)[0] - w.position).max() < 1e-9
         assert pk.waypoints[2].position == pytest.approx(pk.target.centre - [0, 0, 0.004])   # press_mm
         assert pk.waypoints[1].action == "suction_on" and pk.waypoints[6].action == "suction_off"
-        assert pk.waypoints[6].position == pytest.approx(pk.bin.centre + [0, 0, cell.place_height])
+        drop = pk.waypoints[6].position - pk.bin.centre
+        assert drop[2] == pytest.approx(cell.place_height) and np.all(np.abs(drop[:2]) < pk.bin.inner / 2)
         assert pk.waypoints[0].position[2] == pytest.approx(cell.safe_height)
     assert [p.bin.name for p in plan.picks] == ["small", "long"]
 
@@ -133,3 +134,44 @@ def test_plans_for_the_tool_it_is_given(cell):
     wa, wb = a.picks[0].waypoints[2], b.picks[0].waypoints[2]
     assert np.allclose(wa.position, wb.position) and not np.allclose(wa.q, wb.q)
     assert np.abs(fk(arm, wb.q, tool="long")[0] - wb.position).max() < 1e-9
+
+
+@pytest.mark.parametrize("size, n", [("1x2", 9), ("2x2", 9), ("1x4", 6), ("2x4", 6), ("2x6", 3)])
+def test_drop_points_spread_over_the_bin_floor_inside_its_walls(cell, size, n):
+    b = cell.bin_for(f"red/{size}")
+    points, yaw = drop_points(b, f"red/{size}")
+    assert len(points) == n and yaw == 0.0   # the long side along base x (a square bin's first side)
+    a, c = sorted(int(v) for v in size.split("x"))
+    half = np.array([c, a]) * 0.008 / 2   # the footprint, long side along x
+    offs = np.array([p - b.centre for p in points])
+    assert np.all(offs[:, 2] == 0)
+    assert np.all(np.abs(offs[:, :2]) + half <= b.inner / 2 - DROP_CLEARANCE_M + 1e-12)
+    assert len({tuple(np.round(o, 6)) for o in offs}) == n
+    if n > 1:   # the first two are the farthest apart, not neighbours
+        gaps = np.linalg.norm(offs[:, None, :2] - offs[None, :, :2], axis=-1)
+        assert gaps[0, 1] == pytest.approx(gaps.max())
+
+
+def test_a_brick_of_no_known_size_is_dropped_over_the_bin_centre(cell):
+    b = cell.bin_for("red/odd")
+    points, _ = drop_points(b, "red/odd")
+    assert len(points) == 1 and points[0] == pytest.approx(b.centre)
+
+
+def test_successive_picks_into_one_bin_are_released_over_its_next_drop_points(cell):
+    ts = [_t(0.24, 0.06 - 0.03 * k, 0.015, label="lime/2x2", yaw=0.4 + 0.3 * k, period=math.pi / 2, i=k)
+          for k in range(4)]
+    b = cell.bin_for("lime/2x2")
+    points, _ = drop_points(b, "lime/2x2")
+    for filled in ({}, {"small": 7}):
+        plan = plan_picks(cell, ts, filled=filled)
+        assert not plan.refused
+        start = filled.get("small", 0)
+        for k, pk in enumerate(plan.picks):
+            place = next(w for w in pk.waypoints if w.name == "place")
+            assert place.position == pytest.approx(points[(start + k) % len(points)] + [0, 0, cell.place_height])
+            # the held brick turns with the tool: its long side lies along the bin's x axis at release
+            assert math.cos(2 * place.yaw) == pytest.approx(1.0)
+    other = plan_picks(cell, [_t(0.24, 0.0, 0.015, label="tan/1x4")], filled={"small": 3})
+    assert next(w for w in other.picks[0].waypoints if w.name == "place").position == pytest.approx(
+        drop_points(cell.bin_for("tan/1x4"), "tan/1x4")[0][0] + [0, 0, cell.place_height])   # another bin's count
