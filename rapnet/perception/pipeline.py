@@ -10,10 +10,12 @@
 4. :func:`~rapnet.perception.localise.measure_brick` on the mask and the ROI disparity (with a
    learned preset and ``unary_top``, the ROI cost's own winners beside it, for the top's height);
    the target's pose in the camera frame and, with ``T_base_cam``, in the base frame.
-5. Touching pieces of one brick joined (``_merge_fragments``); a target of no known size that is
-   two bricks of one colour (joined by a few pixels of blur or shade) taken as both, where its
-   mask less thin strips cuts into pieces that each locate as a sure brick (``_split_unknown``);
-   every colour decided again under the gains of the sure bricks (:func:`recoloured`).
+5. Touching pieces of one brick joined (``_merge_fragments``); the two ends of one brick that
+   another brick lying across its middle parts joined too, as a doubtful target (``_join_hidden``);
+   a target of no known size that is two bricks of one colour (joined by a few pixels of blur or
+   shade) taken as both, where its mask less thin strips cuts into pieces that each locate as a
+   sure brick (``_split_unknown``); every colour decided again under the gains of the sure bricks
+   (:func:`recoloured`).
 
 Bad input never raises here: a rig without rectification gives colour-only detections
 with status ``no_calibration``; an empty tray gives no targets.
@@ -39,7 +41,7 @@ from rapnet.perception.workspace import Workspace, known_floor
 from rapnet.roi import Box, match_roi_depth
 from rapnet.types import StereoCalibration
 
-__all__ = ["BrickLocator", "LocateResult", "load_transform", "fragment_pairs", "recoloured", "colour_inputs",
+__all__ = ["BrickLocator", "LocateResult", "load_transform", "fragment_pairs", "hidden_pairs", "recoloured", "colour_inputs",
            "ColourInputs"]
 
 
@@ -149,6 +151,7 @@ class BrickLocator:
         targets = [self._target(i + 1, det, left, right, rig, floor, detection_disparity)
                    for i, det in enumerate(dets)]
         targets = self._merge_fragments(targets, left, right, rig, floor, detection_disparity)
+        targets = self._join_hidden(targets, left, right, rig, floor, detection_disparity)
         targets = self._split_unknown(targets, left, right, rig, floor, detection_disparity)
         recoloured(targets, left, self.config)
         t3 = time.perf_counter()
@@ -211,6 +214,37 @@ class BrickLocator:
                 if t.status == Status.OK:
                     targets = [t if x is a else x for x in targets if x is not b]
                     merged = True
+                    break
+                failed.add((id(a), id(b)))
+        return targets
+
+    def _join_hidden(self, targets: list, left, right, rig: Rig, floor: Floor,
+                     detection_disparity: Optional[np.ndarray]) -> list:
+        """Two pieces of one brick that another brick lying across it parts (pairs from
+        :func:`hidden_pairs`), joined where together they locate as one known brick of a size
+        neither piece has; the joined target is doubtful (its middle is under the other brick,
+        which a pick loop takes first) and its visible fraction is its pixels' share of the
+        pieces' hull."""
+        from rapnet.perception.detect import blob_box
+        from rapnet.perception.types import Detection
+
+        failed: set[tuple[int, int]] = set()
+        joined = True
+        while joined:
+            joined = False
+            for a, b, hull in hidden_pairs(targets, self.config.mm("top_band_mm")):
+                if (id(a), id(b)) in failed:
+                    continue
+                union = a.detection.mask | b.detection.mask
+                det = Detection(blob_box(union), a.detection.colour, score=max(a.detection.score, b.detection.score),
+                                mask=union)
+                t = self._target(a.id, det, left, right, rig, floor, detection_disparity)
+                if t.status == Status.OK and t.detection.size not in (a.detection.size, b.detection.size):
+                    t.visible_fraction = min(t.visible_fraction, float(union.sum()) / float(hull.sum()))
+                    t.doubt = t.doubt or (f"two pieces of one {t.detection.colour} brick parted by a higher one lying "
+                                          "across it, taken as one")
+                    targets = [t if x is a else x for x in targets if x is not b]
+                    joined = True
                     break
                 failed.add((id(a), id(b)))
         return targets
@@ -365,6 +399,77 @@ def fragment_pairs(targets: list, band_m: float, image: Optional[np.ndarray] = N
                 continue
             pairs.append((abs(ha - hb), a, b))
     return [(a, b) for _, a, b in sorted(pairs, key=lambda p: p[0])]
+
+
+#: Share of the gap between two pieces (their hull less the pieces) that higher targets must
+#: cover for the pieces to count as one brick parted by another lying across it (:func:`hidden_pairs`).
+HIDDEN_COVER = 0.7
+
+
+def hidden_pairs(targets: list, band_m: float) -> list:
+    """Pairs (a, b, hull) of targets that may be the two visible ends of one brick with another
+    lying across its middle: one colour, tops within ``band_m`` of each other, masks apart (more
+    than two pixels), and the gap between them (``hull``, their masks' convex hull, less the masks
+    grown by two pixels) at least ``HIDDEN_COVER`` covered by the masks of targets whose tops lie
+    at least half a brick's height higher. Nearest in height first."""
+    import cv2
+
+    from rapnet.perception.detect import _hull
+
+    kern = np.ones((5, 5), np.uint8)
+    known = [t for t in targets if t.detection.mask is not None and t.detection.colour != "unknown"
+             and t.extra.get("height_above_floor_m") is not None]
+    pairs = []
+    for i, a in enumerate(known):
+        ha = a.extra["height_above_floor_m"]
+        grown = None
+        for b in known[i + 1:]:
+            hb = b.extra["height_above_floor_m"]
+            if b.detection.colour != a.detection.colour or abs(ha - hb) > band_m:
+                continue
+            if grown is None:
+                grown = cv2.dilate(a.detection.mask.astype(np.uint8), kern).astype(bool)
+            if (grown & b.detection.mask).any():
+                continue   # touching: _merge_fragments' case
+            union = a.detection.mask | b.detection.mask
+            if not _in_line(a.detection.mask, b.detection.mask, union):
+                continue
+            hull = _hull(union)
+            gap = hull & ~cv2.dilate(union.astype(np.uint8), kern).astype(bool)
+            if gap.sum() < 6:
+                continue
+            top = max(ha, hb) + BRICK_H_M / 2
+            over = np.zeros_like(gap)
+            for c in known:
+                if c is not a and c is not b and c.extra["height_above_floor_m"] >= top:
+                    over |= c.detection.mask
+            if (gap & over).sum() >= HIDDEN_COVER * gap.sum():
+                pairs.append((abs(ha - hb), a, b, hull))
+    return [(a, b, h) for _, a, b, h in sorted(pairs, key=lambda p: p[0])]
+
+
+#: The two ends of one brick are about as wide across it, and in line (:func:`_in_line`).
+END_WIDTH_RATIO = 0.6
+
+
+def _in_line(a: np.ndarray, b: np.ndarray, union: np.ndarray) -> bool:
+    """Whether masks ``a`` and ``b`` may be the two ends of one brick: across the long side of
+    their union's minimum-area rectangle, each spans at least ``END_WIDTH_RATIO`` of the other's
+    width and of the width both share (a brick's end and a strip of wall or floor beside it do not)."""
+    import cv2
+
+    (_, (w, h), ang) = cv2.minAreaRect(np.argwhere(union)[:, ::-1].astype(np.float32))
+    t = math.radians(ang + (90.0 if w >= h else 0.0))   # across the rectangle's long side
+    across = np.array([math.cos(t), math.sin(t)])
+
+    def span(m):
+        q = np.argwhere(m)[:, ::-1] @ across
+        return float(np.percentile(q, 5)), float(np.percentile(q, 95)) + 1.0
+
+    (a0, a1), (b0, b1) = span(a), span(b)
+    wa, wb = a1 - a0, b1 - b0
+    shared = min(a1, b1) - max(a0, b0)
+    return min(wa, wb) >= END_WIDTH_RATIO * max(wa, wb) and shared >= END_WIDTH_RATIO * min(wa, wb)
 
 
 def _shaded_side(low, high, brightness) -> bool:

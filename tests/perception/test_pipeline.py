@@ -201,6 +201,7 @@ def test_an_empty_tray_in_the_detection_disparity_is_looked_at_again(monkeypatch
     monkeypatch.setattr(loc, "_detect", lambda left, right, rig, floor, disp: found.get(id(disp), []))
     monkeypatch.setattr(loc, "_target", lambda tid, det, *a: SimpleNamespace(id=tid, det=det))
     monkeypatch.setattr(loc, "_merge_fragments", lambda targets, *a: targets)
+    monkeypatch.setattr(loc, "_join_hidden", lambda targets, *a: targets)
     monkeypatch.setattr(loc, "_split_unknown", lambda targets, *a: targets)
     monkeypatch.setattr(P, "recoloured", lambda targets, *a: None)
 
@@ -308,6 +309,7 @@ def test_a_tray_outline_that_is_no_rectangle_is_looked_at_again(monkeypatch):
     monkeypatch.setattr(loc, "_detect", lambda left, right, rig, floor, disp: ["brick"])
     monkeypatch.setattr(loc, "_target", lambda tid, det, *a: SimpleNamespace(id=tid, det=det))
     monkeypatch.setattr(loc, "_merge_fragments", lambda targets, *a: targets)
+    monkeypatch.setattr(loc, "_join_hidden", lambda targets, *a: targets)
     monkeypatch.setattr(loc, "_split_unknown", lambda targets, *a: targets)
     monkeypatch.setattr(P, "recoloured", lambda targets, *a: None)
     rig = P.Rig.from_calibration(calib)
@@ -471,3 +473,51 @@ def test_a_target_of_no_size_that_is_two_bricks_of_one_colour_is_taken_as_both()
                      res.detection_disparity)
     assert t.status == Status.UNKNOWN_SIZE
     assert loc2._split_unknown([t], left, right, rig, res.floor, res.detection_disparity) == [t]
+
+
+def test_hidden_pairs_are_pieces_of_one_colour_and_height_parted_by_a_higher_target():
+    from rapnet.perception.pipeline import hidden_pairs
+
+    m = np.zeros((40, 80), bool)
+    a, b, over, low, far = m.copy(), m.copy(), m.copy(), m.copy(), m.copy()
+    a[10:20, 5:20] = True
+    b[10:20, 30:45] = True          # a's other end, past the brick lying across the middle
+    over[5:25, 20:30] = True        # that brick: 10 mm higher
+    far[30:38, 60:75] = True        # red too, at a's height, with floor between
+    ts = [_frag(1, "red", a, 0.0096), _frag(2, "red", b, 0.0098), _frag(3, "blue", over, 0.0192),
+          _frag(4, "red", far, 0.0096)]
+    assert [(p.id, q.id) for p, q, _ in hidden_pairs(ts, 0.003)] == [(1, 2)]
+    ts[2].extra["height_above_floor_m"] = 0.011   # the piece between is no higher: two bricks side by side
+    assert hidden_pairs(ts, 0.003) == []
+    ts[2].extra["height_above_floor_m"] = 0.0192
+    ts[1].extra["height_above_floor_m"] = 0.015   # another height: another brick
+    assert hidden_pairs(ts, 0.003) == []
+
+
+def test_a_brick_parted_by_another_lying_across_it_is_taken_whole():
+    """A red 2x6 with a blue 2x4 lying across its middle shows two red ends that each look like a
+    2x2: joined, they are the 2x6, doubtful (its middle is hidden) and placed at its centre."""
+    import math
+
+    from rapnet.perception.pipeline import BrickLocator
+    from rapnet.types import StereoCalibration
+
+    from .conftest import B, F, config_for
+
+    red, blue = (20, 20, 200), (200, 60, 20)
+    bricks = [(red, (0.0, 0.0), 0.0478, 0.0158, 0.0, 0.0096), (blue, (0.0, 0.0), 0.0318, 0.0158, math.pi / 2, 0.0192)]
+    left, right, masks = _textured_pair(bricks)
+    H, W = masks.shape
+    calib = StereoCalibration.ideal(W, H, 2 * math.degrees(math.atan(W / 2 / F)), B)
+    loc = BrickLocator(config_for({"bright_red": red, "bright_blue": blue}), calib, "sad")
+    res = loc.locate(left, right)
+    reds = [t for t in res.targets if t.detection.colour == "bright_red"]
+    assert len(reds) == 1, [(t.detection.size, t.status) for t in reds]
+    t, = reds
+    assert t.ok and t.detection.size == "2x6" and "parted by a higher one" in t.doubt
+    assert t.visible_fraction < 0.8
+    alone = loc.locate(*_textured_pair(bricks[:1])[:2]).targets   # the same brick with nothing over it
+    assert [a.detection.size for a in alone] == ["2x6"]
+    assert np.linalg.norm(t.centre_cam_m - alone[0].centre_cam_m) < 0.001
+    blues = [t for t in res.targets if t.detection.colour == "bright_blue"]
+    assert [b.detection.size for b in blues] == ["2x4"] and not blues[0].doubt
