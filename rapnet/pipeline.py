@@ -35,12 +35,15 @@ from rapnet.arm.planner import PickPlan, Plan, execute, from_target, load_planne
 from rapnet.errors import ConfigError, RapnetError
 from rapnet.perception.report import draw_targets
 from rapnet.perception.workspace import Workspace
+from rapnet.roi import Box
 from rapnet.types import StereoPair
 
 __all__ = ["Camera", "PickLoopConfig", "PickRecord", "EpisodeResult", "PickLoop", "SimScorer", "T_base_cam_for",
            "HandoverResult", "run_handover"]
 
 GRASP_WAYPOINTS = ("over", "approach", "grasp", "lift")
+#: The annotated frames show the tray enlarged to about this many columns, at most this many times.
+VIEW_WIDTH_PX, VIEW_MAX_SCALE = 640, 3.0
 
 
 class Camera(Protocol):
@@ -160,6 +163,8 @@ class PickLoop:
         self._failed: list[np.ndarray] = []
         self._passed_over = 0
         self._filled: collections.Counter = collections.Counter()   # bin name -> bricks released into it
+        self._view_box: Optional[Box] = None   # the part of the frame the annotated frames show (_view)
+        self._view_scale = 1.0
         self.planner_config = load_planner_config()
 
     # -- one look -------------------------------------------------------------------
@@ -186,9 +191,26 @@ class PickLoop:
         for k, v in (("move_to_view", t1 - t0), ("capture", t2 - t1), ("perception", t3 - t2), ("plan", t4 - t3)):
             result.timings[k] += v
         if self.config.annotate:
-            result.frames.append(draw_targets(pair.left, located.targets))
+            view, scale = self._view(located.floor, pair.left.shape)
+            result.frames.append(draw_targets(pair.left, located.targets, view=view, scale=scale))
         self._record_look(pair, located, T)
         return plan, located, t3 - t2
+
+    def _view(self, floor, shape) -> tuple[Optional[Box], float]:
+        """The part of the frame the annotated frames show, and its enlargement: the tray (the
+        first look's tray region, with a tenth of its size around it) enlarged to about
+        ``VIEW_WIDTH_PX`` columns, the same for every frame of the run; the whole frame until a
+        look has found the tray."""
+        if self._view_box is None and floor is not None and floor.region is not None and floor.region.any() \
+                and (floor.tray_found or floor.known):
+            H, W = shape[:2]
+            ys, xs = np.nonzero(floor.region)
+            mx, my = max(8, (xs.max() - xs.min()) // 10), max(8, (ys.max() - ys.min()) // 10)
+            x0, y0 = max(0, int(xs.min()) - mx), max(0, int(ys.min()) - my)
+            x1, y1 = min(W, int(xs.max()) + 1 + mx), min(H, int(ys.max()) + 1 + my)
+            self._view_box = Box(x0, y0, x1 - x0, y1 - y0)
+            self._view_scale = float(min(VIEW_MAX_SCALE, max(1.0, VIEW_WIDTH_PX / (x1 - x0))))
+        return self._view_box, self._view_scale
 
     def _plan(self, targets: list, q_view: np.ndarray) -> Plan:
         """The plan of the sure targets; of every target only when no sure one can be picked.

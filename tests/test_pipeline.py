@@ -88,6 +88,29 @@ def test_bricks_released_into_one_bin_spread_over_its_floor_and_stay_in_it():
     assert tops[:, 2].max() < 0.04   # no pile higher than four bricks
 
 
+class TrayLocator(TruthLocator):
+    """The truth, with a tray region over part of the frame (as a located floor carries)."""
+
+    def locate(self, left, right):
+        from rapnet.perception.geometry import Floor
+
+        res = super().locate(left, right)
+        region = np.zeros(left.shape[:2], bool)
+        region[30:90, 40:120] = True
+        res.floor = Floor((np.array([0.0, 0.0, -1.0]), 0.4), region, np.zeros(left.shape[:2], np.float32), True)
+        return res
+
+
+def test_the_annotated_frames_show_the_tray_enlarged(sim):
+    loop, _ = _loop(sim, TrayLocator(sim))
+    res = loop.run()
+    # the region (80 x 60 px) and 8 px around it, three times as large (640 columns at most 3x)
+    assert res.frames and all(f.shape == (3 * 76, 3 * 96, 3) for f in res.frames)
+    loop, _ = _loop(sim, TruthLocator(sim))   # no tray found: the whole frame
+    res = loop.run()
+    assert all(f.shape == (SMALL.height, SMALL.width, 3) for f in res.frames)
+
+
 class BlinkingLocator(TruthLocator):
     """The truth, except that the ``blink``-th frame finds nothing (a detection that misses a brick)."""
 

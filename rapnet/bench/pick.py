@@ -114,7 +114,8 @@ def run_pick_bench(methods: Sequence[str], episodes: int = 20, seed: int = 0, br
                 from rapnet.io.media import write_strip, write_video
 
                 if strip:
-                    out["strip"] = str(write_strip(res.frames, strip))
+                    # each look at its own size (the tray, enlarged: PickLoop._view), up to 640 columns
+                    out["strip"] = str(write_strip(res.frames, strip, width=min(640, res.frames[0].shape[1])))
                 if video:
                     out["video"] = str(write_video(res.frames, video))
                 if record:

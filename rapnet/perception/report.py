@@ -8,6 +8,7 @@ from typing import Optional
 import cv2
 import numpy as np
 
+from rapnet.errors import ValueRangeError
 from rapnet.perception.types import Status, Target
 
 __all__ = ["target_record", "draw_targets"]
@@ -43,36 +44,59 @@ def _colour(t: Target) -> tuple[int, int, int]:
     return (60, 60, 255)
 
 
-def draw_targets(image: np.ndarray, targets: list[Target], floor=None) -> np.ndarray:
+def draw_targets(image: np.ndarray, targets: list[Target], floor=None, view=None, scale: float = 1.0) -> np.ndarray:
     """A copy of the BGR ``image`` with each target's mask tinted, its box, class and position drawn.
 
     Green: located; orange: unknown colour or size; red: cut, occluded, no disparity or
     no calibration. OK targets show ``x, y, z`` in mm (camera frame) and the top-face outline.
     With ``floor`` (a :class:`~rapnet.perception.geometry.Floor` whose tray was found), the
     outline of the tray region searched is drawn in yellow: where bricks go unfound, it shows
-    whether the tray was.
+    whether the tray was. With ``view`` (a :class:`~rapnet.roi.Box`), only that part of the
+    image is drawn, enlarged ``scale`` times before the labels go on (a tray that fills a
+    quarter of the frame, with labels that stay legible).
     """
-    out = image.copy()
+    x0, y0 = (0, 0) if view is None else (view.x, view.y)
+    H, W = image.shape[:2]
+    x1, y1 = (W, H) if view is None else (min(W, view.x + view.w), min(H, view.y + view.h))
+    if not (0 <= x0 < x1 and 0 <= y0 < y1) or not scale > 0:
+        raise ValueRangeError(f"draw_targets: view {view} leaves nothing of a {W}x{H} image at scale {scale}")
+    size = (max(1, round((x1 - x0) * scale)), max(1, round((y1 - y0) * scale)))
+
+    def fit(img, interp):   # the view of a full-size array, at the drawing's size
+        part = np.ascontiguousarray(img[y0:y1, x0:x1])
+        return part if scale == 1.0 else cv2.resize(part, size, interpolation=interp)
+
+    def mask(m):
+        return fit(m.astype(np.uint8), cv2.INTER_NEAREST).astype(bool)
+
+    def pt(x, y):
+        return int(round((x - x0) * scale)), int(round((y - y0) * scale))
+
+    out = fit(image, cv2.INTER_LINEAR).copy()
     if floor is not None and floor.tray_found:
-        edge, _ = cv2.findContours(floor.region.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+        edge, _ = cv2.findContours(mask(floor.region).astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
         cv2.drawContours(out, edge, -1, (0, 220, 255), 1, cv2.LINE_AA)
     tint = out.copy()
     for t in targets:
         if t.detection.mask is not None:
-            tint[t.detection.mask] = _colour(t)
+            tint[mask(t.detection.mask)] = _colour(t)
     out = cv2.addWeighted(tint, 0.35, out, 0.65, 0)
     for t in targets:
         b, c = t.detection.box, _colour(t)
-        cv2.rectangle(out, (b.x, b.y), (b.x + b.w - 1, b.y + b.h - 1), c, 1)
+        (bx, by), (bx1, by1) = pt(b.x, b.y), pt(b.x + b.w, b.y + b.h)
+        cv2.rectangle(out, (bx, by), (bx1 - 1, by1 - 1), c, 1)
         corners = t.extra.get("corners_px")
         if t.ok and corners is not None:
-            cv2.polylines(out, [np.round(np.asarray(corners)).astype(np.int32)], True, (255, 255, 255), 1)
+            q = (np.asarray(corners, np.float64) - [x0, y0]) * scale
+            cv2.polylines(out, [np.round(q).astype(np.int32)], True, (255, 255, 255), 1)
         lines = [f"{t.id} {t.label}" if t.ok else f"{t.id} {t.detection.colour} {t.status.value}"]
         if t.ok:
             x, y, z = (1000 * t.centre_cam_m).round().astype(int)
             lines.append(f"{x},{y},{z}mm {math.degrees(t.yaw_cam_rad):.0f}d")
         for k, text in enumerate(lines):
-            org = (b.x, max(9, b.y - 3 - 10 * (len(lines) - 1 - k)))
-            cv2.putText(out, text, org, cv2.FONT_HERSHEY_PLAIN, 0.75, (0, 0, 0), 2, cv2.LINE_AA)
+            org = (bx, max(9, by - 3 - 10 * (len(lines) - 1 - k)))
+            # a dark edge one pixel around the text (a thicker stroke would advance each glyph further)
+            for dx, dy in ((-1, 0), (1, 0), (0, -1), (0, 1)):
+                cv2.putText(out, text, (org[0] + dx, org[1] + dy), cv2.FONT_HERSHEY_PLAIN, 0.75, (0, 0, 0), 1, cv2.LINE_AA)
             cv2.putText(out, text, org, cv2.FONT_HERSHEY_PLAIN, 0.75, c, 1, cv2.LINE_AA)
     return out

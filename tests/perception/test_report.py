@@ -20,3 +20,26 @@ def test_the_tray_region_searched_is_outlined_in_yellow():
     assert not yellow[20:40, 30:60].any() and not yellow[:5].any()               # not inside, not beyond
     # no tray found (the region is the whole image): nothing outlined; no floor: as before
     assert np.array_equal(draw_targets(img, [], _floor(False)), draw_targets(img, []))
+
+
+def test_a_view_of_the_picture_is_cut_out_and_enlarged_before_the_labels_go_on():
+    import pytest
+
+    from rapnet.errors import ValueRangeError
+    from rapnet.perception.types import Detection, Status, Target
+    from rapnet.roi import Box
+
+    img = np.full((60, 80, 3), 40, np.uint8)
+    m = np.zeros((60, 80), bool)
+    m[30:40, 40:50] = True
+    t = Target(1, Detection(Box(40, 30, 10, 10), "bright_red", "2x2", mask=m), Status.OCCLUDED, "hidden")
+    out = draw_targets(img, [t], view=Box(30, 20, 40, 30), scale=2.0)
+    assert out.shape == (60, 80, 3)
+    red = (out[..., 2] > 70) & (out[..., 1] < 60)     # the tint of a target that is not located
+    assert red[22:38, 22:38].all()                    # the mask, 10 px from the view's corner, twice as large
+    assert not red[22:38, 42:].any() and not red[42:].any()   # beside and below it (the label is above)
+    assert red[:20].any()                                       # the label, over the box
+    whole = draw_targets(img, [t])
+    assert np.array_equal(whole[30:40, 40:50], draw_targets(img, [t], view=Box(0, 0, 80, 60))[30:40, 40:50])
+    with pytest.raises(ValueRangeError, match="leaves nothing"):
+        draw_targets(img, [t], view=Box(90, 0, 10, 10))
