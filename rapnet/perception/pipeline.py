@@ -195,28 +195,14 @@ class BrickLocator:
         height, joined where together they make one known brick (pairs from :func:`fragment_pairs`):
         a plain top the detection disparity cannot match shows false height steps, which cut one
         brick into pieces, and shade gives a brick's side the darker colour of its plastic."""
-        from rapnet.perception.detect import blob_box
-        from rapnet.perception.types import Detection
+        band = self.config.mm("top_band_mm")
 
-        failed: set[tuple[int, int]] = set()   # pairs already matched and measured in vain
-        merged = True
-        while merged:
-            merged = False
-            for a, b in fragment_pairs(targets, self.config.mm("top_band_mm"), left):
-                if (id(a), id(b)) in failed:
-                    continue
-                union = a.detection.mask | b.detection.mask
-                # pieces of one plastic in two colours: the larger is the top, seen from above
-                top = a if a.detection.mask.sum() >= b.detection.mask.sum() else b
-                det = Detection(blob_box(union), top.detection.colour, score=max(a.detection.score, b.detection.score),
-                                mask=union)
-                t = self._target(a.id, det, left, right, rig, floor, detection_disparity)
-                if t.status == Status.OK:
-                    targets = [t if x is a else x for x in targets if x is not b]
-                    merged = True
-                    break
-                failed.add((id(a), id(b)))
-        return targets
+        def colour(a, b, _):   # pieces of one plastic in two colours: the larger is the top, seen from above
+            return (a if a.detection.mask.sum() >= b.detection.mask.sum() else b).detection.colour
+
+        return self._join_pairs(targets, lambda ts: [(a, b, None) for a, b in fragment_pairs(ts, band, left)],
+                                colour, lambda t, a, b, _: t.status == Status.OK,
+                                left, right, rig, floor, detection_disparity)
 
     def _join_hidden(self, targets: list, left, right, rig: Rig, floor: Floor,
                      detection_disparity: Optional[np.ndarray]) -> list:
@@ -225,6 +211,27 @@ class BrickLocator:
         neither piece has; the joined target is doubtful (its middle is under the other brick,
         which a pick loop takes first) and its visible fraction is its pixels' share of the
         pieces' hull."""
+        band = self.config.mm("top_band_mm")
+
+        def keep(t, a, b, hull):
+            if t.status != Status.OK or t.detection.size in (a.detection.size, b.detection.size):
+                return False
+            union = a.detection.mask | b.detection.mask
+            t.visible_fraction = min(t.visible_fraction, float(union.sum()) / float(hull.sum()))
+            t.doubt = t.doubt or (f"two pieces of one {t.detection.colour} brick parted by a higher one lying "
+                                  "across it, taken as one")
+            return True
+
+        return self._join_pairs(targets, lambda ts: hidden_pairs(ts, band), lambda a, b, _: a.detection.colour,
+                                keep, left, right, rig, floor, detection_disparity)
+
+    def _join_pairs(self, targets: list, pairs, colour, keep, left, right, rig: Rig, floor: Floor,
+                    detection_disparity: Optional[np.ndarray]) -> list:
+        """The joining loop of :meth:`_merge_fragments` and :meth:`_join_hidden`: for each pair
+        ``(a, b, info)`` that ``pairs(targets)`` lists, in its order, the union of the two masks is
+        located as one target (``a``'s id, ``colour(a, b, info)``); where ``keep(t, a, b, info)``
+        takes it (and may amend it), it replaces ``a``, ``b`` goes, and the pairs are listed again.
+        A pair measured in vain is not measured again."""
         from rapnet.perception.detect import blob_box
         from rapnet.perception.types import Detection
 
@@ -232,17 +239,14 @@ class BrickLocator:
         joined = True
         while joined:
             joined = False
-            for a, b, hull in hidden_pairs(targets, self.config.mm("top_band_mm")):
+            for a, b, info in pairs(targets):
                 if (id(a), id(b)) in failed:
                     continue
                 union = a.detection.mask | b.detection.mask
-                det = Detection(blob_box(union), a.detection.colour, score=max(a.detection.score, b.detection.score),
+                det = Detection(blob_box(union), colour(a, b, info), score=max(a.detection.score, b.detection.score),
                                 mask=union)
                 t = self._target(a.id, det, left, right, rig, floor, detection_disparity)
-                if t.status == Status.OK and t.detection.size not in (a.detection.size, b.detection.size):
-                    t.visible_fraction = min(t.visible_fraction, float(union.sum()) / float(hull.sum()))
-                    t.doubt = t.doubt or (f"two pieces of one {t.detection.colour} brick parted by a higher one lying "
-                                          "across it, taken as one")
+                if keep(t, a, b, info):
                     targets = [t if x is a else x for x in targets if x is not b]
                     joined = True
                     break
