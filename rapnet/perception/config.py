@@ -78,6 +78,12 @@ class PerceptionConfig:
             ``max_colour_distance`` from every model stays of unknown colour). None: the
             nearest Gaussian names it. In the file: the path of its ``.npz``, relative to the
             YAML.
+        size_model: a learned second opinion on each located brick's size
+            (:class:`~rapnet.perception.size_model.SizeModel`): where it names another size with at
+            least ``size_model_confidence``, the brick is measured again as that size, which stands
+            where the footprint fits. None: the footprint rule alone. In the file: the path of its
+            ``.onnx``, relative to the YAML.
+        size_model_confidence: the size model's probability that overrules the footprint rule.
     """
 
     colours: tuple = ()
@@ -104,6 +110,8 @@ class PerceptionConfig:
     unary_top: bool = True
     balance_prior: Optional[float] = 0.3
     colour_classifier: Optional[ColourClassifier] = None
+    size_model: Optional[object] = None
+    size_model_confidence: float = 0.7
     notes: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -141,6 +149,10 @@ class PerceptionConfig:
             if sorted(self.colour_classifier.names) != sorted(names):
                 raise ConfigError(f"colour_classifier: its colours {sorted(self.colour_classifier.names)} are not the "
                                   f"colour models' {sorted(names)}; refit it with `rapnet perception fit --classifier`")
+        if self.size_model is not None and not hasattr(self.size_model, "probabilities"):
+            raise ConfigError("size_model: expected a SizeModel (in the file: the path of its .onnx)")
+        if not 0 < float(self.size_model_confidence) <= 1:
+            raise ConfigError(f"size_model_confidence: expected a probability in (0, 1], got {self.size_model_confidence}")
         bad = [s for s in self.sizes if s not in BRICK_SIZES]
         if bad or not self.sizes:
             raise ConfigError(f"sizes: expected a non-empty subset of {list(BRICK_SIZES)}, got {list(self.sizes)}")
@@ -181,7 +193,14 @@ def load_perception_config(path: str | os.PathLike | None = None) -> PerceptionC
         if not isinstance(clf, str):
             raise ConfigError(f"{p}: colour_classifier: expected the path of a .npz (relative to the YAML), got {clf!r}")
         clf = ColourClassifier.load(p.parent / clf)
-    return build_dataclass(PerceptionConfig, {**raw, "colours": tuple(models), "colour_classifier": clf}, str(p))
+    sizes = raw.pop("size_model", None)
+    if sizes is not None:
+        from rapnet.perception.size_model import SizeModel
+        if not isinstance(sizes, str):
+            raise ConfigError(f"{p}: size_model: expected the path of a .onnx (relative to the YAML), got {sizes!r}")
+        sizes = SizeModel(p.parent / sizes)
+    return build_dataclass(PerceptionConfig, {**raw, "colours": tuple(models), "colour_classifier": clf,
+                                              "size_model": sizes}, str(p))
 
 
 def save_perception_config(path: str | os.PathLike, cfg: PerceptionConfig, header: str = "") -> None:
@@ -190,11 +209,13 @@ def save_perception_config(path: str | os.PathLike, cfg: PerceptionConfig, heade
     from rapnet.io import atomic_write_text
 
     out = {k: (list(v) if isinstance(v, tuple) else v) for k, v in cfg.__dict__.items()
-           if k not in ("colours", "colour_classifier")}
+           if k not in ("colours", "colour_classifier", "size_model")}
     if cfg.colour_classifier is not None:  # beside the YAML, which names it
         name = Path(path).with_suffix(".colour.npz").name
         cfg.colour_classifier.save(Path(path).parent / name)
         out["colour_classifier"] = name
+    if cfg.size_model is not None:  # the model stays where it is; the YAML names it relative to itself
+        out["size_model"] = os.path.relpath(Path(cfg.size_model.path).resolve(), Path(path).resolve().parent)
     out["colours"] = {c.name: {"lab": [round(v, 3) for v in c.mean],
                                "cov": [[round(v, 4) for v in row] for row in c.cov]} for c in cfg.colours}
     text = yaml.safe_dump(out, sort_keys=False, default_flow_style=None, width=120)

@@ -153,6 +153,7 @@ class BrickLocator:
         targets = self._merge_fragments(targets, left, right, rig, floor, detection_disparity)
         targets = self._join_hidden(targets, left, right, rig, floor, detection_disparity)
         targets = self._split_unknown(targets, left, right, rig, floor, detection_disparity)
+        targets = self._size_opinion(targets, left, right, rig, floor, detection_disparity)
         recoloured(targets, left, self.config)
         t3 = time.perf_counter()
         return LocateResult(targets, detection_disparity, floor,
@@ -304,13 +305,45 @@ class BrickLocator:
         box over the reachable depths, then :func:`measure_brick` on the tray ``floor``."""
         return self._target(tid, det, left, right, Rig.from_calibration(self.calib), floor, detection_disparity)
 
+    def _size_opinion(self, targets: list, left, right, rig: Rig, floor: Floor,
+                      detection_disparity: Optional[np.ndarray] = None) -> list:
+        """The size model's second opinion (:mod:`~rapnet.perception.size_model`): a located target
+        that it gives another size with at least ``size_model_confidence`` is measured again as that
+        size, and takes it where the footprint fits. Every target it saw keeps the model's
+        probability of its final size in ``extra['size_model_p']``."""
+        from rapnet.perception.size_model import SIZE_CLASSES, target_inputs
+
+        model = self.config.size_model
+        if model is None:
+            return targets
+        seen = [(i, x) for i, x in enumerate(target_inputs(t, left, floor, rig) for t in targets) if x is not None]
+        if not seen:
+            return targets
+        probs = model.probabilities(np.stack([x[0] for _, x in seen]), np.stack([x[1] for _, x in seen]))
+        out = list(targets)
+        for (i, _), p in zip(seen, probs):
+            t, sizes = out[i], p[:len(SIZE_CLASSES)]
+            k = int(np.argmax(sizes))
+            best = SIZE_CLASSES[k]
+            if best != t.detection.size and sizes[k] >= self.config.size_model_confidence and best in self.config.sizes:
+                again = self._target(t.id, dataclasses.replace(t.detection), left, right, rig, floor,
+                                     detection_disparity, sizes=(best,))
+                if again.ok and again.detection.size == best:
+                    again.doubt = t.doubt
+                    again.extra["size_rule"] = t.detection.size
+                    out[i] = t = again
+            if t.detection.size in SIZE_CLASSES:
+                t.extra["size_model_p"] = float(p[SIZE_CLASSES.index(t.detection.size)])
+        return out
+
     def _target(self, tid: int, det, left, right, rig: Rig, floor: Floor,
-                detection_disparity: Optional[np.ndarray] = None) -> Target:
+                detection_disparity: Optional[np.ndarray] = None, sizes: Optional[tuple] = None) -> Target:
         if det.status != Status.OK:
             return Target(tid, det, det.status, det.reason)
+        cfg = self.config if sizes is None else dataclasses.replace(self.config, sizes=tuple(sizes))
         r = self._match_box(left, right, self._roi_box(det.box, left.shape))
         disp = np.where(det.mask, r.disparity.data, np.nan).astype(np.float32)
-        m = measure_brick(det.mask, disp, rig, floor.plane, self.config, floor.height, r.disparity.confidence,
+        m = measure_brick(det.mask, disp, rig, floor.plane, cfg, floor.height, r.disparity.confidence,
                           floor.exact, r.unary)  # read only where ``disp`` is valid
         source, doubt = "roi", ""
         if detection_disparity is not None and not _heights_agree(m, det.mask, floor.height, self.config):
@@ -320,7 +353,7 @@ class BrickLocator:
             # target stays doubtful (picked only when no sure target is left)
             roi_h = m.height_above_floor_m
             disp = np.where(det.mask, detection_disparity, np.nan).astype(np.float32)
-            m = measure_brick(det.mask, disp, rig, floor.plane, self.config, floor.height, exact_floor=floor.exact)
+            m = measure_brick(det.mask, disp, rig, floor.plane, cfg, floor.height, exact_floor=floor.exact)
             source = "detection"
             doubt = (f"the ROI match puts its top {1000 * roi_h:.1f} mm above the floor, the detection disparity "
                      "elsewhere; measured on the detection disparity")

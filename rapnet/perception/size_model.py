@@ -1,0 +1,190 @@
+"""A learned second opinion on a located brick's size (ONNX, onnxruntime only).
+
+The footprint rule (:func:`~rapnet.perception.localise.decide_size`) reads a brick's size from
+three numbers: the long and short side of its top face and its thickness. In a pile these
+are noisy, and a 1x4 on its side measures much like a 2x4 standing up. What tells them apart
+in the picture (the studs along a side, the shaded walls, the bricks around) the rule cannot
+read. The size model sees it: a small network that takes the target's neighbourhood of the left
+image, cut out around the target's centre, turned so that its long side lies along the rows and
+scaled to :data:`PX_PER_MM` (:func:`size_input`), with the target's mask, top face and heights
+above the floor. It also takes the rule's own measurements and costs (:func:`size_scalars`),
+and gives a probability per size and for "no brick" (:data:`NONE`).
+
+The pipeline (:class:`~rapnet.perception.pipeline.BrickLocator`) asks it about every located
+target. Where it names another size with at least the config's ``size_model_confidence``,
+the brick is measured again as that size. The new size stands only where its footprint fits
+(within ``size_tolerance_mm``). The network is trained on our renders
+(:mod:`rapnet.train.sizenet`); its card is in ``rapnet/weights/MODEL_CARD.md``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Optional
+
+import cv2
+import numpy as np
+
+from rapnet.errors import ConfigError, ShapeError
+
+__all__ = ["SIZE_CLASSES", "NONE", "CROP_PX", "PX_PER_MM", "MARGIN_PX", "N_CHANNELS", "N_SCALARS",
+           "size_input", "size_scalars", "target_inputs", "SizeModel"]
+
+#: The sizes the model tells apart, then "no brick" (a distractor, the tray).
+SIZE_CLASSES = ("1x2", "1x4", "2x2", "2x4", "2x6")
+NONE = "none"
+#: Side of the model's input in pixels, at :data:`PX_PER_MM` (64 mm: a 2x6 and its neighbours).
+CROP_PX = 64
+PX_PER_MM = 1.0
+#: Pixels around a target's box that its input reads (the rest of a turned window is zero).
+MARGIN_PX = 24
+N_CHANNELS = 7
+N_SCALARS = 17
+#: Heights above the floor are given in units of this (NaN: -1 before scaling, and a flag).
+HEIGHT_UNIT_M = 0.02
+#: The cost of a size the rule's measurements miss by more than this is this (metres).
+COST_CAP_M = 0.05
+
+
+def _long_axis_deg(corners_px: np.ndarray) -> float:
+    c = np.asarray(corners_px, np.float64)
+    if c.shape != (4, 2) or not np.isfinite(c).all():
+        raise ShapeError(f"corners_px: expected 4 finite (x, y) corners, got shape {c.shape}")
+    e1, e2 = c[1] - c[0], c[2] - c[1]
+    ax = e1 if np.hypot(*e1) >= np.hypot(*e2) else e2
+    return math.degrees(math.atan2(ax[1], ax[0]))
+
+
+def size_input(left: np.ndarray, height: np.ndarray, mask: np.ndarray, top: Optional[np.ndarray],
+               corners_px, depth_m: float, focal_px: float, origin=(0, 0)) -> np.ndarray:
+    """The model's image input for one target: float32 (:data:`N_CHANNELS`, CROP_PX, CROP_PX).
+
+    Args:
+        left: (h, w, 3) uint8 BGR (the pipeline's order) of the region the target's box and :data:`MARGIN_PX` cover
+            (or the whole image, with ``origin`` (0, 0)).
+        height: (h, w) metres above the floor (NaN where unknown).
+        mask: bool (h, w) the target's pixels; ``top``: those of its top face (None: the mask).
+        corners_px: the top face's 4 corners in whole-image pixels (``Target.extra['corners_px']``).
+        depth_m: the target's depth (camera z); ``focal_px``: the rig's focal length.
+        origin: (x, y) of the region's first pixel in the whole image.
+
+    The window is centred on the mask's centroid, turned so that the top face's long side runs
+    along the rows, and scaled to :data:`PX_PER_MM` at the target's depth. Channels: B, G, R over
+    twice the top face's mean brightness (the light's level removed), the mask, the top face,
+    the heights over :data:`HEIGHT_UNIT_M` (-1 where unknown, clipped to [-1, 3]) and where they
+    are known.
+    """
+    if left.ndim != 3 or left.shape[2] != 3 or left.shape[:2] != mask.shape or height.shape != mask.shape:
+        raise ShapeError(f"size_input: left {left.shape}, height {height.shape} and mask {mask.shape} must share (h, w)")
+    if not mask.any():
+        raise ShapeError("size_input: the mask is empty")
+    if not (depth_m > 0 and focal_px > 0):
+        raise ConfigError(f"size_input: depth {depth_m} m and focal length {focal_px} px must be positive")
+    top = mask if top is None or not top.any() else top
+    ang = _long_axis_deg(np.asarray(corners_px, np.float64) - np.asarray(origin, np.float64))
+    ys, xs = np.nonzero(mask)
+    cen = (float(xs.mean()), float(ys.mean()))
+    M = cv2.getRotationMatrix2D(cen, ang, PX_PER_MM / (focal_px / depth_m / 1000.0))
+    M[:, 2] += (CROP_PX / 2 - cen[0], CROP_PX / 2 - cen[1])
+    img = left.astype(np.float32) / 255.0
+    ref = float(img[top].mean()) + 1e-3
+    h = np.nan_to_num(height.astype(np.float32), nan=-HEIGHT_UNIT_M)
+    chans = [img[..., k] * (0.5 / ref) for k in range(3)]
+    chans += [mask.astype(np.float32), top.astype(np.float32), np.clip(h / HEIGHT_UNIT_M, -1.0, 3.0),
+              np.isfinite(height).astype(np.float32)]
+    return np.stack([cv2.warpAffine(c, M, (CROP_PX, CROP_PX), flags=cv2.INTER_LINEAR,
+                                    borderMode=cv2.BORDER_CONSTANT, borderValue=0.0) for c in chans])
+
+
+def _size_cost(long_m: float, short_m: float, thickness_m: Optional[float], size: str) -> float:
+    from rapnet.perception.localise import brick_faces, face_outline
+    best = COST_CAP_M
+    for f in brick_faces(size):
+        ol, os_ = face_outline(f)
+        c = 0.5 * (abs(long_m - ol) + abs(short_m - os_)) + (0.5 * abs(thickness_m - f[2]) if thickness_m is not None else 0.0)
+        best = min(best, c)
+    return best
+
+
+def size_scalars(footprint_m, thickness_m: Optional[float], height_above_floor_m: Optional[float],
+                 visible_fraction: float, depth_m: float, doubtful: bool, size: Optional[str]) -> np.ndarray:
+    """The rule's view of a target, float32 (:data:`N_SCALARS`,): the top face's sides, thickness
+    and height above the floor (cm), the visible fraction, twice the depth (m), whether it is
+    doubtful, the rule's size (one-hot over :data:`SIZE_CLASSES`) and the rule's cost of each size (cm)."""
+    lo, sh = (float(v) for v in footprint_m)
+    th = None if thickness_m is None else float(thickness_m)
+    v = [lo * 100, sh * 100, (th or 0.0) * 100, float(height_above_floor_m or 0.0) * 100,
+         float(visible_fraction), 2.0 * float(depth_m), float(bool(doubtful))]
+    v += [float(size == s) for s in SIZE_CLASSES]
+    v += [_size_cost(lo, sh, th, s) * 100 for s in SIZE_CLASSES]
+    return np.asarray(v, np.float32)
+
+
+def target_inputs(target, left: np.ndarray, floor, rig) -> Optional[tuple[np.ndarray, np.ndarray]]:
+    """(:func:`size_input`, :func:`size_scalars`) of a located target of the frame ``left``
+    (BGR), on ``floor`` (:class:`~rapnet.perception.geometry.Floor`) and ``rig``; None for a
+    target that is not located (no footprint to turn the window by)."""
+    corners = target.extra.get("corners_px") if target.extra else None
+    if not target.ok or target.detection.mask is None or corners is None or target.footprint_m is None:
+        return None
+    H, W = left.shape[:2]
+    b = target.detection.box
+    x0, y0 = max(0, b.x - MARGIN_PX), max(0, b.y - MARGIN_PX)
+    x1, y1 = min(W, b.x + b.w + MARGIN_PX), min(H, b.y + b.h + MARGIN_PX)
+    top = target.extra.get("top_mask")
+    height = floor.height if floor is not None and floor.height is not None else np.full((H, W), np.nan, np.float32)
+    z = float(target.centre_cam_m[2])
+    image = size_input(left[y0:y1, x0:x1], height[y0:y1, x0:x1], target.detection.mask[y0:y1, x0:x1],
+                       None if top is None else top[y0:y1, x0:x1], corners, z, rig.focal_px, (x0, y0))
+    return image, size_scalars(target.footprint_m, target.extra.get("thickness_m"),
+                               target.extra.get("height_above_floor_m"), target.visible_fraction, z,
+                               bool(target.doubt), target.detection.size)
+
+
+class SizeModel:
+    """An exported size network (``.onnx``, with its classes in the model's metadata).
+
+    Raises:
+        ConfigError: the file is missing, truncated or not a size model.
+    """
+
+    def __init__(self, path, threads: int = 1):
+        import onnx
+        import onnxruntime as ort
+
+        self.path = Path(path)
+        if not self.path.is_file():
+            raise ConfigError(f"size model {self.path} not found: train one with `python train/train_sizenet.py` "
+                              "or leave size_model out of the perception config")
+        try:
+            meta = {p.key: p.value for p in onnx.load(str(self.path), load_external_data=False).metadata_props}
+            opts = ort.SessionOptions()
+            opts.intra_op_num_threads = threads
+            opts.inter_op_num_threads = 1
+            self._sess = ort.InferenceSession(str(self.path), opts, providers=["CPUExecutionProvider"])
+        except Exception as e:  # a truncated or foreign file
+            raise ConfigError(f"size model {self.path} cannot be read ({type(e).__name__}: {e}); "
+                              "re-export it or restore the shipped rapnet/weights/sizes.onnx") from e
+        try:
+            self.classes = tuple(json.loads(meta["classes"]))
+            crop = int(meta["crop_px"]); ppm = float(meta["px_per_mm"])
+        except (KeyError, ValueError) as e:
+            raise ConfigError(f"{self.path} is not a rapnet size model (metadata {sorted(meta)})") from e
+        if self.classes != SIZE_CLASSES + (NONE,) or crop != CROP_PX or ppm != PX_PER_MM:
+            raise ConfigError(f"{self.path}: classes {self.classes}, crop {crop} px at {ppm} px/mm do not match "
+                              f"this rapnet's {SIZE_CLASSES + (NONE,)}, {CROP_PX} px at {PX_PER_MM} px/mm")
+
+    def probabilities(self, images: np.ndarray, scalars: np.ndarray) -> np.ndarray:
+        """(N, len(classes)) probabilities for N inputs of :func:`size_input` and :func:`size_scalars`."""
+        images = np.ascontiguousarray(images, np.float32)
+        scalars = np.ascontiguousarray(scalars, np.float32)
+        if images.ndim != 4 or images.shape[1:] != (N_CHANNELS, CROP_PX, CROP_PX) or scalars.shape != (len(images), N_SCALARS):
+            raise ShapeError(f"size model inputs: images {images.shape}, scalars {scalars.shape}; expected "
+                             f"(N, {N_CHANNELS}, {CROP_PX}, {CROP_PX}) and (N, {N_SCALARS})")
+        if len(images) == 0:
+            return np.zeros((0, len(self.classes)), np.float32)
+        (logits,) = self._sess.run(None, {"image": images, "scalars": scalars})
+        e = np.exp(logits - logits.max(1, keepdims=True))
+        return e / e.sum(1, keepdims=True)

@@ -1,0 +1,170 @@
+import dataclasses
+import math
+
+import cv2
+import numpy as np
+import pytest
+
+from rapnet.errors import ConfigError, ShapeError
+from rapnet.perception.size_model import (CROP_PX, N_CHANNELS, N_SCALARS, SIZE_CLASSES, SizeModel, size_input,
+                                          size_scalars)
+
+
+def _rotated_brick(long_mm, short_mm, angle_deg, z=0.4, f=457.0, shape=(160, 200)):
+    """A filled rectangle of the given size in mm at depth z, turned by angle_deg, and its corners."""
+    ppm = f / z / 1000.0
+    rect = ((100.0, 80.0), (long_mm * ppm, short_mm * ppm), angle_deg)
+    corners = cv2.boxPoints(rect)
+    mask = np.zeros(shape, np.uint8)
+    cv2.fillPoly(mask, [np.round(corners).astype(np.int32)], 1)
+    return mask.astype(bool), corners
+
+
+def test_the_input_turns_the_long_side_along_the_rows_at_one_pixel_per_mm():
+    mask, corners = _rotated_brick(31.8, 15.8, 35.0)
+    left = np.zeros(mask.shape + (3,), np.uint8)
+    left[mask] = (40, 80, 160)
+    height = np.where(mask, 0.0113, 0.0).astype(np.float32)
+    height[:10] = np.nan
+    x = size_input(left, height, mask, None, corners, 0.4, 457.0)
+    assert x.shape == (N_CHANNELS, CROP_PX, CROP_PX) and x.dtype == np.float32
+    m = x[3] > 0.5
+    ys, xs = np.nonzero(m)
+    assert abs((xs.max() - xs.min() + 1) - 31.8) <= 2 and abs((ys.max() - ys.min() + 1) - 15.8) <= 2
+    assert abs(xs.mean() - CROP_PX / 2) < 1.5 and abs(ys.mean() - CROP_PX / 2) < 1.5
+    inner = cv2.erode(m.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+    # brightness over twice the top face's mean: the face itself reads 0.5 whatever the light,
+    # its colour (the channels' ratios) kept
+    assert x[:3][:, inner].mean() == pytest.approx(0.5, abs=0.01)
+    assert np.allclose(x[:3][:, inner].mean(1) / x[0][inner].mean(), [1, 2, 4], atol=0.01)
+    brighter = size_input((left.astype(int) * 3 // 2).astype(np.uint8), height, mask, None, corners, 0.4, 457.0)
+    assert brighter[:3][:, inner].mean() == pytest.approx(0.5, abs=0.01)
+    assert np.allclose(x[5][inner], 0.0113 / 0.02, atol=0.01)
+
+
+def test_the_input_of_a_region_matches_that_of_the_whole_image():
+    mask, corners = _rotated_brick(23.8, 7.8, -20.0)
+    left = np.random.default_rng(0).integers(0, 255, mask.shape + (3,), np.uint8)
+    height = np.random.default_rng(1).random(mask.shape).astype(np.float32) * 0.02
+    whole = size_input(left, height, mask, None, corners, 0.4, 457.0)
+    x0, y0 = 40, 30
+    part = size_input(left[y0:, x0:], height[y0:, x0:], mask[y0:, x0:], None, corners, 0.4, 457.0, origin=(x0, y0))
+    assert np.allclose(whole, part, atol=1e-5)
+
+
+def test_bad_inputs_are_refused():
+    mask, corners = _rotated_brick(31.8, 15.8, 0.0)
+    left = np.zeros(mask.shape + (3,), np.uint8)
+    h = np.zeros(mask.shape, np.float32)
+    with pytest.raises(ShapeError, match="empty"):
+        size_input(left, h, np.zeros_like(mask), None, corners, 0.4, 457.0)
+    with pytest.raises(ShapeError, match="share"):
+        size_input(left[:-1], h, mask, None, corners, 0.4, 457.0)
+    with pytest.raises(ShapeError, match="corners"):
+        size_input(left, h, mask, None, corners[:3], 0.4, 457.0)
+    with pytest.raises(ConfigError, match="positive"):
+        size_input(left, h, mask, None, corners, 0.0, 457.0)
+
+
+def test_the_scalars_carry_the_rules_size_and_its_cost_of_each_size():
+    v = size_scalars((0.0318, 0.0158), 0.0096, 0.0113, 0.9, 0.4, False, "2x4")
+    assert v.shape == (N_SCALARS,)
+    onehot, costs = v[7:12], v[12:]
+    assert onehot.tolist() == [float(s == "2x4") for s in SIZE_CLASSES]
+    assert costs[SIZE_CLASSES.index("2x4")] == pytest.approx(0.0, abs=1e-6)
+    assert min(costs[i] for i, s in enumerate(SIZE_CLASSES) if s != "2x4") > 0.1    # cm
+
+
+def _export(tmp_path, **meta):
+    torch = pytest.importorskip("torch")
+    from rapnet.train.sizenet import SizeNet, export_sizenet
+
+    torch.manual_seed(0)
+    net = SizeNet(width=8)
+    path = export_sizenet(net, tmp_path / "sizes.onnx")
+    if meta:
+        import onnx
+        m = onnx.load(str(path))
+        for p in m.metadata_props:
+            if p.key in meta:
+                p.value = meta[p.key]
+        onnx.save(m, str(path))
+    return net, path
+
+
+def test_an_exported_model_gives_the_networks_probabilities(tmp_path):
+    torch = pytest.importorskip("torch")
+    net, path = _export(tmp_path)
+    model = SizeModel(path)
+    rng = np.random.default_rng(0)
+    x = rng.random((3, N_CHANNELS, CROP_PX, CROP_PX), np.float32)
+    s = rng.random((3, N_SCALARS), np.float32)
+    with torch.no_grad():
+        want = torch.softmax(net(torch.from_numpy(x), torch.from_numpy(s)), 1).numpy()
+    got = model.probabilities(x, s)
+    assert got.shape == (3, len(SIZE_CLASSES) + 1)
+    assert np.allclose(got, want, atol=1e-5)
+    with pytest.raises(ShapeError):
+        model.probabilities(x[:, :3], s)
+
+
+def test_a_missing_truncated_or_foreign_model_file_is_a_clear_error(tmp_path):
+    with pytest.raises(ConfigError, match="not found"):
+        SizeModel(tmp_path / "none.onnx")
+    _, path = _export(tmp_path)
+    cut = tmp_path / "cut.onnx"
+    cut.write_bytes(path.read_bytes()[:2000])
+    with pytest.raises(ConfigError, match="cannot be read"):
+        SizeModel(cut)
+    _, other = _export(tmp_path, crop_px="48")
+    with pytest.raises(ConfigError, match="do not match"):
+        SizeModel(other)
+
+
+class _Opinion:
+    """A stand-in size model that names one size with a given probability for every target."""
+
+    path = "stub.onnx"
+
+    def __init__(self, size, p):
+        self.size, self.p = size, p
+
+    def probabilities(self, images, scalars):
+        out = np.full((len(images), len(SIZE_CLASSES) + 1), (1 - self.p) / len(SIZE_CLASSES), np.float32)
+        out[:, SIZE_CLASSES.index(self.size)] = self.p
+        return out
+
+
+def _locate_2x4(opinion):
+    from rapnet.perception.pipeline import BrickLocator
+    from rapnet.types import StereoCalibration
+
+    from .conftest import B, F, config_for
+    from .test_pipeline import _textured_pair
+
+    red = (20, 20, 200)
+    left, right, masks = _textured_pair([(red, (0.0, 0.0), 0.0318, 0.0158, 0.3, 0.0096)])
+    H, W = masks.shape
+    calib = StereoCalibration.ideal(W, H, 2 * math.degrees(math.atan(W / 2 / F)), B)
+    cfg = config_for({"bright_red": red})
+    if opinion is not None:
+        cfg = dataclasses.replace(cfg, size_model=opinion)
+    (t,) = BrickLocator(cfg, calib, "sad").locate(left, right).targets
+    return t
+
+
+def test_a_confident_opinion_of_a_size_that_fits_the_footprint_is_taken():
+    rule = _locate_2x4(None)
+    assert rule.ok and rule.detection.size == "2x4"
+    t = _locate_2x4(_Opinion("1x4", 0.95))   # a 1x4 on its side: 31.8 x 11.3 mm, within the tolerance
+    assert t.ok and t.detection.size == "1x4" and t.extra["size_rule"] == "2x4"
+    assert t.extra["size_model_p"] == pytest.approx(0.95)
+    assert np.linalg.norm(t.centre_cam_m[:2] - rule.centre_cam_m[:2]) < 0.002
+
+
+def test_an_opinion_that_is_unsure_or_does_not_fit_leaves_the_rules_size():
+    t = _locate_2x4(_Opinion("1x4", 0.6))
+    assert t.detection.size == "2x4" and "size_rule" not in t.extra
+    t = _locate_2x4(_Opinion("2x6", 0.99))   # 47.8 mm long: the footprint does not fit
+    assert t.ok and t.detection.size == "2x4" and "size_rule" not in t.extra
+    assert t.extra["size_model_p"] == pytest.approx(0.01 / len(SIZE_CLASSES))
