@@ -16,6 +16,7 @@ brightness changes, AdamW with one cosine cycle), with a checkpoint per epoch an
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 from pathlib import Path
@@ -95,7 +96,8 @@ def scene_samples(locator, scene) -> dict:
 def write_seed_samples(out_dir, seed: int, method: str = "luo-onnx-roi", count: int = 12,
                        cache_root: Optional[Path] = None) -> Path:
     """Samples of the ``count`` bin_robot renders of ``seed`` (rendered as the localisation bench
-    renders them, reused when cached) as ``out_dir/<seed>.npz``; an existing file is kept."""
+    renders them, reused when cached) as ``out_dir/<seed>.npz``; an existing file is kept. The
+    targets are located by the shipped perception config without its size model."""
     from rapnet.bench.localisation import render_cache
     from rapnet.io import load_calibration
     from rapnet.perception.config import load_perception_config
@@ -109,7 +111,9 @@ def write_seed_samples(out_dir, seed: int, method: str = "luo-onnx-roi", count: 
     dirs = [cache / f"{i:06d}" for i in range(count)]
     if not all((d / "objects.json").is_file() for d in dirs):
         dirs = render_cache(cache, count, seed)
-    locator = BrickLocator(load_perception_config(), load_calibration(cache / "rig.yaml"), method)
+    # the rule alone, as the model is asked before it changes any size
+    config = dataclasses.replace(load_perception_config(), size_model=None)
+    locator = BrickLocator(config, load_calibration(cache / "rig.yaml"), method)
     parts = [scene_samples(locator, load_rendered_scene(d)) for d in dirs]
     with atomic_path(out) as tmp:
         with open(tmp, "wb") as f:

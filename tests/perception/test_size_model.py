@@ -168,3 +168,28 @@ def test_an_opinion_that_is_unsure_or_does_not_fit_leaves_the_rules_size():
     t = _locate_2x4(_Opinion("2x6", 0.99))   # 47.8 mm long: the footprint does not fit
     assert t.ok and t.detection.size == "2x4" and "size_rule" not in t.extra
     assert t.extra["size_model_p"] == pytest.approx(0.01 / len(SIZE_CLASSES))
+
+
+def test_the_shipped_config_names_the_shipped_model_and_a_saved_copy_keeps_it(tmp_path):
+    from rapnet.perception.config import load_perception_config, save_perception_config
+
+    cfg = load_perception_config()
+    assert isinstance(cfg.size_model, SizeModel) and cfg.size_model.path.resolve().name == "sizes.onnx"
+    save_perception_config(tmp_path / "sub" / "mine.yaml", cfg)
+    again = load_perception_config(tmp_path / "sub" / "mine.yaml")
+    assert again.size_model.path.resolve() == cfg.size_model.path.resolve()
+    assert again.size_model_confidence == cfg.size_model_confidence
+
+
+def test_a_config_naming_a_missing_model_or_a_bad_confidence_is_a_clear_error(tmp_path):
+    from rapnet.perception.config import PerceptionConfig, default_config_path, load_perception_config
+
+    text = default_config_path().read_text().replace("../../weights/sizes.onnx", "nowhere.onnx")
+    (tmp_path / "b.yaml").write_text(text)
+    (tmp_path / "bricks.colour.npz").write_bytes((default_config_path().parent / "bricks.colour.npz").read_bytes())
+    with pytest.raises(ConfigError, match="nowhere.onnx not found"):
+        load_perception_config(tmp_path / "b.yaml")
+    with pytest.raises(ConfigError, match="size_model_confidence"):
+        PerceptionConfig(size_model_confidence=0.0)
+    with pytest.raises(ConfigError, match="expected a SizeModel"):
+        PerceptionConfig(size_model="sizes.onnx")

@@ -51,6 +51,7 @@ def test_too_few_or_no_samples_are_refused(tmp_path):
 
 
 def test_the_samples_of_a_scene_are_its_located_targets_labelled_by_the_brick_under_them(tmp_path):
+    import dataclasses
     import os
     os.environ.setdefault("MUJOCO_GL", "egl")
     from rapnet.io import load_calibration
@@ -62,7 +63,8 @@ def test_the_samples_of_a_scene_are_its_located_targets_labelled_by_the_brick_un
 
     (d,) = write_cell_samples(tmp_path, seed=11, count=1, progress=False)
     scene = load_rendered_scene(d)
-    locator = BrickLocator(load_perception_config(), load_calibration(tmp_path / "rig.yaml"), "sad")
+    config = dataclasses.replace(load_perception_config(), size_model=None)
+    locator = BrickLocator(config, load_calibration(tmp_path / "rig.yaml"), "sad")
     s = scene_samples(locator, scene)
     n = len(s["label"])
     assert n >= 3 and s["image"].shape == (n, N_CHANNELS, CROP_PX, CROP_PX) and s["scalars"].shape == (n, N_SCALARS)
