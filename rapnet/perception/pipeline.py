@@ -218,7 +218,8 @@ class BrickLocator:
             if t.status != Status.OK or t.detection.size in (a.detection.size, b.detection.size):
                 return False
             union = a.detection.mask | b.detection.mask
-            t.visible_fraction = min(t.visible_fraction, float(union.sum()) / float(hull.sum()))
+            t.extra["hull_visible"] = float(union.sum()) / float(hull.sum())
+            t.visible_fraction = min(t.visible_fraction, t.extra["hull_visible"])
             t.doubt = t.doubt or (f"two pieces of one {t.detection.colour} brick parted by a higher one lying "
                                   "across it, taken as one")
             return True
@@ -329,7 +330,10 @@ class BrickLocator:
                 again = self._target(t.id, dataclasses.replace(t.detection), left, right, rig, floor,
                                      detection_disparity, sizes=(best,))
                 if again.ok and again.detection.size == best:
-                    again.doubt = t.doubt
+                    again.doubt = t.doubt or again.doubt
+                    if "hull_visible" in t.extra:   # a joined brick (_join_hidden): its hidden middle stays hidden
+                        again.extra["hull_visible"] = t.extra["hull_visible"]
+                        again.visible_fraction = min(again.visible_fraction, t.extra["hull_visible"])
                     again.extra["size_rule"] = t.detection.size
                     out[i] = t = again
             if t.detection.size in SIZE_CLASSES:
