@@ -72,3 +72,16 @@ def test_the_samples_of_a_scene_are_its_located_targets_labelled_by_the_brick_un
     named = [CLASSES[k] for k in s["label"] if CLASSES[k] != "none"]
     assert len(named) >= n // 2 and set(named) <= sizes
     assert np.mean(s["rule"] == s["label"]) >= 0.5   # the rule reads most of them right
+
+
+def test_the_training_program_reads_its_seed_lists_and_refuses_data_without_a_preset(capsys):
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "train" / "train_sizenet.py"
+    spec = importlib.util.spec_from_file_location("train_sizenet", path)
+    prog = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(prog)
+    assert prog._seeds("5611-5613,5620") == [5611, 5612, 5613, 5620]
+    assert prog.main(["--data", "5611-5613"]) == 2
+    assert "expected PRESET:SEEDS" in capsys.readouterr().err
