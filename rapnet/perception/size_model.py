@@ -151,7 +151,6 @@ class SizeModel:
     """
 
     def __init__(self, path, threads: int = 1):
-        import onnx
         import onnxruntime as ort
 
         self.path = Path(path)
@@ -159,7 +158,6 @@ class SizeModel:
             raise ConfigError(f"size model {self.path} not found: train one with `python train/train_sizenet.py` "
                               "or leave size_model out of the perception config")
         try:
-            meta = {p.key: p.value for p in onnx.load(str(self.path), load_external_data=False).metadata_props}
             opts = ort.SessionOptions()
             opts.intra_op_num_threads = threads
             opts.inter_op_num_threads = 1
@@ -167,6 +165,7 @@ class SizeModel:
         except Exception as e:  # a truncated or foreign file
             raise ConfigError(f"size model {self.path} cannot be read ({type(e).__name__}: {e}); "
                               "re-export it or restore the shipped rapnet/weights/sizes.onnx") from e
+        meta = dict(self._sess.get_modelmeta().custom_metadata_map)
         try:
             self.classes = tuple(json.loads(meta["classes"]))
             crop = int(meta["crop_px"]); ppm = float(meta["px_per_mm"])
