@@ -43,7 +43,7 @@ from rapnet.perception.config import PerceptionConfig
 from rapnet.perception.geometry import Rig, fill_holes, plane_height
 from rapnet.perception.types import Status
 
-__all__ = ["Measurement", "brick_faces", "face_outline", "decide_size", "measure_brick", "yaw_mod", "symmetry_rad"]
+__all__ = ["Measurement", "brick_faces", "face_outline", "decide_size", "size_cost", "measure_brick", "yaw_mod", "symmetry_rad"]
 
 PITCH_M, PLAY_M, BRICK_H_M = 0.008, 0.0002, 0.0096
 #: How far a stud stands off the brick's top (the renderer's bricks and Lego's: 1.7 mm).
@@ -119,20 +119,35 @@ def decide_size(long_m: float, short_m: float, thickness_m, sizes, tol_m: float,
     floor). Returns size None when even the best face is off by more than ``tol_m`` (mean of
     the two sides' errors).
     """
-    alts = () if thickness_m is None else tuple(np.atleast_1d(np.asarray(thickness_m, np.float64)))
+    alts = _alternatives(thickness_m)
     best = (None, None, math.inf, math.inf)
     for s in sizes:
         for f in brick_faces(s):
             lo, sh = (long_m, short_m) if sides is None else sides(f[2])
-            ol, os_ = face_outline(f)
-            foot = 0.5 * (abs(lo - ol) + abs(sh - os_))
-            cost = foot + (thickness_weight * min(abs(t - f[2]) for t in alts) if alts else 0.0)
+            foot, cost = _face_cost(lo, sh, alts, f, thickness_weight)
             if cost < best[3]:
                 best = (s, f, foot, cost)
     size, face, foot, _ = best
     if foot > tol_m:
         return None, face, foot
     return size, face, foot
+
+
+def size_cost(long_m: float, short_m: float, thickness_m, size: str, thickness_weight: float = 0.5) -> float:
+    """The cost (:func:`decide_size`'s) of the best-fitting face of ``size`` for these measurements."""
+    alts = _alternatives(thickness_m)
+    return min(_face_cost(long_m, short_m, alts, f, thickness_weight)[1] for f in brick_faces(size))
+
+
+def _alternatives(thickness_m) -> tuple:
+    return () if thickness_m is None else tuple(np.atleast_1d(np.asarray(thickness_m, np.float64)))
+
+
+def _face_cost(long_m: float, short_m: float, alts: tuple, face, thickness_weight: float) -> tuple[float, float]:
+    """(footprint error, cost) of ``face`` (see :func:`decide_size`)."""
+    ol, os_ = face_outline(face)
+    foot = 0.5 * (abs(long_m - ol) + abs(short_m - os_))
+    return foot, foot + (thickness_weight * min(abs(t - face[2]) for t in alts) if alts else 0.0)
 
 
 @dataclass

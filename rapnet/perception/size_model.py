@@ -28,6 +28,7 @@ import cv2
 import numpy as np
 
 from rapnet.errors import ConfigError, ShapeError
+from rapnet.perception.localise import size_cost
 
 __all__ = ["SIZE_CLASSES", "NONE", "CROP_PX", "PX_PER_MM", "MARGIN_PX", "N_CHANNELS", "N_SCALARS",
            "size_input", "size_scalars", "target_inputs", "SizeModel"]
@@ -98,16 +99,6 @@ def size_input(left: np.ndarray, height: np.ndarray, mask: np.ndarray, top: Opti
                                     borderMode=cv2.BORDER_CONSTANT, borderValue=0.0) for c in chans])
 
 
-def _size_cost(long_m: float, short_m: float, thickness_m: Optional[float], size: str) -> float:
-    from rapnet.perception.localise import brick_faces, face_outline
-    best = COST_CAP_M
-    for f in brick_faces(size):
-        ol, os_ = face_outline(f)
-        c = 0.5 * (abs(long_m - ol) + abs(short_m - os_)) + (0.5 * abs(thickness_m - f[2]) if thickness_m is not None else 0.0)
-        best = min(best, c)
-    return best
-
-
 def size_scalars(footprint_m, thickness_m: Optional[float], height_above_floor_m: Optional[float],
                  visible_fraction: float, depth_m: float, doubtful: bool, size: Optional[str]) -> np.ndarray:
     """The rule's view of a target, float32 (:data:`N_SCALARS`,): the top face's sides, thickness
@@ -118,7 +109,7 @@ def size_scalars(footprint_m, thickness_m: Optional[float], height_above_floor_m
     v = [lo * 100, sh * 100, (th or 0.0) * 100, float(height_above_floor_m or 0.0) * 100,
          float(visible_fraction), 2.0 * float(depth_m), float(bool(doubtful))]
     v += [float(size == s) for s in SIZE_CLASSES]
-    v += [_size_cost(lo, sh, th, s) * 100 for s in SIZE_CLASSES]
+    v += [min(size_cost(lo, sh, th, s), COST_CAP_M) * 100 for s in SIZE_CLASSES]
     return np.asarray(v, np.float32)
 
 
