@@ -43,6 +43,12 @@ __all__ = ["DEFAULT_METHODS", "render_cache", "score_scene", "run_localisation",
 DEFAULT_METHODS = ("sad", "census-sgm", "luo-onnx-sgm", "luo-onnx-roi")
 
 
+def cache_dir(seed: int, cache: Path | None = None) -> Path:
+    """The folder of the bin_robot scenes of ``seed`` under ``cache`` (default ``$RAPNET_CACHE`` or
+    ``~/.cache/rapnet``)."""
+    return Path(cache or os.environ.get("RAPNET_CACHE", Path.home() / ".cache" / "rapnet")) / f"localisation_bin_robot_{seed}"
+
+
 def render_cache(out: Path, count: int, seed: int) -> list[Path]:
     """Render (or reuse) ``count`` bin_robot scenes with ``seed`` in ``out``; their folders."""
     from rapnet.io import load_calibration
@@ -194,7 +200,7 @@ def run_localisation(methods, count: int = 12, seed: int = 2611, cache: Path | N
     from rapnet.perception.pipeline import BrickLocator
     from rapnet.perception.truth import load_rendered_scene
 
-    cache = Path(cache or os.environ.get("RAPNET_CACHE", Path.home() / ".cache" / "rapnet")) / f"localisation_bin_robot_{seed}"
+    cache = cache_dir(seed, cache)
     dirs = render_cache(cache, count, seed)
     cfg = load_perception_config()
     calib = load_calibration(cache / "rig.yaml")

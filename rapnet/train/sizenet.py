@@ -98,7 +98,7 @@ def write_seed_samples(out_dir, seed: int, method: str = "luo-onnx-roi", count: 
     """Samples of the ``count`` bin_robot renders of ``seed`` (rendered as the localisation bench
     renders them, reused when cached) as ``out_dir/<seed>.npz``; an existing file is kept. The
     targets are located by the shipped perception config without its size model."""
-    from rapnet.bench.localisation import render_cache
+    from rapnet.bench.localisation import cache_dir, render_cache
     from rapnet.io import load_calibration
     from rapnet.perception.config import load_perception_config
     from rapnet.perception.pipeline import BrickLocator
@@ -107,10 +107,8 @@ def write_seed_samples(out_dir, seed: int, method: str = "luo-onnx-roi", count: 
     out = Path(out_dir) / f"{seed}.npz"
     if out.is_file():
         return out
-    cache = (cache_root or Path.home() / ".cache" / "rapnet") / f"localisation_bin_robot_{seed}"
-    dirs = [cache / f"{i:06d}" for i in range(count)]
-    if not all((d / "objects.json").is_file() for d in dirs):
-        dirs = render_cache(cache, count, seed)
+    cache = cache_dir(seed, cache_root)
+    dirs = render_cache(cache, count, seed)
     # the rule alone, as the model is asked before it changes any size
     config = dataclasses.replace(load_perception_config(), size_model=None)
     locator = BrickLocator(config, load_calibration(cache / "rig.yaml"), method)
