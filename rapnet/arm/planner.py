@@ -109,13 +109,16 @@ def from_target(target) -> PickTarget:
     if not target.ok or target.centre_base_m is None:
         why = target.reason or ("no T_base_cam" if target.ok else target.status.value)
         raise ValueRangeError(f"target {target.id} ({target.label}) has no base-frame position: {why}")
-    size = target.detection.size or ""
-    a, _, b = size.partition("x")
-    period = math.pi / 2 if a and a == b else math.pi
     return PickTarget(centre=np.asarray(target.centre_base_m, np.float64), yaw=float(target.yaw_base_rad or 0.0),
-                      label=target.label, yaw_period=period,
+                      label=target.label, yaw_period=_yaw_period(target.detection.size),
                       coverage=float(min(1.0, max(0.0, 1.0 - target.visible_fraction))),
                       top_height=target.top_height_m, id=target.id)
+
+
+def _yaw_period(size) -> float:
+    """The yaw symmetry of a brick of ``size`` ('2x4'): pi/2 for a square one, else pi."""
+    a, _, b = str(size or "").partition("x")
+    return math.pi / 2 if a and a == b else math.pi
 
 
 @dataclass(frozen=True)
@@ -424,12 +427,10 @@ def targets_from_records(records) -> tuple[list[PickTarget], list[tuple[str, str
         if r.get("centre_base_m") is None:
             skipped.append((name, "no base-frame position (was T_base_cam given to rapnet locate?)"))
             continue
-        size = str(r.get("size") or "")
-        a, _, b = size.partition("x")
         try:
             out.append(PickTarget(centre=np.asarray(r["centre_base_m"], np.float64),
                                   yaw=math.radians(float(r.get("yaw_base_deg") or 0.0)), label=str(r.get("class", "?")),
-                                  yaw_period=math.pi / 2 if a and a == b else math.pi,
+                                  yaw_period=_yaw_period(r.get("size")),
                                   coverage=min(1.0, max(0.0, 1.0 - float(r.get("visible_fraction", 1.0)))),
                                   top_height=None if r.get("top_height") is None else float(r["top_height"]),
                                   id=r.get("id", k)))
