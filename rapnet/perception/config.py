@@ -84,6 +84,12 @@ class PerceptionConfig:
             where the footprint fits. None: the footprint rule alone. In the file: the path of its
             ``.onnx``, relative to the YAML.
         size_model_confidence: the size model's probability that overrules the footprint rule.
+        colour_model: a learned second opinion on each located brick's plastic
+            (:class:`~rapnet.perception.colour_model.ColourModel`, one output per colour model):
+            where it names another plastic than the classifier with at least
+            ``colour_model_confidence``, that plastic stands. None: the classifier alone. In the
+            file: the path of its ``.onnx``, relative to the YAML.
+        colour_model_confidence: the colour model's probability that overrules the classifier.
     """
 
     colours: tuple = ()
@@ -112,6 +118,8 @@ class PerceptionConfig:
     colour_classifier: Optional[ColourClassifier] = None
     size_model: Optional[object] = None
     size_model_confidence: float = 0.7
+    colour_model: Optional[object] = None
+    colour_model_confidence: float = 0.5
     notes: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -151,8 +159,15 @@ class PerceptionConfig:
                                   f"colour models' {sorted(names)}; refit it with `rapnet perception fit --classifier`")
         if self.size_model is not None and not hasattr(self.size_model, "probabilities"):
             raise ConfigError("size_model: expected a SizeModel (in the file: the path of its .onnx)")
-        if not 0 < float(self.size_model_confidence) <= 1:
-            raise ConfigError(f"size_model_confidence: expected a probability in (0, 1], got {self.size_model_confidence}")
+        for k in ("size_model_confidence", "colour_model_confidence"):
+            if not 0 < float(getattr(self, k)) <= 1:
+                raise ConfigError(f"{k}: expected a probability in (0, 1], got {getattr(self, k)}")
+        if self.colour_model is not None:
+            if not hasattr(self.colour_model, "probabilities"):
+                raise ConfigError("colour_model: expected a ColourModel (in the file: the path of its .onnx)")
+            if sorted(self.colour_model.classes) != sorted(names):
+                raise ConfigError(f"colour_model: its colours {sorted(self.colour_model.classes)} are not the colour "
+                                  f"models' {sorted(names)}; train one for these colours or leave colour_model out")
         bad = [s for s in self.sizes if s not in BRICK_SIZES]
         if bad or not self.sizes:
             raise ConfigError(f"sizes: expected a non-empty subset of {list(BRICK_SIZES)}, got {list(self.sizes)}")
@@ -193,14 +208,15 @@ def load_perception_config(path: str | os.PathLike | None = None) -> PerceptionC
         if not isinstance(clf, str):
             raise ConfigError(f"{p}: colour_classifier: expected the path of a .npz (relative to the YAML), got {clf!r}")
         clf = ColourClassifier.load(p.parent / clf)
-    sizes = raw.pop("size_model", None)
-    if sizes is not None:
-        from rapnet.perception.size_model import SizeModel
-        if not isinstance(sizes, str):
-            raise ConfigError(f"{p}: size_model: expected the path of a .onnx (relative to the YAML), got {sizes!r}")
-        sizes = SizeModel(p.parent / sizes)
-    return build_dataclass(PerceptionConfig, {**raw, "colours": tuple(models), "colour_classifier": clf,
-                                              "size_model": sizes}, str(p))
+    from rapnet.perception.colour_model import ColourModel as LearnedColours
+    from rapnet.perception.size_model import SizeModel
+    onnx = {}
+    for key, kind in (("size_model", SizeModel), ("colour_model", LearnedColours)):
+        path = raw.pop(key, None)
+        if path is not None and not isinstance(path, str):
+            raise ConfigError(f"{p}: {key}: expected the path of a .onnx (relative to the YAML), got {path!r}")
+        onnx[key] = None if path is None else kind(p.parent / path)
+    return build_dataclass(PerceptionConfig, {**raw, "colours": tuple(models), "colour_classifier": clf, **onnx}, str(p))
 
 
 def save_perception_config(path: str | os.PathLike, cfg: PerceptionConfig, header: str = "") -> None:
@@ -209,13 +225,14 @@ def save_perception_config(path: str | os.PathLike, cfg: PerceptionConfig, heade
     from rapnet.io import atomic_write_text
 
     out = {k: (list(v) if isinstance(v, tuple) else v) for k, v in cfg.__dict__.items()
-           if k not in ("colours", "colour_classifier", "size_model")}
+           if k not in ("colours", "colour_classifier", "size_model", "colour_model")}
     if cfg.colour_classifier is not None:  # beside the YAML, which names it
         name = Path(path).with_suffix(".colour.npz").name
         cfg.colour_classifier.save(Path(path).parent / name)
         out["colour_classifier"] = name
-    if cfg.size_model is not None:  # the model stays where it is; the YAML names it relative to itself
-        out["size_model"] = os.path.relpath(Path(cfg.size_model.path).resolve(), Path(path).resolve().parent)
+    for key in ("size_model", "colour_model"):  # a model stays where it is; the YAML names it relative to itself
+        if getattr(cfg, key) is not None:
+            out[key] = os.path.relpath(Path(getattr(cfg, key).path).resolve(), Path(path).resolve().parent)
     out["colours"] = {c.name: {"lab": [round(v, 3) for v in c.mean],
                                "cov": [[round(v, 4) for v in row] for row in c.cov]} for c in cfg.colours}
     text = yaml.safe_dump(out, sort_keys=False, default_flow_style=None, width=120)

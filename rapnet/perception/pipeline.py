@@ -42,7 +42,7 @@ from rapnet.roi import Box, match_roi_depth
 from rapnet.types import StereoCalibration
 
 __all__ = ["BrickLocator", "LocateResult", "load_transform", "fragment_pairs", "hidden_pairs", "recoloured", "colour_inputs",
-           "ColourInputs"]
+           "top_face", "ColourInputs"]
 
 
 @dataclass
@@ -154,7 +154,7 @@ class BrickLocator:
         targets = self._join_hidden(targets, left, right, rig, floor, detection_disparity)
         targets = self._split_unknown(targets, left, right, rig, floor, detection_disparity)
         targets = self._size_opinion(targets, left, right, rig, floor, detection_disparity)
-        recoloured(targets, left, self.config)
+        recoloured(targets, left, self.config, rig)
         t3 = time.perf_counter()
         return LocateResult(targets, detection_disparity, floor,
                             {"detection_disparity": t1 - t0, "detect": t2 - t1, "localise": t3 - t2,
@@ -563,12 +563,14 @@ def colour_inputs(targets: list, image: np.ndarray, config: PerceptionConfig) ->
     return ColourInputs(known, gains, balanced_lab(top, gains), balanced_lab(side, gains), clipped_channels(top))
 
 
-def recoloured(targets: list, image: np.ndarray, config: PerceptionConfig) -> np.ndarray:
+def recoloured(targets: list, image: np.ndarray, config: PerceptionConfig, rig: Optional[Rig] = None) -> np.ndarray:
     """Decide the targets' colours again under the camera gains of the bricks located for sure
     (:func:`colour_inputs`): each target of a known colour takes the colour nearest its top face
     (where one is within ``max_colour_distance``), the classifier reading its side and the top's
     clipped channels beside it (:class:`~rapnet.perception.colour.ColourClassifier`); its size
-    and pose stay.
+    and pose stay. With the config's colour model and the ``rig``, a located target then takes the
+    plastic the model names where that differs with at least ``colour_model_confidence``
+    (:func:`_colour_opinion`).
 
     Returns the gains (B, G, R; ones where fewer than ``BALANCE_MIN_OBJECTS`` targets are sure,
     or the config balances nothing), and changes ``targets`` in place.
@@ -578,22 +580,58 @@ def recoloured(targets: list, image: np.ndarray, config: PerceptionConfig) -> np
     inputs = colour_inputs(targets, image, config)
     if inputs is None:
         return np.ones(3)
+    named = []
     for t, lab, side_lab, clipped in zip(inputs.targets, inputs.top_lab, inputs.side_lab, inputs.clipped):
         near = None if lab[0] < UNLIT_L else nearest_colour(lab, config, side_lab, clipped)
         if near is not None:
             t.detection.colour, t.detection.score = near
+        named.append(near is not None)
+    if config.colour_model is not None and rig is not None:
+        _colour_opinion(inputs, named, image, config, rig)
     return inputs.gains
 
 
-def _top_and_side(t, image: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The median BGR of a target's top face and of its sides (:func:`~rapnet.perception.colour.top_and_side`);
-    the top is the whole mask without a localised one of at least ``MIN_FACE_PX`` pixels."""
-    from rapnet.perception.colour import MIN_FACE_PX, top_and_side
+def _colour_opinion(inputs: "ColourInputs", named: list, image: np.ndarray, config: PerceptionConfig, rig: Rig) -> None:
+    """The colour model's second opinion (:mod:`~rapnet.perception.colour_model`) on the located
+    targets among ``inputs`` whose colour the Gaussians let the classifier name (``named``): one
+    it gives another plastic with at least ``colour_model_confidence`` takes it (the classifier's
+    is kept in ``extra['colour_classifier']``); every one it saw keeps the model's probability of
+    its final colour in ``extra['colour_model_p']``."""
+    from rapnet.perception.colour_model import target_colour_inputs
+
+    model = config.colour_model
+    index, images, scalars = target_colour_inputs(inputs, image, rig)
+    if not index:
+        return
+    for i, p in zip(index, model.probabilities(images, scalars)):
+        t = inputs.targets[i]
+        if not named[i]:
+            continue
+        k = int(np.argmax(p))
+        if model.classes[k] != t.detection.colour and p[k] >= config.colour_model_confidence:
+            t.extra["colour_classifier"] = t.detection.colour
+            t.detection.colour, t.detection.score = model.classes[k], float(p[k])
+        if t.detection.colour in model.classes:
+            t.extra["colour_model_p"] = float(p[model.classes.index(t.detection.colour)])
+
+
+def top_face(t) -> np.ndarray:
+    """bool (H, W): the pixels whose colour is a target's top face's: its localised top face
+    (``extra['top_mask']``) within its mask, or the whole mask without one of at least
+    ``MIN_FACE_PX`` pixels."""
+    from rapnet.perception.colour import MIN_FACE_PX
 
     mask = t.detection.mask
     top = t.extra.get("top_mask")
-    top = mask if top is None or int((top & mask).sum()) < MIN_FACE_PX else top & mask
-    return top_and_side(image, top, mask)
+    return mask if top is None or int((top & mask).sum()) < MIN_FACE_PX else top & mask
+
+
+def _top_and_side(t, image: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The median BGR of a target's top face (:func:`top_face`) and of its sides
+    (:func:`~rapnet.perception.colour.top_and_side`)."""
+    from rapnet.perception.colour import top_and_side
+
+    return top_and_side(image, top_face(t), t.detection.mask)
 
 
 def _heights_agree(m, mask: np.ndarray, height: np.ndarray, cfg: PerceptionConfig) -> bool:

@@ -46,7 +46,7 @@ def test_a_stopped_run_resumes_as_the_uninterrupted_one(tmp_path):
 def test_too_few_or_no_samples_are_refused(tmp_path):
     with pytest.raises(ConfigError, match="fewer than a batch"):
         train_sizenet(_samples(10, 3), None, tmp_path, batch_size=32, progress=False)
-    with pytest.raises(ConfigError, match="no size-model samples"):
+    with pytest.raises(ConfigError, match="no crop-model samples"):
         load_samples([])
 
 

@@ -1,0 +1,166 @@
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from rapnet.errors import ConfigError, ShapeError
+from rapnet.perception.colour import classifier_features
+from rapnet.perception.colour_model import N_CHANNELS, N_SCALARS, ColourModel, colour_input, colour_scalars
+from rapnet.perception.size_model import CROP_PX
+
+from .test_size_model import _rotated_brick
+
+
+def test_the_input_keeps_the_level_and_divides_the_gains_out():
+    mask, corners = _rotated_brick(31.8, 15.8, 35.0)
+    left = np.full(mask.shape + (3,), 30, np.uint8)
+    left[mask] = (40, 80, 160)
+    x = colour_input(left, mask, None, corners, 0.4, 457.0, (1.0, 1.0, 1.0))
+    assert x.shape == (N_CHANNELS, CROP_PX, CROP_PX) and x.dtype == np.float32
+    inner = x[3] > 0.99
+    assert abs(int(inner.any(0).sum()) - 32) <= 3       # the long side along the rows, 1 px/mm
+    assert np.allclose(x[:3][:, inner].mean(1), np.array([40, 80, 160]) / 255, atol=0.01)
+    # the level stays (white and light grey differ by it); a camera's gains go
+    gains = np.array([0.9, 1.1, 1.25])
+    shot = np.clip(left * gains, 0, 255).astype(np.uint8)
+    y = colour_input(shot, mask, None, corners, 0.4, 457.0, gains)
+    assert np.allclose(y[:3][:, inner].mean(1), x[:3][:, inner].mean(1), atol=0.01)
+    brighter = colour_input((left.astype(int) * 3 // 2).astype(np.uint8), mask, None, corners, 0.4, 457.0, (1, 1, 1))
+    assert brighter[2][inner].mean() == pytest.approx(1.5 * x[2][inner].mean(), rel=0.02)
+    top = mask.copy()
+    top[:, :100] = False
+    assert 0 < colour_input(left, mask, top, corners, 0.4, 457.0, (1, 1, 1))[4].sum() < x[4].sum()
+
+
+def test_bad_inputs_are_refused():
+    mask, corners = _rotated_brick(31.8, 15.8, 0.0)
+    left = np.zeros(mask.shape + (3,), np.uint8)
+    with pytest.raises(ShapeError, match="empty"):
+        colour_input(left, np.zeros_like(mask), None, corners, 0.4, 457.0, (1, 1, 1))
+    with pytest.raises(ShapeError, match="share"):
+        colour_input(left[:-1], mask, None, corners, 0.4, 457.0, (1, 1, 1))
+    with pytest.raises(ConfigError, match="gains"):
+        colour_input(left, mask, None, corners, 0.4, 457.0, (1, 0, 1))
+    with pytest.raises(ConfigError, match="gains"):
+        colour_input(left, mask, None, corners, 0.4, 457.0, (1, np.nan, 1))
+
+
+def test_the_scalars_are_the_classifiers_features_and_the_log_gains():
+    top = np.array([[60.0, 10.0, 40.0], [90.0, 0.0, 2.0]], np.float32)
+    side = top - 10
+    clipped = np.array([[False, False, True], [True, True, True]])
+    v = colour_scalars(top, side, clipped, (0.8, 1.0, 1.2))
+    assert v.shape == (2, N_SCALARS) and v.dtype == np.float32
+    assert np.allclose(v[:, :15], classifier_features(("top", "side", "clip"), top, side, clipped))
+    assert np.allclose(v[:, 15:], np.log([0.8, 1.0, 1.2]))
+
+
+def _export(tmp_path, names=("white", "bright_red", "light_bluish_grey")):
+    torch = pytest.importorskip("torch")
+    from rapnet.train.colournet import colour_head
+    from rapnet.train.sizenet import SizeNet, export_sizenet
+
+    torch.manual_seed(0)
+    head = colour_head(names)
+    net = SizeNet(width=8, head=head)
+    return net, export_sizenet(net, tmp_path / "colours.onnx", head)
+
+
+def test_an_exported_model_gives_the_networks_probabilities(tmp_path):
+    torch = pytest.importorskip("torch")
+    net, path = _export(tmp_path)
+    model = ColourModel(path)
+    assert model.classes == ("white", "bright_red", "light_bluish_grey")
+    rng = np.random.default_rng(0)
+    x = rng.random((3, N_CHANNELS, CROP_PX, CROP_PX), np.float32)
+    s = rng.random((3, N_SCALARS), np.float32)
+    with torch.no_grad():
+        want = torch.softmax(net(torch.from_numpy(x), torch.from_numpy(s)), 1).numpy()
+    assert np.allclose(model.probabilities(x, s), want, atol=1e-5)
+
+
+def test_a_missing_truncated_or_foreign_model_file_is_a_clear_error(tmp_path):
+    from rapnet.perception.size_model import SizeModel
+
+    with pytest.raises(ConfigError, match="colour model .* not found"):
+        ColourModel(tmp_path / "none.onnx")
+    _, path = _export(tmp_path)
+    cut = tmp_path / "cut.onnx"
+    cut.write_bytes(path.read_bytes()[:2000])
+    with pytest.raises(ConfigError, match="cannot be read"):
+        ColourModel(cut)
+    with pytest.raises(ConfigError, match="do not match"):   # a colour model is no size model
+        SizeModel(path)
+    sizes = SizeModel.shipped
+    from pathlib import Path
+    with pytest.raises(ConfigError, match="image channels"):  # nor a size model a colour model
+        ColourModel(Path(__file__).resolve().parents[2] / sizes)
+
+
+class _Opinion:
+    """A stand-in colour model that names one plastic with a given probability for every target."""
+
+    path = "stub.onnx"
+
+    def __init__(self, names, colour, p):
+        self.classes, self.colour, self.p = tuple(names), colour, p
+        self.seen = 0
+
+    def probabilities(self, images, scalars):
+        assert images.shape[1:] == (N_CHANNELS, CROP_PX, CROP_PX) and scalars.shape == (len(images), N_SCALARS)
+        self.seen += len(images)
+        out = np.full((len(images), len(self.classes)), (1 - self.p) / (len(self.classes) - 1), np.float32)
+        out[:, self.classes.index(self.colour)] = self.p
+        return out
+
+
+def _locate_three(opinion_of=None):
+    """Three bricks of three plastics, located with SAD; ``opinion_of(names)`` gives the colour model."""
+    from rapnet.perception.pipeline import BrickLocator
+    from rapnet.types import StereoCalibration
+
+    from .conftest import B, F, config_for
+    from .test_pipeline import _textured_pair
+
+    colours = {"bright_red": (20, 20, 200), "bright_blue": (190, 80, 10), "bright_yellow": (40, 200, 230)}
+    bricks = [(c, (x, 0.0), 0.0318, 0.0158, 0.3, 0.0096)
+              for c, x in zip(colours.values(), (-0.05, 0.0, 0.05))]
+    left, right, masks = _textured_pair(bricks)
+    H, W = masks.shape
+    calib = StereoCalibration.ideal(W, H, 2 * math.degrees(math.atan(W / 2 / F)), B)
+    cfg = config_for(colours)
+    model = None if opinion_of is None else opinion_of(cfg.colour_names)
+    if model is not None:
+        cfg = dataclasses.replace(cfg, colour_model=model)
+    return BrickLocator(cfg, calib, "sad").locate(left, right).targets, model
+
+
+def test_a_confident_opinion_of_another_plastic_is_taken_and_an_unsure_one_is_not():
+    plain, _ = _locate_three()
+    assert sorted(t.detection.colour for t in plain if t.ok) == ["bright_blue", "bright_red", "bright_yellow"]
+    sure, model = _locate_three(lambda names: _Opinion(names, "bright_red", 0.9))
+    assert model.seen == 3
+    ok = [t for t in sure if t.ok]
+    assert [t.detection.colour for t in ok] == ["bright_red"] * 3
+    assert sorted(t.extra["colour_classifier"] for t in ok if "colour_classifier" in t.extra) == ["bright_blue",
+                                                                                                   "bright_yellow"]
+    assert all(t.extra["colour_model_p"] == pytest.approx(0.9) for t in ok)
+    assert all(t.detection.score == pytest.approx(0.9) for t in ok if "colour_classifier" in t.extra)
+    unsure, _ = _locate_three(lambda names: _Opinion(names, "bright_red", 0.4))   # the default threshold is 0.5
+    assert [t.detection.colour for t in unsure if t.ok] == [t.detection.colour for t in plain if t.ok]
+    assert not any("colour_classifier" in t.extra for t in unsure)
+
+
+def test_the_config_refuses_a_model_of_other_colours_or_a_bad_confidence():
+    from rapnet.perception.config import PerceptionConfig
+
+    from .conftest import config_for
+
+    cfg = config_for({"bright_red": (20, 20, 200), "bright_blue": (190, 80, 10)})
+    with pytest.raises(ConfigError, match="colour_model: its colours"):
+        dataclasses.replace(cfg, colour_model=_Opinion(("bright_red", "white"), "white", 0.9))
+    with pytest.raises(ConfigError, match="colour_model_confidence"):
+        PerceptionConfig(colour_model_confidence=1.5)
+    with pytest.raises(ConfigError, match="expected a ColourModel"):
+        PerceptionConfig(colour_model="colours.onnx")
