@@ -164,3 +164,15 @@ def test_the_config_refuses_a_model_of_other_colours_or_a_bad_confidence():
         PerceptionConfig(colour_model_confidence=1.5)
     with pytest.raises(ConfigError, match="expected a ColourModel"):
         PerceptionConfig(colour_model="colours.onnx")
+
+
+def test_the_shipped_config_names_the_shipped_model_and_a_saved_copy_keeps_it(tmp_path):
+    from rapnet.perception.config import load_perception_config, save_perception_config
+
+    cfg = load_perception_config()
+    assert isinstance(cfg.colour_model, ColourModel) and cfg.colour_model.path.resolve().name == "colours.onnx"
+    assert cfg.colour_model.classes == tuple(cfg.colour_names)
+    save_perception_config(tmp_path / "sub" / "mine.yaml", cfg)
+    again = load_perception_config(tmp_path / "sub" / "mine.yaml")
+    assert again.colour_model.path.resolve() == cfg.colour_model.path.resolve()
+    assert again.colour_model_confidence == cfg.colour_model_confidence

@@ -23,6 +23,8 @@ top_band_mm: 3.0
 unary_top: true                  # a learned preset's top heights corrected by its cost's own winners (see PerceptionConfig)
 size_model: ../../weights/sizes.onnx  # a learned second opinion on each located brick's size (see PerceptionConfig)
 size_model_confidence: 0.3
+colour_model: ../../weights/colours.onnx  # a learned second opinion on each located brick's plastic (see PerceptionConfig)
+colour_model_confidence: 0.5
 colour_classifier: bricks.colour.npz  # names each located brick's plastic; the Gaussians gate (see PerceptionConfig)
 notes:
   classifier: {data: 'bin_robot renders of rapnet.bench.localisation.render_cache, seeds 5611-5660, 12 each (600 samples)',
