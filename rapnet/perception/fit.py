@@ -77,8 +77,11 @@ def fit_config(dirs, base: PerceptionConfig, per_brick: int = 200) -> Perception
     models = tuple(fit_colour_model(name, px) for name, px in sorted(pixels.items()))
     notes = {"fitted_on": [str(d) for d in dirs][:50], "samples": len(dirs),
              "pixels": {k: int(len(v)) for k, v in sorted(pixels.items())}}
-    # a classifier learnt under the old models' gains is stale: refit it (--classifier)
-    return dataclasses.replace(base, colours=models, notes=notes, colour_classifier=None)
+    # a classifier learnt under the old models' gains is stale: refit it (--classifier); the colour
+    # model names the old palette's plastics, and goes where the new palette has others
+    same = base.colour_model is not None and sorted(base.colour_model.classes) == sorted(m.name for m in models)
+    return dataclasses.replace(base, colours=models, notes=notes, colour_classifier=None,
+                               colour_model=base.colour_model if same else None)
 
 
 def collect_face_colours(dirs, base: PerceptionConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:

@@ -176,3 +176,18 @@ def test_the_shipped_config_names_the_shipped_model_and_a_saved_copy_keeps_it(tm
     again = load_perception_config(tmp_path / "sub" / "mine.yaml")
     assert again.colour_model.path.resolve() == cfg.colour_model.path.resolve()
     assert again.colour_model_confidence == cfg.colour_model_confidence
+
+
+def test_refitting_the_colour_models_keeps_the_colour_model_only_for_the_same_palette(monkeypatch):
+    from rapnet.perception import fit
+    from rapnet.perception.config import load_perception_config
+
+    base = load_perception_config()
+    rng = np.random.default_rng(0)
+    same = {c.name: rng.normal(c.mean, 2.0, (50, 3)) for c in base.colours}
+    monkeypatch.setattr(fit, "collect_colour_pixels", lambda dirs, per_brick: same)
+    assert fit.fit_config([], base).colour_model is base.colour_model
+    fewer = dict(list(same.items())[:5])
+    monkeypatch.setattr(fit, "collect_colour_pixels", lambda dirs, per_brick: fewer)
+    cfg = fit.fit_config([], base)
+    assert cfg.colour_model is None and cfg.colour_names == sorted(fewer)
