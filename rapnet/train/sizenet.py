@@ -12,6 +12,10 @@ stops resumes at the first seed without a file.
 :func:`train_sizenet` fits :class:`SizeNet` (cross-entropy with label smoothing, flips and
 brightness changes, AdamW with one cosine cycle), with a checkpoint per epoch and ``resume``;
 :func:`export_sizenet` writes the ONNX file that the pipeline loads.
+
+The network, its training and its export serve any model of a located target's window: a
+:class:`Head` names its inputs, classes and validation figures (:data:`SIZE_HEAD`, the default;
+the colour model's is :func:`rapnet.train.colournet.colour_head`).
 """
 
 from __future__ import annotations
