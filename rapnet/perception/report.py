@@ -19,7 +19,8 @@ def _mm(v) -> Optional[list]:
 
 
 def target_record(t: Target) -> dict:
-    """A JSON-ready dict of ``t``: positions in metres (``*_m``), sizes and sigmas in mm, yaw in degrees."""
+    """A JSON-ready dict of ``t``: positions in metres (``*_m``), sizes and sigmas in mm, yaw in
+    degrees; ``learned``: what the size and colour models said (:data:`_OPINIONS`, where they did)."""
     d = t.detection
     return {
         "id": t.id, "class": d.label, "colour": d.colour, "size": d.size, "status": t.status.value,
@@ -33,7 +34,19 @@ def target_record(t: Target) -> dict:
         "height_above_floor_mm": None if t.extra.get("height_above_floor_m") is None or not t.ok
         else round(1000 * t.extra["height_above_floor_m"], 2),
         "visible_fraction": round(float(t.visible_fraction), 3),
+        "learned": _learned(t),
     }
+
+
+#: What the learned second opinions leave in a target's ``extra``: the size rule's and the
+#: classifier's own answers where a model overruled them, and each model's probability of the answer.
+_OPINIONS = ("size_rule", "size_model_p", "colour_classifier", "colour_model_p")
+
+
+def _learned(t: Target) -> dict:
+    """The size and colour models' opinions on ``t`` (only the keys they left; floats to 3 places)."""
+    return {k: (round(float(t.extra[k]), 3) if k.endswith("_p") else str(t.extra[k]))
+            for k in _OPINIONS if k in t.extra}
 
 
 def _colour(t: Target) -> tuple[int, int, int]:

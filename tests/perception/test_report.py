@@ -43,3 +43,23 @@ def test_a_view_of_the_picture_is_cut_out_and_enlarged_before_the_labels_go_on()
     assert np.array_equal(whole[30:40, 40:50], draw_targets(img, [t], view=Box(0, 0, 80, 60))[30:40, 40:50])
     with pytest.raises(ValueRangeError, match="leaves nothing"):
         draw_targets(img, [t], view=Box(90, 0, 10, 10))
+
+
+def test_a_record_gives_units_and_what_the_learned_models_said():
+    import json
+
+    from rapnet.perception.report import target_record
+    from rapnet.perception.types import Detection, Status, Target
+    from rapnet.roi import Box
+
+    t = Target(3, Detection(Box(40, 30, 10, 10), "white", "1x4", score=0.91), Status.OK,
+               centre_cam_m=np.array([0.01, -0.02, 0.4]), footprint_m=(0.0318, 0.0078), visible_fraction=0.95,
+               extra={"size_rule": "2x4", "size_model_p": np.float32(0.8123), "colour_classifier": "light_bluish_grey",
+                      "colour_model_p": 0.91, "height_above_floor_m": 0.0113, "top_mask": np.ones((2, 2), bool)})
+    r = json.loads(json.dumps(target_record(t)))
+    assert r["colour"] == "white" and r["size"] == "1x4" and r["footprint_mm"] == [31.8, 7.8]
+    assert r["height_above_floor_mm"] == 11.3 and r["centre_cam_m"] == [0.01, -0.02, 0.4]
+    assert r["learned"] == {"size_rule": "2x4", "size_model_p": 0.812, "colour_classifier": "light_bluish_grey",
+                            "colour_model_p": 0.91}
+    plain = Target(4, Detection(Box(0, 0, 5, 5), "black", "2x2"), Status.OCCLUDED, "hidden")
+    assert target_record(plain)["learned"] == {} and target_record(plain)["height_above_floor_mm"] is None
