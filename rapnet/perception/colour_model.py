@@ -26,7 +26,7 @@ import numpy as np
 
 from rapnet.errors import ConfigError, ShapeError
 from rapnet.perception.colour import classifier_features
-from rapnet.perception.size_model import CropModel, target_region, turned_window
+from rapnet.perception.size_model import CROP_PX, CropModel, target_region, turned_window
 
 __all__ = ["N_CHANNELS", "N_SCALARS", "colour_input", "colour_scalars", "target_colour_inputs", "ColourModel"]
 
@@ -86,7 +86,6 @@ def target_colour_inputs(inputs, left: np.ndarray, rig) -> tuple[list, np.ndarra
         (the indices into ``inputs.targets`` of the located ones, images (N, C, S, S), scalars (N, K)).
     """
     from rapnet.perception.pipeline import top_face
-    from rapnet.perception.size_model import CROP_PX
 
     index, images = [], []
     for i, t in enumerate(inputs.targets):
