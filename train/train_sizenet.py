@@ -65,9 +65,9 @@ def main(argv: list[str] | None = None) -> int:
         if args.head == "colour":
             from rapnet.perception.config import load_perception_config
             from rapnet.train import colournet
-            head, samples_of = colournet.colour_head(load_perception_config().colour_names), colournet.scene_samples
+            head = colournet.colour_head(load_perception_config().colour_names)
         else:
-            head, samples_of = SIZE_HEAD, None
+            head = SIZE_HEAD
         val = set(_seeds(args.val))
         jobs = []
         for spec in args.data or DEFAULT_DATA[args.head]:
@@ -75,7 +75,7 @@ def main(argv: list[str] | None = None) -> int:
             if not sep or not preset:
                 raise RapnetError(f"--data {spec!r}: expected PRESET:SEEDS, e.g. luo-onnx-roi:5611-5660")
             jobs += [(preset, s) for s in _seeds(seeds)]
-        files = [(s, write_seed_samples(Path(samples_dir) / preset, s, preset, samples_of=samples_of))
+        files = [(s, write_seed_samples(Path(samples_dir) / preset, s, preset, head=head))
                  for preset, s in tqdm(jobs, desc="samples")]
         train = load_samples([f for s, f in files if s not in val])
         held = load_samples([f for s, f in files if s in val]) if any(s in val for s, _ in files) else None

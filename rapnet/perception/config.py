@@ -157,14 +157,13 @@ class PerceptionConfig:
             if sorted(self.colour_classifier.names) != sorted(names):
                 raise ConfigError(f"colour_classifier: its colours {sorted(self.colour_classifier.names)} are not the "
                                   f"colour models' {sorted(names)}; refit it with `rapnet perception fit --classifier`")
-        if self.size_model is not None and not hasattr(self.size_model, "probabilities"):
-            raise ConfigError("size_model: expected a SizeModel (in the file: the path of its .onnx)")
-        for k in ("size_model_confidence", "colour_model_confidence"):
-            if not 0 < float(getattr(self, k)) <= 1:
-                raise ConfigError(f"{k}: expected a probability in (0, 1], got {getattr(self, k)}")
+        for key, kind in (("size_model", "SizeModel"), ("colour_model", "ColourModel")):
+            if getattr(self, key) is not None and not hasattr(getattr(self, key), "probabilities"):
+                raise ConfigError(f"{key}: expected a {kind} (in the file: the path of its .onnx)")
+            if not 0 < float(getattr(self, f"{key}_confidence")) <= 1:
+                raise ConfigError(f"{key}_confidence: expected a probability in (0, 1], "
+                                  f"got {getattr(self, f'{key}_confidence')}")
         if self.colour_model is not None:
-            if not hasattr(self.colour_model, "probabilities"):
-                raise ConfigError("colour_model: expected a ColourModel (in the file: the path of its .onnx)")
             if sorted(self.colour_model.classes) != sorted(names):
                 raise ConfigError(f"colour_model: its colours {sorted(self.colour_model.classes)} are not the colour "
                                   f"models' {sorted(names)}; train one for these colours or leave colour_model out")

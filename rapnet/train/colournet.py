@@ -7,7 +7,7 @@ from light grey). Samples are the located targets of a known colour that the pip
 makes on rendered bin scenes (:func:`scene_samples`), each labelled with the plastic of the
 brick whose instance covers at least half its mask; targets on no brick are left out (the
 Gaussians, not the model, keep those of no plastic out). They are written per seed by
-:func:`rapnet.train.sizenet.write_seed_samples` with ``samples_of=scene_samples``.
+:func:`rapnet.train.sizenet.write_seed_samples` with ``head=colour_head(names)``.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ import numpy as np
 
 from rapnet.perception.colour_model import N_CHANNELS, N_SCALARS, target_colour_inputs
 from rapnet.perception.size_model import CROP_PX
-from rapnet.train.sizenet import LABEL_SHARE, Head
+from rapnet.train.sizenet import Head, brick_under
 
 __all__ = ["colour_head", "scene_samples"]
 
@@ -31,7 +31,7 @@ def _colour_accuracy(p: np.ndarray, data: dict) -> dict:
 def colour_head(names) -> Head:
     """The colour model's :class:`~rapnet.train.sizenet.Head` for the plastics ``names`` (the
     perception config's colours, in its order)."""
-    return Head("colournet", tuple(names), N_CHANNELS, N_SCALARS, False, _colour_accuracy)
+    return Head("colournet", tuple(names), N_CHANNELS, N_SCALARS, False, _colour_accuracy, scene_samples)
 
 
 def scene_samples(locator, scene) -> dict:
@@ -41,7 +41,7 @@ def scene_samples(locator, scene) -> dict:
     index (-1 for one not among them)."""
     from rapnet.perception.geometry import Rig
     from rapnet.perception.pipeline import colour_inputs
-    from rapnet.perception.truth import brick_truths, object_under
+    from rapnet.perception.truth import brick_truths
 
     names = locator.config.colour_names
     disp, _ = locator.detection_disparity(scene.left, scene.right)
@@ -57,9 +57,8 @@ def scene_samples(locator, scene) -> dict:
     keep, labels, rule = [], [], []
     for j, i in enumerate(index):
         t = inputs.targets[i]
-        k, n = object_under(scene.masks, t.detection.mask)
-        b = truths.get(k)
-        if b is None or n < LABEL_SHARE * max(1, int(t.detection.mask.sum())) or b.colour not in names:
+        b = brick_under(truths, scene.masks, t.detection.mask)
+        if b is None or b.colour not in names:
             continue
         keep.append(j)
         labels.append(names.index(b.colour))

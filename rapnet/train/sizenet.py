@@ -38,7 +38,7 @@ from rapnet.perception.size_model import (CROP_PX, N_CHANNELS, N_SCALARS, NONE, 
                                           target_inputs)
 from rapnet.train.checkpoint import latest_checkpoint, load_checkpoint, save_checkpoint
 
-__all__ = ["CLASSES", "Head", "SIZE_HEAD", "SizeNet", "scene_samples", "write_seed_samples", "load_samples", "train_sizenet",
+__all__ = ["CLASSES", "Head", "SIZE_HEAD", "SizeNet", "brick_under", "scene_samples", "write_seed_samples", "load_samples", "train_sizenet",
            "export_sizenet"]
 
 CLASSES = SIZE_CLASSES + (NONE,)
@@ -50,8 +50,9 @@ LABEL_SHARE = 0.5
 class Head:
     """What one crop network is trained to tell: the checkpoint's name, its classes, its image
     channels and scalars, whether training scales the image's brightness (the size model's input
-    has the light's level removed; the colour model's keeps it), and the validation figures
-    (``accuracy(probabilities, samples) -> dict``)."""
+    has the light's level removed; the colour model's keeps it), the validation figures
+    (``accuracy(probabilities, samples) -> dict``) and how one located scene becomes samples
+    (``samples(locator, scene) -> dict``, :func:`write_seed_samples`)."""
 
     name: str
     classes: tuple
@@ -59,6 +60,7 @@ class Head:
     scalars: int
     brightness: bool
     accuracy: Callable[[np.ndarray, dict], dict]
+    samples: Callable[[object, object], dict]
 
 
 def _size_accuracy(p: np.ndarray, data: dict) -> dict:
@@ -70,8 +72,45 @@ def _size_accuracy(p: np.ndarray, data: dict) -> dict:
             "none_recall": float(np.mean(p[~brick].argmax(1) == len(SIZE_CLASSES))) if (~brick).any() else float("nan")}
 
 
+def brick_under(truths: dict, masks: np.ndarray, mask: np.ndarray):
+    """The brick (of ``truths``, id -> :class:`~rapnet.perception.truth.BrickTruth`) whose
+    instance in ``masks`` covers at least :data:`LABEL_SHARE` of a target's ``mask``; None where
+    none does (a distractor, the tray, a mix)."""
+    from rapnet.perception.truth import object_under
+
+    k, n = object_under(masks, mask)
+    b = truths.get(k)
+    return b if b is not None and n / max(1, int(mask.sum())) >= LABEL_SHARE else None
+
+
+def scene_samples(locator, scene) -> dict:
+    """The located targets of one rendered scene as samples: ``image`` (N, C, S, S) float16,
+    ``scalars`` (N, K) float32, ``label`` (N,) int64 (index into :data:`CLASSES`), ``rule``
+    (N,) the footprint rule's size index (-1 for none)."""
+    from rapnet.perception.geometry import Rig
+    from rapnet.perception.truth import brick_truths
+
+    disp, _ = locator.detection_disparity(scene.left, scene.right)
+    res = locator.locate(scene.left, scene.right, disp)
+    truths = {b.id: b for b in brick_truths(scene)}
+    rig = Rig.from_calibration(locator.calib)
+    images, scalars, labels, rule = [], [], [], []
+    for t in res.targets:
+        x = target_inputs(t, scene.left, res.floor, rig)
+        if x is None:
+            continue
+        b = brick_under(truths, scene.masks, t.detection.mask)
+        labels.append(CLASSES.index(b.size) if b is not None and b.size in CLASSES else CLASSES.index(NONE))
+        images.append(x[0].astype(np.float16))
+        scalars.append(x[1])
+        rule.append(SIZE_CLASSES.index(t.detection.size) if t.detection.size in SIZE_CLASSES else -1)
+    return {"image": np.asarray(images, np.float16).reshape(-1, N_CHANNELS, CROP_PX, CROP_PX),
+            "scalars": np.asarray(scalars, np.float32).reshape(-1, N_SCALARS),
+            "label": np.asarray(labels, np.int64), "rule": np.asarray(rule, np.int64)}
+
+
 #: The size model (:mod:`rapnet.perception.size_model`).
-SIZE_HEAD = Head("sizenet", CLASSES, N_CHANNELS, N_SCALARS, True, _size_accuracy)
+SIZE_HEAD = Head("sizenet", CLASSES, N_CHANNELS, N_SCALARS, True, _size_accuracy, scene_samples)
 
 
 class SizeNet(nn.Module):
@@ -98,42 +137,13 @@ class SizeNet(nn.Module):
         return self.head(torch.cat([y.mean((2, 3)), y.amax((2, 3)), scalars], 1))
 
 
-def scene_samples(locator, scene) -> dict:
-    """The located targets of one rendered scene as samples: ``image`` (N, C, S, S) float16,
-    ``scalars`` (N, K) float32, ``label`` (N,) int64 (index into :data:`CLASSES`), ``rule``
-    (N,) the footprint rule's size index (-1 for none)."""
-    from rapnet.perception.geometry import Rig
-    from rapnet.perception.truth import brick_truths, object_under
-
-    disp, _ = locator.detection_disparity(scene.left, scene.right)
-    res = locator.locate(scene.left, scene.right, disp)
-    truths = {b.id: b for b in brick_truths(scene)}
-    rig = Rig.from_calibration(locator.calib)
-    images, scalars, labels, rule = [], [], [], []
-    for t in res.targets:
-        x = target_inputs(t, scene.left, res.floor, rig)
-        if x is None:
-            continue
-        k, n = object_under(scene.masks, t.detection.mask)
-        b = truths.get(k)
-        share = n / max(1, int(t.detection.mask.sum()))
-        labels.append(CLASSES.index(b.size) if b is not None and share >= LABEL_SHARE and b.size in CLASSES else
-                      CLASSES.index(NONE))
-        images.append(x[0].astype(np.float16))
-        scalars.append(x[1])
-        rule.append(SIZE_CLASSES.index(t.detection.size) if t.detection.size in SIZE_CLASSES else -1)
-    return {"image": np.asarray(images, np.float16).reshape(-1, N_CHANNELS, CROP_PX, CROP_PX),
-            "scalars": np.asarray(scalars, np.float32).reshape(-1, N_SCALARS),
-            "label": np.asarray(labels, np.int64), "rule": np.asarray(rule, np.int64)}
-
-
 def write_seed_samples(out_dir, seed: int, method: str = "luo-onnx-roi", count: int = 12,
-                       cache_root: Optional[Path] = None, samples_of: Optional[Callable] = None) -> Path:
+                       cache_root: Optional[Path] = None, head: Optional[Head] = None) -> Path:
     """Samples of the ``count`` bin_robot renders of ``seed`` (rendered as the localisation bench
     renders them, reused when cached) as ``out_dir/<seed>.npz``; an existing file is kept. The
     targets are located by the shipped perception config without its size and colour models,
-    and ``samples_of(locator, scene)`` (default :func:`scene_samples`; the colour model's:
-    :func:`rapnet.train.colournet.scene_samples`) makes each scene's samples."""
+    and ``head``'s ``samples`` (default :data:`SIZE_HEAD`'s, :func:`scene_samples`; the colour
+    model's: :func:`rapnet.train.colournet.colour_head`) makes each scene's samples."""
     from rapnet.bench.localisation import cache_dir, render_cache
     from rapnet.io import load_calibration
     from rapnet.perception.config import load_perception_config
@@ -148,7 +158,7 @@ def write_seed_samples(out_dir, seed: int, method: str = "luo-onnx-roi", count: 
     # the rule and the classifier alone, as the models are asked before they change anything
     config = dataclasses.replace(load_perception_config(), size_model=None, colour_model=None)
     locator = BrickLocator(config, load_calibration(cache / "rig.yaml"), method)
-    parts = [(samples_of or scene_samples)(locator, load_rendered_scene(d)) for d in dirs]
+    parts = [(head or SIZE_HEAD).samples(locator, load_rendered_scene(d)) for d in dirs]
     with atomic_path(out) as tmp:
         with open(tmp, "wb") as f:
             np.savez_compressed(f, **{k: np.concatenate([p[k] for p in parts]) for k in parts[0]})

@@ -9,7 +9,7 @@ from rapnet.perception.colour import classifier_features
 from rapnet.perception.colour_model import N_CHANNELS, N_SCALARS, ColourModel, colour_input, colour_scalars
 from rapnet.perception.size_model import CROP_PX
 
-from .test_size_model import _rotated_brick
+from .test_size_model import _rotated_brick, refuses_a_missing_or_truncated_file
 
 
 def test_the_input_keeps_the_level_and_divides_the_gains_out():
@@ -83,13 +83,8 @@ def test_an_exported_model_gives_the_networks_probabilities(tmp_path):
 def test_a_missing_truncated_or_foreign_model_file_is_a_clear_error(tmp_path):
     from rapnet.perception.size_model import SizeModel
 
-    with pytest.raises(ConfigError, match="colour model .* not found"):
-        ColourModel(tmp_path / "none.onnx")
     _, path = _export(tmp_path)
-    cut = tmp_path / "cut.onnx"
-    cut.write_bytes(path.read_bytes()[:2000])
-    with pytest.raises(ConfigError, match="cannot be read"):
-        ColourModel(cut)
+    refuses_a_missing_or_truncated_file(ColourModel, path, tmp_path, missing="colour model .* not found")
     with pytest.raises(ConfigError, match="do not match"):   # a colour model is no size model
         SizeModel(path)
     sizes = SizeModel.shipped

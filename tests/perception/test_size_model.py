@@ -108,14 +108,19 @@ def test_an_exported_model_gives_the_networks_probabilities(tmp_path):
         model.probabilities(x[:, :3], s)
 
 
-def test_a_missing_truncated_or_foreign_model_file_is_a_clear_error(tmp_path):
-    with pytest.raises(ConfigError, match="not found"):
-        SizeModel(tmp_path / "none.onnx")
-    _, path = _export(tmp_path)
+def refuses_a_missing_or_truncated_file(kind, path, tmp_path, missing="not found"):
+    """``kind`` (a crop model class) refuses a file that is not there and ``path`` cut short."""
+    with pytest.raises(ConfigError, match=missing):
+        kind(tmp_path / "none.onnx")
     cut = tmp_path / "cut.onnx"
     cut.write_bytes(path.read_bytes()[:2000])
     with pytest.raises(ConfigError, match="cannot be read"):
-        SizeModel(cut)
+        kind(cut)
+
+
+def test_a_missing_truncated_or_foreign_model_file_is_a_clear_error(tmp_path):
+    _, path = _export(tmp_path)
+    refuses_a_missing_or_truncated_file(SizeModel, path, tmp_path)
     _, other = _export(tmp_path, crop_px="48")
     with pytest.raises(ConfigError, match="do not match"):
         SizeModel(other)
