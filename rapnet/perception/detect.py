@@ -58,6 +58,9 @@ UNLIT_L = 3.0
 #: A plain floor that bricks cut into at most this many large pieces still counts as plain
 #: (see ``ColourShapeDetector._floor_model``).
 CROWDED_FLOOR_PIECES = 6
+#: A floor-coloured piece this fraction of the largest is floor, where its heights agree with the
+#: largest piece's at least half as often as the largest piece's own do (see :func:`_floor_hull`).
+SMALL_FLOOR_PIECE = 0.02
 #: On a known plain floor a blob this far (Lab a*, b*) from the floor's chroma is an object even
 #: where stereo cannot lift it (see ``ColourShapeDetector._unlike_floor``).
 FLOOR_CHROMA_APART = 20.0
@@ -223,24 +226,43 @@ def split_pieces(blob: np.ndarray, min_area: int, strip_px: int = 5) -> list[np.
     return _watershed_cut(parts[0], min_area)
 
 
-def _floor_hull(floor_like: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
-    """Convex hulls (bool masks) of the largest floor-coloured area and of the large ones together,
-    and how many large ones there are.
+def _floor_hull(floor_like: np.ndarray, height: Optional[np.ndarray] = None,
+                tolerance: float = 0.0) -> tuple[np.ndarray, np.ndarray, int, np.ndarray]:
+    """Convex hulls (bool masks) of the largest floor-coloured area, of the large ones together and
+    of the floor's area, and how many large ones there are.
 
     A tray region found from the walls may reach over the table beside the tray; the
     plain floor itself is one convex area, which the bricks on it cut into pieces: the
-    second hull joins every piece at least a tenth of the largest.
+    second hull joins every piece at least a tenth of the largest. A row of bricks can cut off
+    a strip of floor smaller than that (between the bricks and a wall), and the bricks beyond it
+    belong to the tray too: the third hull (the floor's area, where the detector looks for bricks)
+    also joins the pieces at least ``SMALL_FLOOR_PIECE`` of the largest that lie at the floor's
+    height. A plain floor's disparities are a matcher's guesses, so that is judged by how often:
+    the share of a piece's pixels within ``tolerance`` (metres) of the largest piece's median
+    ``height`` must be at least half the largest piece's own share. A tray's lit rim or the table
+    beyond it, of the floor's colour, falls short of that (one in ten or fewer, against a third or
+    more on the floor). Without heights on the largest piece the third hull is the second.
     """
     m = cv2.morphologyEx(floor_like.astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
     n, lab, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
     if n < 2:
-        return floor_like, floor_like, 0
+        return floor_like, floor_like, 0, floor_like
     area = stats[1:, cv2.CC_STAT_AREA]
-    out = []
+    first = 1 + int(np.argmax(area))
     large = 1 + np.flatnonzero(area >= 0.1 * area.max())
-    for ks in ([1 + int(np.argmax(area))], large):
-        out.append(_hull(np.isin(lab, ks)))
-    return out[0], out[1], len(large)
+    reach = large
+    on_first = np.array([np.nan]) if height is None else height[lab == first]
+    if np.isfinite(on_first).any():
+        ref = np.nanmedian(on_first)
+
+        def agree(k: int) -> float:
+            return float(np.mean(np.abs(height[lab == k] - ref) < tolerance))
+
+        least = 0.5 * agree(first)
+        small = [k for k in 1 + np.flatnonzero(area >= SMALL_FLOOR_PIECE * area.max()) if k not in large]
+        reach = np.concatenate([large, [k for k in small if agree(k) >= least]]).astype(int)
+    largest, hull, wide = (_hull(np.isin(lab, ks)) for ks in ([first], large, reach))
+    return largest, hull, len(large), wide
 
 
 def _tray_plastic(ch: np.ndarray, floor: np.ndarray) -> np.ndarray:
@@ -567,7 +589,7 @@ class ColourShapeDetector:
         plain when at least 30 % of the middle lies within 8 of that chroma and the convex
         hull of the largest floor-coloured area covers at
         least 45 % of the middle (a textured floor's largest plain patch does not; the hull
-        of all large floor pieces is kept in ``self._floor_hull``). A pixel
+        of the floor's area, :func:`_floor_hull`'s third, is kept in ``self._floor_hull``). A pixel
         is floor-coloured when its chroma is within ``floor_colour_distance`` sigma of the
         floor's and its lightness at most ``FLOOR_DARKER`` below and ``FLOOR_LIGHTER`` above
         it: shading (the walls' shadows, the floor near them) darkens far more than it
@@ -601,14 +623,15 @@ class ColourShapeDetector:
         if ch is not None:  # shade shrinks the chroma with the lightness: a darker pixel of the
             # floor's chromaticity is the floor in shade (a brick's shadow), within FLOOR_DARKER too
             like |= _tray_plastic(ch, like & core) & (dl < 0) & (dl > -FLOOR_DARKER)
-        largest, hull, pieces = _floor_hull(like & self.floor.region)
+        largest, hull, pieces, wide = _floor_hull(like & self.floor.region, self.floor.height,
+                                                  cfg.mm("min_height_mm"))
         # a textured floor: its largest plain patch is not the tray's middle, nor do a few large
         # patches together span it (a crowded plain floor's do: the bricks cut it into pieces,
         # 2-5 of them on the renders, where a texture's patches of one colour were 11 and more)
         spread = largest[core].mean()
         if spread < 0.45 and (spread < 0.2 or hull[core].mean() < 0.95 or pieces > CROWDED_FLOOR_PIECES):
             return None
-        self._floor_hull, self._floor_lab = hull, centre
+        self._floor_hull, self._floor_lab = wide, centre
         return like
 
     def _unknown_colour(self, mask: np.ndarray, reason: str) -> Detection:

@@ -482,6 +482,33 @@ def test_a_crowded_plain_floor_is_plain_and_a_textured_one_is_not():
     assert det._floor_model(to_lab(textured), chromaticity(textured)) is None
 
 
+def test_bricks_beyond_a_row_of_bricks_near_a_wall_are_looked_for_where_the_floor_between_is_at_floor_height():
+    """A row of bricks across the tray cuts off a strip of floor, less than a tenth of the rest: the
+    bricks in that strip are in the tray, and found, where the strip's heights agree with the
+    floor's. A floor-coloured area whose heights scatter (a tray's lit rim, the table beyond it)
+    does not widen the search."""
+    H, W = 240, 320
+    region = np.zeros((H, W), bool)
+    region[20:220, 20:300] = True
+    img = np.zeros((H, W, 3), np.uint8)
+    img[:] = (180, 120, 60)
+    img[20:220, 264:276] = BLUE    # the row of bricks: the strip beyond it is 0.09 of the floor
+    img[90:130, 282:294] = RED     # a brick in the strip
+    tops = np.zeros((H, W), bool)
+    tops[20:220, 264:276] = tops[90:130, 282:294] = True
+    rng = np.random.default_rng(0)
+    cfg = config_for({"bright_red": RED, "bright_blue": BLUE})
+    found = {}
+    for case, strip_spread in (("at floor height", 0.001), ("scattered", 0.04)):
+        h = rng.normal(0.0, 0.001, (H, W)).astype(np.float32)
+        h[:, 276:] = rng.normal(0.0, strip_spread, (H, W - 276))
+        h[tops] = 0.0096
+        floor = Floor((np.array([0.0, 0.0, -1.0]), 0.4), region, h, True)
+        found[case] = sorted(d.colour for d in ColourShapeDetector(cfg, floor).detect(img))
+    assert found["at floor height"] == ["bright_blue", "bright_red"]
+    assert "bright_red" not in found["scattered"]
+
+
 def test_a_small_piece_between_two_bricks_of_different_plastics_does_not_join_them():
     """Two touching bricks, yellow and red, with a sliver of a third label (a shaded edge) along
     their border: the sliver joins one of them, not both into one blob."""
