@@ -20,7 +20,7 @@ the config's ``colour_model_confidence``, that plastic stands. It is trained on 
 
 from __future__ import annotations
 
-from typing import Optional
+from typing import Optional, Sequence
 
 import numpy as np
 
@@ -78,9 +78,11 @@ def colour_scalars(top_lab, side_lab, clipped, gains) -> np.ndarray:
     return np.hstack([feats, np.repeat(g, len(top_lab), axis=0)]).astype(np.float32)
 
 
-def target_colour_inputs(inputs, left: np.ndarray, rig) -> tuple[list, np.ndarray, np.ndarray]:
+def target_colour_inputs(inputs, left: np.ndarray, rig, only: Optional[Sequence[bool]] = None
+                         ) -> tuple[list, np.ndarray, np.ndarray]:
     """The colour model's inputs for the located targets among ``inputs``
-    (:class:`~rapnet.perception.pipeline.ColourInputs` of the frame ``left``, BGR) on ``rig``.
+    (:class:`~rapnet.perception.pipeline.ColourInputs` of the frame ``left``, BGR) on ``rig``;
+    with ``only`` (one flag per target), for the flagged ones alone.
 
     Returns:
         (the indices into ``inputs.targets`` of the located ones, images (N, C, S, S), scalars (N, K)).
@@ -89,6 +91,8 @@ def target_colour_inputs(inputs, left: np.ndarray, rig) -> tuple[list, np.ndarra
 
     index, images = [], []
     for i, t in enumerate(inputs.targets):
+        if only is not None and not only[i]:
+            continue
         region = target_region(t, left.shape)
         if region is None:
             continue

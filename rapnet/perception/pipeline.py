@@ -600,13 +600,11 @@ def _colour_opinion(inputs: "ColourInputs", named: list, image: np.ndarray, conf
     from rapnet.perception.colour_model import target_colour_inputs
 
     model = config.colour_model
-    index, images, scalars = target_colour_inputs(inputs, image, rig)
+    index, images, scalars = target_colour_inputs(inputs, image, rig, only=named)
     if not index:
         return
     for i, p in zip(index, model.probabilities(images, scalars)):
         t = inputs.targets[i]
-        if not named[i]:
-            continue
         k = int(np.argmax(p))
         if model.classes[k] != t.detection.colour and p[k] >= config.colour_model_confidence:
             t.extra["colour_classifier"] = t.detection.colour
