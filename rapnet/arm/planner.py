@@ -45,6 +45,7 @@ import numpy as np
 
 from rapnet.arm.cell import Bin, Cell
 from rapnet.arm.kinematics import ik, joint_time
+from rapnet.bricks import PITCH_M
 from rapnet.config_build import build_dataclass
 from rapnet.errors import ConfigError, RapnetError, UnreachableError, ValueRangeError
 from rapnet.io.yamlfile import read_yaml_mapping
@@ -207,8 +208,6 @@ def _solve(cell: Cell, p, yaw, period, what, tool=None) -> np.ndarray:
 
 #: Room (m) kept between a released brick's footprint and its bin's inner walls.
 DROP_CLEARANCE_M = 0.004
-#: Lego's stud pitch (m): a brick 'AxB' covers A by B pitches.
-_PITCH_M = 0.008
 
 
 def _footprint(label: str) -> Optional[tuple[float, float]]:
@@ -216,7 +215,7 @@ def _footprint(label: str) -> Optional[tuple[float, float]]:
     a, sep, b = label.rpartition("/")[2].partition("x")
     if not (sep and a.isdigit() and b.isdigit() and int(a) > 0 and int(b) > 0):
         return None
-    return max(int(a), int(b)) * _PITCH_M, min(int(a), int(b)) * _PITCH_M
+    return max(int(a), int(b)) * PITCH_M, min(int(a), int(b)) * PITCH_M   # A by B pitches
 
 
 def drop_points(b: Bin, label: str, clearance: float = DROP_CLEARANCE_M) -> tuple[list[np.ndarray], float]:

@@ -39,15 +39,13 @@ from typing import Optional
 import cv2
 import numpy as np
 
+from rapnet.bricks import BRICK_H_M, STUD_H_M, body_m
 from rapnet.perception.config import PerceptionConfig
 from rapnet.perception.geometry import Rig, fill_holes, plane_height
 from rapnet.perception.types import Status
 
 __all__ = ["Measurement", "brick_faces", "face_outline", "decide_size", "size_cost", "measure_brick", "yaw_mod", "symmetry_rad"]
 
-PITCH_M, PLAY_M, BRICK_H_M = 0.008, 0.0002, 0.0096
-#: How far a stud stands off the brick's top (the renderer's bricks and Lego's: 1.7 mm).
-STUD_H_M = 0.0017
 #: Over a known floor, a top lower than this is a brick lying on the floor itself (the
 #: lowest brick on a brick, two 1xN on their sides, reaches 15.6 mm; a 2xN on its side 15.8).
 ON_FLOOR_M = 0.0135
@@ -59,8 +57,7 @@ def brick_faces(size: str) -> list[tuple[float, float, float]]:
     >>> [tuple(round(1000 * v, 1) for v in f) for f in brick_faces("1x2")]
     [(15.8, 7.8, 9.6), (15.8, 9.6, 7.8), (9.6, 7.8, 15.8)]
     """
-    a, b = sorted(int(v) for v in size.split("x"))
-    body = (b * PITCH_M - PLAY_M, a * PITCH_M - PLAY_M, BRICK_H_M)
+    body = body_m(size)
     faces: list[tuple[float, float, float]] = []
     for i, j, k in ((0, 1, 2), (0, 2, 1), (1, 2, 0)):
         f = (max(body[i], body[j]), min(body[i], body[j]), body[k])

@@ -1,27 +1,21 @@
 """The ``bin`` family: a tray of Lego-like bricks (with studs) and distractors, dropped
 with MuJoCo physics and left to settle, seen by the rig from above.
 
-Brick dimensions are Lego's: 8 mm stud pitch (bodies 0.2 mm shorter than n x 8 mm),
-9.6 mm brick height, studs 4.8 mm across and 1.7 mm high. Only the brick body collides;
-studs are visual (cheap physics).
+Brick dimensions are Lego's (:mod:`rapnet.bricks`). Only the brick body collides; studs are
+visual (cheap physics).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from rapnet.bricks import BRICK_H_M, PITCH_M, STUD_D_M, STUD_H_M, body_m, studs
 from rapnet.errors import RenderError
 from rapnet.render.config import BinConfig
 from rapnet.render.rig import RenderRig, look_at, project
 from rapnet.render.scene import SceneBuilder, random_rotation
 
 __all__ = ["LEGO_PALETTE", "PITCH_M", "BRICK_H_M", "STUD_D_M", "STUD_H_M", "brick_dims", "add_brick", "build_bin"]
-
-PITCH_M = 0.008
-BRICK_H_M = 0.0096
-STUD_D_M = 0.0048
-STUD_H_M = 0.0017
-_PLAY_M = 0.0002
 
 #: Lego colours (name -> sRGB 0..255), from the common palette of current bricks.
 LEGO_PALETTE = {
@@ -37,9 +31,8 @@ LEGO_PALETTE = {
 
 def brick_dims(size: str) -> tuple[int, int, np.ndarray]:
     """Studs (nx, ny) and body full size (3,) metres of a brick named ``'2x4'`` etc."""
-    nx, ny = (int(v) for v in size.split("x"))
-    nx, ny = max(nx, ny), min(nx, ny)
-    return nx, ny, np.array([nx * PITCH_M - _PLAY_M, ny * PITCH_M - _PLAY_M, BRICK_H_M])
+    nx, ny = studs(size)
+    return nx, ny, np.array(body_m(size))
 
 
 def _add_brick(b: SceneBuilder, size: str, colour: str, pos, quat):
