@@ -9,7 +9,8 @@ Scoring, per method over all scenes:
 
 * a detection *matches* the brick whose instance id covers most of its mask (at least
   half of it); each brick matches at most one detection (the largest overlap);
-  detections of an unknown colour are not claims of a brick and are not scored;
+  detections of an unknown colour, and those the pipeline calls no brick (status
+  ``not_a_brick``), are not claims of a brick and are not scored;
 * *recall*: matched bricks / bricks whose top face is at least half visible (visible
   fraction from masks.png and the face polygon, :mod:`rapnet.perception.truth`);
 * *precision*: brick claims that match a brick / brick claims;
@@ -73,7 +74,7 @@ def score_scene(scene, targets) -> list[dict]:
     best: dict[int, tuple[int, object]] = {}
     rows = []
     for t in targets:
-        if t.status == Status.UNKNOWN_COLOUR or t.detection.mask is None:
+        if t.status in (Status.UNKNOWN_COLOUR, Status.NOT_A_BRICK) or t.detection.mask is None:
             continue
         k, n = object_under(scene.masks, t.detection.mask)
         if k in truths:

@@ -84,6 +84,9 @@ class PerceptionConfig:
             where the footprint fits. None: the footprint rule alone. In the file: the path of its
             ``.onnx``, relative to the YAML.
         size_model_confidence: the size model's probability that overrules the footprint rule.
+        size_model_none: with a size model, the probability of its ``none`` output (a distractor,
+            the tray, a mask of several objects) at which a located target is no brick (status
+            ``not_a_brick``: not picked, not a claim of a brick). None: the model only sizes.
         colour_model: a learned second opinion on each located brick's plastic
             (:class:`~rapnet.perception.colour_model.ColourModel`, one output per colour model):
             where it names another plastic than the classifier with at least
@@ -118,6 +121,7 @@ class PerceptionConfig:
     colour_classifier: Optional[ColourClassifier] = None
     size_model: Optional[object] = None
     size_model_confidence: float = 0.7
+    size_model_none: Optional[float] = None
     colour_model: Optional[object] = None
     colour_model_confidence: float = 0.5
     notes: dict = field(default_factory=dict)
@@ -163,6 +167,8 @@ class PerceptionConfig:
             if not 0 < float(getattr(self, f"{key}_confidence")) <= 1:
                 raise ConfigError(f"{key}_confidence: expected a probability in (0, 1], "
                                   f"got {getattr(self, f'{key}_confidence')}")
+        if self.size_model_none is not None and not 0 < float(self.size_model_none) <= 1:
+            raise ConfigError(f"size_model_none: expected null or a probability in (0, 1], got {self.size_model_none}")
         if self.colour_model is not None:
             if sorted(self.colour_model.classes) != sorted(names):
                 raise ConfigError(f"colour_model: its colours {sorted(self.colour_model.classes)} are not the colour "

@@ -311,7 +311,10 @@ class BrickLocator:
         """The size model's second opinion (:mod:`~rapnet.perception.size_model`): a located target
         that it gives another size with at least ``size_model_confidence`` is measured again as that
         size, and takes it where the footprint fits. Every target it saw keeps the model's
-        probability of its final size in ``extra['size_model_p']``."""
+        probability of its final size in ``extra['size_model_p']``. With ``size_model_none``, a
+        target whose ``none`` the model gives at least that is no brick (``Status.NOT_A_BRICK``,
+        the probability in ``extra['size_model_none_p']``): on the renders, a distractor located
+        as a brick, the tray, or a mask across several objects."""
         from rapnet.perception.size_model import SIZE_CLASSES, target_inputs
 
         model = self.config.size_model
@@ -322,8 +325,16 @@ class BrickLocator:
             return targets
         probs = model.probabilities(np.stack([x[0] for _, x in seen]), np.stack([x[1] for _, x in seen]))
         out = list(targets)
+        none_at = self.config.size_model_none
         for (i, _), p in zip(seen, probs):
             t, sizes = out[i], p[:len(SIZE_CLASSES)]
+            p_none = float(p[len(SIZE_CLASSES)])   # the model's last output: none
+            if none_at is not None and p_none >= none_at:
+                t.status = Status.NOT_A_BRICK
+                t.reason = (f"the size model takes it for no brick (p {p_none:.2f} >= size_model_none {none_at}): "
+                            f"a distractor, the tray or a mask across several objects")
+                t.extra["size_model_none_p"] = p_none
+                continue
             k = int(np.argmax(sizes))
             best = SIZE_CLASSES[k]
             if best != t.detection.size and sizes[k] >= self.config.size_model_confidence and best in self.config.sizes:

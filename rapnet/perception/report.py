@@ -40,7 +40,7 @@ def target_record(t: Target) -> dict:
 
 #: What the learned second opinions leave in a target's ``extra``: the size rule's and the
 #: classifier's own answers where a model overruled them, and each model's probability of the answer.
-_OPINIONS = ("size_rule", "size_model_p", "colour_classifier", "colour_model_p")
+_OPINIONS = ("size_rule", "size_model_p", "size_model_none_p", "colour_classifier", "colour_model_p")
 
 
 def _learned(t: Target) -> dict:
@@ -54,14 +54,16 @@ def _colour(t: Target) -> tuple[int, int, int]:
         return (60, 220, 60)
     if t.status in (Status.UNKNOWN_COLOUR, Status.UNKNOWN_SIZE):
         return (0, 200, 255)
+    if t.status == Status.NOT_A_BRICK:
+        return (160, 160, 160)
     return (60, 60, 255)
 
 
 def draw_targets(image: np.ndarray, targets: list[Target], floor=None, view=None, scale: float = 1.0) -> np.ndarray:
     """A copy of the BGR ``image`` with each target's mask tinted, its box, class and position drawn.
 
-    Green: located; orange: unknown colour or size; red: cut, occluded, no disparity or
-    no calibration. OK targets show ``x, y, z`` in mm (camera frame) and the top-face outline.
+    Green: located; orange: unknown colour or size; grey: no brick (the size model's ``none``);
+    red: cut, occluded, no disparity or no calibration. OK targets show ``x, y, z`` in mm (camera frame) and the top-face outline.
     With ``floor`` (a :class:`~rapnet.perception.geometry.Floor` whose tray was found), the
     outline of the tray region searched is drawn in yellow: where bricks go unfound, it shows
     whether the tray was. With ``view`` (a :class:`~rapnet.roi.Box`), only that part of the

@@ -34,6 +34,7 @@ class Status(str, enum.Enum):
     NO_CALIBRATION = "no_calibration"      # the rig has no rectified calibration (no f, B)
     OCCLUDED = "occluded"                  # too little of the top face is visible
     LOST = "lost"                          # a tracked target the tracker lost
+    NOT_A_BRICK = "not_a_brick"            # the size model takes it for no brick (a distractor, the tray, a mix)
 
 
 def class_name(colour: str, size: Optional[str]) -> str:

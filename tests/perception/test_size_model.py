@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from rapnet.errors import ConfigError, ShapeError
-from rapnet.perception.size_model import (CROP_PX, N_CHANNELS, N_SCALARS, SIZE_CLASSES, SizeModel, size_input,
-                                          size_scalars)
+from rapnet.perception.size_model import (CROP_PX, N_CHANNELS, N_SCALARS, NONE, SIZE_CLASSES, SizeModel,
+                                          size_input, size_scalars)
 
 
 def _rotated_brick(long_mm, short_mm, angle_deg, z=0.4, f=457.0, shape=(160, 200)):
@@ -127,7 +127,7 @@ def test_a_missing_truncated_or_foreign_model_file_is_a_clear_error(tmp_path):
 
 
 class _Opinion:
-    """A stand-in size model that names one size with a given probability for every target."""
+    """A stand-in size model that names one size (or ``none``) with a given probability for every target."""
 
     path = "stub.onnx"
 
@@ -136,11 +136,11 @@ class _Opinion:
 
     def probabilities(self, images, scalars):
         out = np.full((len(images), len(SIZE_CLASSES) + 1), (1 - self.p) / len(SIZE_CLASSES), np.float32)
-        out[:, SIZE_CLASSES.index(self.size)] = self.p
+        out[:, SIZE_CLASSES.index(self.size) if self.size != NONE else len(SIZE_CLASSES)] = self.p
         return out
 
 
-def _locate_2x4(opinion):
+def _locate_2x4(opinion, **config):
     from rapnet.perception.pipeline import BrickLocator
     from rapnet.types import StereoCalibration
 
@@ -153,7 +153,7 @@ def _locate_2x4(opinion):
     calib = StereoCalibration.ideal(W, H, 2 * math.degrees(math.atan(W / 2 / F)), B)
     cfg = config_for({"bright_red": red})
     if opinion is not None:
-        cfg = dataclasses.replace(cfg, size_model=opinion)
+        cfg = dataclasses.replace(cfg, size_model=opinion, **config)
     (t,) = BrickLocator(cfg, calib, "sad").locate(left, right).targets
     return t
 
@@ -175,6 +175,24 @@ def test_an_opinion_that_is_unsure_or_does_not_fit_leaves_the_rules_size():
     assert t.extra["size_model_p"] == pytest.approx(0.01 / len(SIZE_CLASSES))
 
 
+def test_a_target_the_model_takes_for_no_brick_is_no_brick_where_the_config_says_so():
+    from rapnet.bench.localisation import score_scene
+    from rapnet.perception.types import Status
+
+    t = _locate_2x4(_Opinion(NONE, 0.97), size_model_none=0.95)
+    assert t.status == Status.NOT_A_BRICK and not t.ok and "size model takes it for no brick" in t.reason
+    assert t.extra["size_model_none_p"] == pytest.approx(0.97)
+    unsure = _locate_2x4(_Opinion(NONE, 0.9), size_model_none=0.95)
+    assert unsure.ok and unsure.detection.size == "2x4"
+    off = _locate_2x4(_Opinion(NONE, 0.97))   # no size_model_none: the model only sizes
+    assert off.ok and off.detection.size == "2x4"
+
+    class Scene:   # the target lies on no brick: no claim, no false one either
+        masks = np.zeros_like(t.detection.mask, np.int32)
+        objects = []
+    assert score_scene(Scene, [t]) == [] and score_scene(Scene, [off]) == [{"kind": "claim", "match": False}]
+
+
 def test_the_shipped_config_names_the_shipped_model_and_a_saved_copy_keeps_it(tmp_path):
     from rapnet.perception.config import load_perception_config, save_perception_config
 
@@ -184,6 +202,7 @@ def test_the_shipped_config_names_the_shipped_model_and_a_saved_copy_keeps_it(tm
     again = load_perception_config(tmp_path / "sub" / "mine.yaml")
     assert again.size_model.path.resolve() == cfg.size_model.path.resolve()
     assert again.size_model_confidence == cfg.size_model_confidence
+    assert again.size_model_none == cfg.size_model_none == 0.95
 
 
 def test_a_config_naming_a_missing_model_or_a_bad_confidence_is_a_clear_error(tmp_path):
@@ -196,5 +215,7 @@ def test_a_config_naming_a_missing_model_or_a_bad_confidence_is_a_clear_error(tm
         load_perception_config(tmp_path / "b.yaml")
     with pytest.raises(ConfigError, match="size_model_confidence"):
         PerceptionConfig(size_model_confidence=0.0)
+    with pytest.raises(ConfigError, match="size_model_none"):
+        PerceptionConfig(size_model_none=1.5)
     with pytest.raises(ConfigError, match="expected a SizeModel"):
         PerceptionConfig(size_model="sizes.onnx")

@@ -23,6 +23,7 @@ top_band_mm: 3.0
 unary_top: true                  # a learned preset's top heights corrected by its cost's own winners (see PerceptionConfig)
 size_model: ../../weights/sizes.onnx  # a learned second opinion on each located brick's size (see PerceptionConfig)
 size_model_confidence: 0.3
+size_model_none: 0.95            # the size model's p(none) at which a located target is no brick (see PerceptionConfig)
 colour_model: ../../weights/colours.onnx  # a learned second opinion on each located brick's plastic (see PerceptionConfig)
 colour_model_confidence: 0.5
 colour_classifier: bricks.colour.npz  # names each located brick's plastic; the Gaussians gate (see PerceptionConfig)
