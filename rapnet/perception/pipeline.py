@@ -329,11 +329,11 @@ class BrickLocator:
         for (i, _), p in zip(seen, probs):
             t, sizes = out[i], p[:len(SIZE_CLASSES)]
             p_none = float(p[len(SIZE_CLASSES)])   # the model's last output: none
-            if none_at is not None and p_none >= none_at:
-                t.status = Status.NOT_A_BRICK
-                t.reason = (f"the size model takes it for no brick (p {p_none:.2f} >= size_model_none {none_at}): "
-                            f"a distractor, the tray or a mask across several objects")
-                t.extra["size_model_none_p"] = p_none
+            if none_at is not None and p_none >= none_at:   # no brick: no position either
+                out[i] = Target(t.id, t.detection, Status.NOT_A_BRICK,
+                                f"the size model takes it for no brick (p {p_none:.2f} >= size_model_none {none_at}): "
+                                f"a distractor, the tray or a mask across several objects",
+                                visible_fraction=t.visible_fraction, extra={**t.extra, "size_model_none_p": p_none})
                 continue
             k = int(np.argmax(sizes))
             best = SIZE_CLASSES[k]

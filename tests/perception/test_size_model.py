@@ -181,6 +181,7 @@ def test_a_target_the_model_takes_for_no_brick_is_no_brick_where_the_config_says
 
     t = _locate_2x4(_Opinion(NONE, 0.97), size_model_none=0.95)
     assert t.status == Status.NOT_A_BRICK and not t.ok and "size model takes it for no brick" in t.reason
+    assert t.centre_cam_m is None and t.centre_base_m is None   # no brick, no position
     assert t.extra["size_model_none_p"] == pytest.approx(0.97)
     unsure = _locate_2x4(_Opinion(NONE, 0.9), size_model_none=0.95)
     assert unsure.ok and unsure.detection.size == "2x4"
