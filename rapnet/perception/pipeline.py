@@ -311,10 +311,10 @@ class BrickLocator:
         """The size model's second opinion (:mod:`~rapnet.perception.size_model`): a located target
         that it gives another size with at least ``size_model_confidence`` is measured again as that
         size, and takes it where the footprint fits. Every target it saw keeps the model's
-        probability of its final size in ``extra['size_model_p']``. With ``size_model_none``, a
-        target whose ``none`` the model gives at least that is no brick (``Status.NOT_A_BRICK``,
-        the probability in ``extra['size_model_none_p']``): on the renders, a distractor located
-        as a brick, the tray, or a mask across several objects."""
+        probability of its final size in ``extra['size_model_p']``, and of ``none`` in
+        ``extra['size_model_none_p']``. With ``size_model_none``, a target whose ``none`` the model
+        gives at least that is no brick (``Status.NOT_A_BRICK``): on the renders, a distractor
+        located as a brick, the tray, or a mask across several objects."""
         from rapnet.perception.size_model import SIZE_CLASSES, target_inputs
 
         model = self.config.size_model
@@ -349,6 +349,7 @@ class BrickLocator:
                     out[i] = t = again
             if t.detection.size in SIZE_CLASSES:
                 t.extra["size_model_p"] = float(p[SIZE_CLASSES.index(t.detection.size)])
+            t.extra["size_model_none_p"] = p_none
         return out
 
     def _target(self, tid: int, det, left, right, rig: Rig, floor: Floor,
@@ -535,6 +536,9 @@ def _shaded_side(low, high, brightness) -> bool:
 #: Gains from the located bricks count a brick this many sigma or more from every colour as no
 #: plastic (:func:`recoloured`; the detector's first estimate over all its blobs allows 3).
 SURE_BALANCE_CAP = 2.0
+#: A located brick whose ``none`` the size model gives at least this (more likely no brick than a
+#: brick) does not set the frame's gains (:func:`colour_inputs`).
+SURE_NONE_P = 0.5
 
 
 @dataclass
@@ -558,7 +562,8 @@ def colour_inputs(targets: list, image: np.ndarray, config: PerceptionConfig) ->
     from all its blobs: distractors, pieces of tray walls and blobs of two bricks among them.
     Located as one known brick (status ``ok``), a blob is far likelier a brick of one plastic;
     the gains from the top faces of those alone, with a tighter cap on how far an object may
-    pull, name more colours right. A target's top face is the localisation's (the mask's pixels
+    pull, name more colours right; of those, one the size model takes more likely for no brick
+    (``extra['size_model_none_p']`` at least ``SURE_NONE_P``) is left out of the gains too. A target's top face is the localisation's (the mask's pixels
     on the fitted top plane, ``extra['top_mask']``), or its whole mask where there is none; the
     rest of the mask is its side (:func:`_top_and_side`).
     """
@@ -566,7 +571,7 @@ def colour_inputs(targets: list, image: np.ndarray, config: PerceptionConfig) ->
 
     known = [t for t in targets if t.detection.mask is not None and t.detection.colour != "unknown"
              and t.detection.mask.any()]
-    sure = [t.status == Status.OK for t in known]
+    sure = [t.status == Status.OK and t.extra.get("size_model_none_p", 0.0) < SURE_NONE_P for t in known]
     if config.balance_prior is None or sum(sure) < BALANCE_MIN_OBJECTS:
         return None
     top, side = (np.array(v) for v in zip(*[_top_and_side(t, image) for t in known]))

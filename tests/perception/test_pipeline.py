@@ -322,8 +322,9 @@ def test_a_tray_outline_that_is_no_rectangle_is_looked_at_again(monkeypatch):
 def test_colours_are_decided_again_under_the_gains_of_the_bricks_located_for_sure():
     """Bricks seen through a warm white balance, named by the detector with its gains over every
     blob: the gains of the ``ok`` targets alone (a distractor's or a wall piece's blob does not
-    enter) name each brick its plastic; an unknown colour stays unknown; with fewer than three
-    sure bricks nothing changes."""
+    enter, nor does a located one the size model takes more likely for no brick) name each brick
+    its plastic; an unknown colour stays unknown; with fewer than three sure bricks nothing
+    changes."""
     from rapnet.perception.pipeline import recoloured
     from rapnet.perception.types import Detection, Target
     from rapnet.perception.detect import blob_box
@@ -352,10 +353,17 @@ def test_colours_are_decided_again_under_the_gains_of_the_bricks_located_for_sur
     assert [t.detection.colour for t in sure] == ["white", "bright_yellow", "bright_blue", "light_bluish_grey", "bright_red"]
     assert unknown.detection.colour == "unknown"
     # the odd blobs did not pull: the same gains without them
-    assert np.array_equal(recoloured([target(*a) for a in ((1, "white", "white"), (2, "bright_yellow", "orange"),
-                                                           (3, "bright_blue", "bright_blue"),
-                                                           (4, "light_bluish_grey", "white"),
-                                                           (5, "bright_red", "orange"))], img, cfg), g)
+    five = ((1, "white", "white"), (2, "bright_yellow", "orange"), (3, "bright_blue", "bright_blue"),
+            (4, "light_bluish_grey", "white"), (5, "bright_red", "orange"))
+    assert np.array_equal(recoloured([target(*a) for a in five], img, cfg), g)
+    # located as bricks, the odd blobs pull the gains; where the size model takes them more likely
+    # for no brick, they do not
+    as_bricks = [target(6 + i, None, "bright_blue", bgr=(250, 120, 60)) for i in range(4)]
+    pulled = recoloured([target(*a) for a in five] + as_bricks, img, cfg)
+    for t in as_bricks:
+        t.extra["size_model_none_p"] = 0.6
+    kept_out = recoloured([target(*a) for a in five] + as_bricks, img, cfg)
+    assert not np.array_equal(pulled, g) and np.array_equal(kept_out, g)
     few = [target(1, "white", "light_bluish_grey"), target(2, "bright_yellow", "orange")]
     assert np.array_equal(recoloured(few, img, cfg), np.ones(3))
     assert [t.detection.colour for t in few] == ["light_bluish_grey", "orange"]
