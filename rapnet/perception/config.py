@@ -87,6 +87,10 @@ class PerceptionConfig:
         size_model_none: with a size model, the probability of its ``none`` output (a distractor,
             the tray, a mask of several objects) at which a located target is no brick (status
             ``not_a_brick``: not picked, not a claim of a brick). None: the model only sizes.
+        size_model_unknown: with a size model, the probability at which a target whose footprint
+            fits no size within ``size_tolerance_mm`` but one within twice that
+            (:data:`~rapnet.perception.pipeline.UNKNOWN_TOLERANCE`) is that size where the model
+            names it too (located, with a doubt). None: such a target stays ``unknown_size``.
         colour_model: a learned second opinion on each located brick's plastic
             (:class:`~rapnet.perception.colour_model.ColourModel`, one output per colour model):
             where it names another plastic than the classifier with at least
@@ -122,6 +126,7 @@ class PerceptionConfig:
     size_model: Optional[object] = None
     size_model_confidence: float = 0.7
     size_model_none: Optional[float] = None
+    size_model_unknown: Optional[float] = None
     colour_model: Optional[object] = None
     colour_model_confidence: float = 0.5
     notes: dict = field(default_factory=dict)
@@ -167,8 +172,9 @@ class PerceptionConfig:
             if not 0 < float(getattr(self, f"{key}_confidence")) <= 1:
                 raise ConfigError(f"{key}_confidence: expected a probability in (0, 1], "
                                   f"got {getattr(self, f'{key}_confidence')}")
-        if self.size_model_none is not None and not 0 < float(self.size_model_none) <= 1:
-            raise ConfigError(f"size_model_none: expected null or a probability in (0, 1], got {self.size_model_none}")
+        for key in ("size_model_none", "size_model_unknown"):
+            if getattr(self, key) is not None and not 0 < float(getattr(self, key)) <= 1:
+                raise ConfigError(f"{key}: expected null or a probability in (0, 1], got {getattr(self, key)}")
         if self.colour_model is not None:
             if sorted(self.colour_model.classes) != sorted(names):
                 raise ConfigError(f"colour_model: its colours {sorted(self.colour_model.classes)} are not the colour "

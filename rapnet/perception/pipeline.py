@@ -320,7 +320,9 @@ class BrickLocator:
         model = self.config.size_model
         if model is None:
             return targets
-        seen = [(i, x) for i, x in enumerate(target_inputs(t, left, floor, rig) for t in targets) if x is not None]
+        loose = self._loose_unknown(targets, left, right, rig, floor, detection_disparity)
+        probes = [loose.get(i, t) for i, t in enumerate(targets)]
+        seen = [(i, x) for i, x in enumerate(target_inputs(t, left, floor, rig) for t in probes) if x is not None]
         if not seen:
             return targets
         probs = model.probabilities(np.stack([x[0] for _, x in seen]), np.stack([x[1] for _, x in seen]))
@@ -329,6 +331,17 @@ class BrickLocator:
         for (i, _), p in zip(seen, probs):
             t, sizes = out[i], p[:len(SIZE_CLASSES)]
             p_none = float(p[len(SIZE_CLASSES)])   # the model's last output: none
+            if i in loose:   # a target of no size within the tolerance, measured with a looser one
+                cand, k = loose[i], int(np.argmax(sizes))
+                if SIZE_CLASSES[k] == cand.detection.size and sizes[k] >= self.config.size_model_unknown \
+                        and p_none < SURE_NONE_P:
+                    cand.doubt = cand.doubt or (
+                        f"its footprint fits no size within {self.config.size_tolerance_mm} mm; the size model "
+                        f"takes it for the {cand.detection.size} it fits within {UNKNOWN_TOLERANCE:g} times that "
+                        f"(p {sizes[k]:.2f})")
+                    cand.extra.update(size_model_p=float(sizes[k]), size_model_none_p=p_none, size_rule=None)
+                    out[i] = cand
+                continue
             if none_at is not None and p_none >= none_at:   # no brick: no position either
                 out[i] = Target(t.id, t.detection, Status.NOT_A_BRICK,
                                 f"the size model takes it for no brick (p {p_none:.2f} >= size_model_none {none_at}): "
@@ -352,11 +365,34 @@ class BrickLocator:
             t.extra["size_model_none_p"] = p_none
         return out
 
+    def _loose_unknown(self, targets: list, left, right, rig: Rig, floor: Floor,
+                       detection_disparity: Optional[np.ndarray]) -> dict:
+        """{index: target} of the targets of no known size (``unknown_size``) that measured with
+        ``UNKNOWN_TOLERANCE`` times ``size_tolerance_mm`` are located bricks: candidates that
+        :meth:`_size_opinion` keeps where the size model names the same size with at least
+        ``size_model_unknown`` (a brick partly hidden, or with a neighbour's sliver in its mask,
+        that the footprint rule alone cannot size). None of them without ``size_model_unknown``."""
+        if self.config.size_model_unknown is None:
+            return {}
+        tol = UNKNOWN_TOLERANCE * self.config.size_tolerance_mm
+        loose = {}
+        for i, t in enumerate(targets):
+            if t.status == Status.UNKNOWN_SIZE and t.detection.mask is not None:
+                again = self._target(t.id, dataclasses.replace(t.detection), left, right, rig, floor,
+                                     detection_disparity, tolerance_mm=tol)
+                if again.ok:
+                    again.extra["size_loose"] = True
+                    loose[i] = again
+        return loose
+
     def _target(self, tid: int, det, left, right, rig: Rig, floor: Floor,
-                detection_disparity: Optional[np.ndarray] = None, sizes: Optional[tuple] = None) -> Target:
+                detection_disparity: Optional[np.ndarray] = None, sizes: Optional[tuple] = None,
+                tolerance_mm: Optional[float] = None) -> Target:
         if det.status != Status.OK:
             return Target(tid, det, det.status, det.reason)
         cfg = self.config if sizes is None else dataclasses.replace(self.config, sizes=tuple(sizes))
+        if tolerance_mm is not None:
+            cfg = dataclasses.replace(cfg, size_tolerance_mm=float(tolerance_mm))
         r = self._match_box(left, right, self._roi_box(det.box, left.shape))
         disp = np.where(det.mask, r.disparity.data, np.nan).astype(np.float32)
         m = measure_brick(det.mask, disp, rig, floor.plane, cfg, floor.height, r.disparity.confidence,
@@ -391,6 +427,10 @@ class BrickLocator:
             t.top_height_m = float(t.centre_base_m[2])
         return t
 
+
+#: How many times ``size_tolerance_mm`` a target of no known size may miss its footprint and
+#: still be sized where the size model agrees (``size_model_unknown``; chosen on the tuning renders).
+UNKNOWN_TOLERANCE = 2.0
 
 #: A piece at most a brick's height below a touching one, of one colour or plastic with it, smaller
 #: and at most this share of its brightness, is its shaded side (:func:`fragment_pairs`).
@@ -563,7 +603,8 @@ def colour_inputs(targets: list, image: np.ndarray, config: PerceptionConfig) ->
     Located as one known brick (status ``ok``), a blob is far likelier a brick of one plastic;
     the gains from the top faces of those alone, with a tighter cap on how far an object may
     pull, name more colours right; of those, one the size model takes more likely for no brick
-    (``extra['size_model_none_p']`` at least ``SURE_NONE_P``) is left out of the gains too. A target's top face is the localisation's (the mask's pixels
+    (``extra['size_model_none_p']`` at least ``SURE_NONE_P``), or sized only with a looser
+    tolerance (``extra['size_loose']``, :meth:`BrickLocator._loose_unknown`), is left out of the gains too. A target's top face is the localisation's (the mask's pixels
     on the fitted top plane, ``extra['top_mask']``), or its whole mask where there is none; the
     rest of the mask is its side (:func:`_top_and_side`).
     """
@@ -571,7 +612,8 @@ def colour_inputs(targets: list, image: np.ndarray, config: PerceptionConfig) ->
 
     known = [t for t in targets if t.detection.mask is not None and t.detection.colour != "unknown"
              and t.detection.mask.any()]
-    sure = [t.status == Status.OK and t.extra.get("size_model_none_p", 0.0) < SURE_NONE_P for t in known]
+    sure = [t.status == Status.OK and t.extra.get("size_model_none_p", 0.0) < SURE_NONE_P
+            and not t.extra.get("size_loose") for t in known]
     if config.balance_prior is None or sum(sure) < BALANCE_MIN_OBJECTS:
         return None
     top, side = (np.array(v) for v in zip(*[_top_and_side(t, image) for t in known]))
