@@ -87,10 +87,12 @@ class PerceptionConfig:
         size_model_none: with a size model, the probability of its ``none`` output (a distractor,
             the tray, a mask of several objects) at which a located target is no brick (status
             ``not_a_brick``: not picked, not a claim of a brick). None: the model only sizes.
-        size_model_unknown: with a size model, the probability at which a target whose footprint
-            fits no size within ``size_tolerance_mm`` but one within twice that
-            (:data:`~rapnet.perception.pipeline.UNKNOWN_TOLERANCE`) is that size where the model
-            names it too (located, with a doubt). None: such a target stays ``unknown_size``.
+        size_model_loose: with a size model, the probability at which the model's size is taken
+            where the footprint fits it within twice ``size_tolerance_mm``
+            (:data:`~rapnet.perception.pipeline.LOOSE_TOLERANCE`) but not within the tolerance: a
+            target that fits no size within the tolerance (else ``unknown_size``), and a located
+            one that the model gives another size (else the rule's size stays). Such a target is
+            located with a doubt. None: the tolerance alone.
         colour_model: a learned second opinion on each located brick's plastic
             (:class:`~rapnet.perception.colour_model.ColourModel`, one output per colour model):
             where it names another plastic than the classifier with at least
@@ -126,7 +128,7 @@ class PerceptionConfig:
     size_model: Optional[object] = None
     size_model_confidence: float = 0.7
     size_model_none: Optional[float] = None
-    size_model_unknown: Optional[float] = None
+    size_model_loose: Optional[float] = None
     colour_model: Optional[object] = None
     colour_model_confidence: float = 0.5
     notes: dict = field(default_factory=dict)
@@ -172,7 +174,7 @@ class PerceptionConfig:
             if not 0 < float(getattr(self, f"{key}_confidence")) <= 1:
                 raise ConfigError(f"{key}_confidence: expected a probability in (0, 1], "
                                   f"got {getattr(self, f'{key}_confidence')}")
-        for key in ("size_model_none", "size_model_unknown"):
+        for key in ("size_model_none", "size_model_loose"):
             if getattr(self, key) is not None and not 0 < float(getattr(self, key)) <= 1:
                 raise ConfigError(f"{key}: expected null or a probability in (0, 1], got {getattr(self, key)}")
         if self.colour_model is not None:

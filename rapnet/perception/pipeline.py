@@ -310,7 +310,10 @@ class BrickLocator:
                       detection_disparity: Optional[np.ndarray] = None) -> list:
         """The size model's second opinion (:mod:`~rapnet.perception.size_model`): a located target
         that it gives another size with at least ``size_model_confidence`` is measured again as that
-        size, and takes it where the footprint fits. Every target it saw keeps the model's
+        size, and takes it where the footprint fits (within ``LOOSE_TOLERANCE`` times the tolerance,
+        with a doubt, where the model gives it at least ``size_model_loose``); a target of no size
+        within the tolerance takes the looser fit where the model names that size with at least
+        ``size_model_loose`` (:meth:`_loose_unknown`). Every target it saw keeps the model's
         probability of its final size in ``extra['size_model_p']``, and of ``none`` in
         ``extra['size_model_none_p']``. With ``size_model_none``, a target whose ``none`` the model
         gives at least that is no brick (``Status.NOT_A_BRICK``): on the renders, a distractor
@@ -333,11 +336,11 @@ class BrickLocator:
             p_none = float(p[len(SIZE_CLASSES)])   # the model's last output: none
             if i in loose:   # a target of no size within the tolerance, measured with a looser one
                 cand, k = loose[i], int(np.argmax(sizes))
-                if SIZE_CLASSES[k] == cand.detection.size and sizes[k] >= self.config.size_model_unknown \
+                if SIZE_CLASSES[k] == cand.detection.size and sizes[k] >= self.config.size_model_loose \
                         and p_none < SURE_NONE_P:
                     cand.doubt = cand.doubt or (
                         f"its footprint fits no size within {self.config.size_tolerance_mm} mm; the size model "
-                        f"takes it for the {cand.detection.size} it fits within {UNKNOWN_TOLERANCE:g} times that "
+                        f"takes it for the {cand.detection.size} it fits within {LOOSE_TOLERANCE:g} times that "
                         f"(p {sizes[k]:.2f})")
                     cand.extra.update(size_model_p=float(sizes[k]), size_model_none_p=p_none, size_rule=None)
                     out[i] = cand
@@ -353,6 +356,17 @@ class BrickLocator:
             if best != t.detection.size and sizes[k] >= self.config.size_model_confidence and best in self.config.sizes:
                 again = self._target(t.id, dataclasses.replace(t.detection), left, right, rig, floor,
                                      detection_disparity, sizes=(best,))
+                loose_at = self.config.size_model_loose
+                if not (again.ok and again.detection.size == best) and loose_at is not None and sizes[k] >= loose_at:
+                    # the model's size misses the footprint by more than the tolerance: a looser one,
+                    # where the model is sure enough (the rule's footprint of a pile is often off)
+                    again = self._target(t.id, dataclasses.replace(t.detection), left, right, rig, floor,
+                                         detection_disparity, sizes=(best,),
+                                         tolerance_mm=LOOSE_TOLERANCE * self.config.size_tolerance_mm)
+                    if again.ok and again.detection.size == best:
+                        again.doubt = again.doubt or (
+                            f"the size model takes it for a {best} (p {sizes[k]:.2f}), which its footprint fits only "
+                            f"within {LOOSE_TOLERANCE:g} times {self.config.size_tolerance_mm} mm")
                 if again.ok and again.detection.size == best:
                     again.doubt = t.doubt or again.doubt
                     if "hull_visible" in t.extra:   # a joined brick (_join_hidden): its hidden middle stays hidden
@@ -368,13 +382,13 @@ class BrickLocator:
     def _loose_unknown(self, targets: list, left, right, rig: Rig, floor: Floor,
                        detection_disparity: Optional[np.ndarray]) -> dict:
         """{index: target} of the targets of no known size (``unknown_size``) that measured with
-        ``UNKNOWN_TOLERANCE`` times ``size_tolerance_mm`` are located bricks: candidates that
+        ``LOOSE_TOLERANCE`` times ``size_tolerance_mm`` are located bricks: candidates that
         :meth:`_size_opinion` keeps where the size model names the same size with at least
-        ``size_model_unknown`` (a brick partly hidden, or with a neighbour's sliver in its mask,
-        that the footprint rule alone cannot size). None of them without ``size_model_unknown``."""
-        if self.config.size_model_unknown is None:
+        ``size_model_loose`` (a brick partly hidden, or with a neighbour's sliver in its mask,
+        that the footprint rule alone cannot size). None of them without ``size_model_loose``."""
+        if self.config.size_model_loose is None:
             return {}
-        tol = UNKNOWN_TOLERANCE * self.config.size_tolerance_mm
+        tol = LOOSE_TOLERANCE * self.config.size_tolerance_mm
         loose = {}
         for i, t in enumerate(targets):
             if t.status == Status.UNKNOWN_SIZE and t.detection.mask is not None:
@@ -428,9 +442,9 @@ class BrickLocator:
         return t
 
 
-#: How many times ``size_tolerance_mm`` a target of no known size may miss its footprint and
-#: still be sized where the size model agrees (``size_model_unknown``; chosen on the tuning renders).
-UNKNOWN_TOLERANCE = 2.0
+#: How many times ``size_tolerance_mm`` a target's footprint may miss the size model's size and
+#: still be that size where the model is sure (``size_model_loose``; chosen on the tuning renders).
+LOOSE_TOLERANCE = 2.0
 
 #: A piece at most a brick's height below a touching one, of one colour or plastic with it, smaller
 #: and at most this share of its brightness, is its shaded side (:func:`fragment_pairs`).

@@ -140,7 +140,7 @@ class _Opinion:
         return out
 
 
-def _locate_2x4(opinion, short_m=0.0158, **config):
+def _locate_2x4(opinion, short_m=0.0158, long_m=0.0318, **config):
     from rapnet.perception.pipeline import BrickLocator
     from rapnet.types import StereoCalibration
 
@@ -148,7 +148,7 @@ def _locate_2x4(opinion, short_m=0.0158, **config):
     from .test_pipeline import _textured_pair
 
     red = (20, 20, 200)
-    left, right, masks = _textured_pair([(red, (0.0, 0.0), 0.0318, short_m, 0.3, 0.0096)])
+    left, right, masks = _textured_pair([(red, (0.0, 0.0), long_m, short_m, 0.3, 0.0096)])
     H, W = masks.shape
     calib = StereoCalibration.ideal(W, H, 2 * math.degrees(math.atan(W / 2 / F)), B)
     cfg = config_for({"bright_red": red})
@@ -195,20 +195,38 @@ def test_a_target_the_model_takes_for_no_brick_is_no_brick_where_the_config_says
 
 
 def test_a_brick_of_no_size_within_the_tolerance_takes_the_looser_fit_only_where_the_model_agrees():
-    from rapnet.perception.pipeline import UNKNOWN_TOLERANCE
+    from rapnet.perception.pipeline import LOOSE_TOLERANCE
     from rapnet.perception.types import Status
 
     wide = 0.026   # a 2x4 with a neighbour's sliver along its side: 30.5 x 27.1 mm, 5.6 mm off on average
     assert _locate_2x4(None, wide).status == Status.UNKNOWN_SIZE
-    off = _locate_2x4(_Opinion("2x4", 0.9), wide)   # no size_model_unknown: the rule alone sizes it
+    off = _locate_2x4(_Opinion("2x4", 0.9), wide)   # no size_model_loose: the rule alone sizes it
     assert off.status == Status.UNKNOWN_SIZE and off.centre_cam_m is None
-    t = _locate_2x4(_Opinion("2x4", 0.9), wide, size_model_unknown=0.6)
+    t = _locate_2x4(_Opinion("2x4", 0.9), wide, size_model_loose=0.6)
     assert t.ok and t.detection.size == "2x4" and t.centre_cam_m is not None
-    assert t.doubt and "size model" in t.doubt and f"{UNKNOWN_TOLERANCE:g} times" in t.doubt   # picked last
+    assert t.doubt and "size model" in t.doubt and f"{LOOSE_TOLERANCE:g} times" in t.doubt   # picked last
     assert t.extra["size_loose"] and t.extra["size_model_p"] == pytest.approx(0.9)
     for other in (_Opinion("2x6", 0.9), _Opinion("2x4", 0.5), _Opinion(NONE, 0.9)):   # the model disagrees or is unsure
-        u = _locate_2x4(other, wide, size_model_unknown=0.6)
+        u = _locate_2x4(other, wide, size_model_loose=0.6)
         assert u.status == Status.UNKNOWN_SIZE and u.centre_cam_m is None
+
+
+def test_a_sure_opinion_of_a_size_that_fits_only_the_looser_tolerance_is_taken_with_a_doubt():
+    from rapnet.perception.pipeline import LOOSE_TOLERANCE
+
+    near = 0.040   # measured 38.6 x 16.5 mm: a 2x4 by the rule, within 5 mm of a 2x6 on average
+    rule = _locate_2x4(None, long_m=near)
+    assert rule.ok and rule.detection.size == "2x4" and not rule.doubt
+    within = _locate_2x4(_Opinion("2x6", 0.9), long_m=near)   # no size_model_loose: the tolerance alone
+    assert within.detection.size == "2x6" and within.extra["size_rule"] == "2x4" and not within.doubt
+    far = 0.036   # measured 34.6 x 16.5 mm: 13 mm short of a 2x6, 7 mm on average, within twice 5 mm
+    assert _locate_2x4(None, long_m=far).detection.size == "2x4"
+    assert _locate_2x4(_Opinion("2x6", 0.9), long_m=far).detection.size == "2x4"
+    t = _locate_2x4(_Opinion("2x6", 0.9), long_m=far, size_model_loose=0.6)
+    assert t.ok and t.detection.size == "2x6" and t.extra["size_rule"] == "2x4"
+    assert f"within {LOOSE_TOLERANCE:g} times" in t.doubt   # picked last
+    unsure = _locate_2x4(_Opinion("2x6", 0.5), long_m=far, size_model_loose=0.6)   # above the confidence, below loose
+    assert unsure.detection.size == "2x4" and not unsure.doubt
 
 
 def test_the_shipped_config_names_the_shipped_model_and_a_saved_copy_keeps_it(tmp_path):
@@ -221,7 +239,7 @@ def test_the_shipped_config_names_the_shipped_model_and_a_saved_copy_keeps_it(tm
     assert again.size_model.path.resolve() == cfg.size_model.path.resolve()
     assert again.size_model_confidence == cfg.size_model_confidence
     assert again.size_model_none == cfg.size_model_none == 0.95
-    assert again.size_model_unknown == cfg.size_model_unknown == 0.6
+    assert again.size_model_loose == cfg.size_model_loose == 0.6
 
 
 def test_a_config_naming_a_missing_model_or_a_bad_confidence_is_a_clear_error(tmp_path):
@@ -236,7 +254,7 @@ def test_a_config_naming_a_missing_model_or_a_bad_confidence_is_a_clear_error(tm
         PerceptionConfig(size_model_confidence=0.0)
     with pytest.raises(ConfigError, match="size_model_none"):
         PerceptionConfig(size_model_none=1.5)
-    with pytest.raises(ConfigError, match="size_model_unknown"):
-        PerceptionConfig(size_model_unknown=0.0)
+    with pytest.raises(ConfigError, match="size_model_loose"):
+        PerceptionConfig(size_model_loose=0.0)
     with pytest.raises(ConfigError, match="expected a SizeModel"):
         PerceptionConfig(size_model="sizes.onnx")

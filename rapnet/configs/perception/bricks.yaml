@@ -24,7 +24,7 @@ unary_top: true                  # a learned preset's top heights corrected by i
 size_model: ../../weights/sizes.onnx  # a learned second opinion on each located brick's size (see PerceptionConfig)
 size_model_confidence: 0.3
 size_model_none: 0.95            # the size model's p(none) at which a located target is no brick (see PerceptionConfig)
-size_model_unknown: 0.6         # a brick of no size within the tolerance sized where the model agrees (see PerceptionConfig)
+size_model_loose: 0.6           # the model's size taken where the footprint fits it within twice the tolerance (see PerceptionConfig)
 colour_model: ../../weights/colours.onnx  # a learned second opinion on each located brick's plastic (see PerceptionConfig)
 colour_model_confidence: 0.5
 colour_classifier: bricks.colour.npz  # names each located brick's plastic; the Gaussians gate (see PerceptionConfig)
