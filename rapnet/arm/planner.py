@@ -45,7 +45,7 @@ import numpy as np
 
 from rapnet.arm.cell import Bin, Cell
 from rapnet.arm.kinematics import ik, joint_time
-from rapnet.bricks import PITCH_M
+from rapnet.bricks import PITCH_M, studs
 from rapnet.config_build import build_dataclass
 from rapnet.errors import ConfigError, RapnetError, UnreachableError, ValueRangeError
 from rapnet.io.yamlfile import read_yaml_mapping
@@ -212,10 +212,12 @@ DROP_CLEARANCE_M = 0.004
 
 def _footprint(label: str) -> Optional[tuple[float, float]]:
     """(long, short) metres of the upright brick of class ``label`` ('colour/2x4'), or None."""
-    a, sep, b = label.rpartition("/")[2].partition("x")
+    size = label.rpartition("/")[2]
+    a, sep, b = size.partition("x")
     if not (sep and a.isdigit() and b.isdigit() and int(a) > 0 and int(b) > 0):
         return None
-    return max(int(a), int(b)) * PITCH_M, min(int(a), int(b)) * PITCH_M   # A by B pitches
+    long_, short = studs(size)
+    return long_ * PITCH_M, short * PITCH_M   # A by B pitches
 
 
 def drop_points(b: Bin, label: str, clearance: float = DROP_CLEARANCE_M) -> tuple[list[np.ndarray], float]:

@@ -255,12 +255,12 @@ def _floor_hull(floor_like: np.ndarray, height: Optional[np.ndarray] = None,
     if np.isfinite(on_first).any():
         ref = np.nanmedian(on_first)
 
-        def agree(k: int) -> float:
-            return float(np.mean(np.abs(height[lab == k] - ref) < tolerance))
+        def agree(h: np.ndarray) -> float:   # share of heights within the tolerance of the reference
+            return float(np.mean(np.abs(h - ref) < tolerance))
 
-        least = 0.5 * agree(first)
+        least = 0.5 * agree(on_first)
         small = [k for k in 1 + np.flatnonzero(area >= SMALL_FLOOR_PIECE * area.max()) if k not in large]
-        reach = np.concatenate([large, [k for k in small if agree(k) >= least]]).astype(int)
+        reach = np.concatenate([large, [k for k in small if agree(height[lab == k]) >= least]]).astype(int)
     largest, hull, wide = (_hull(np.isin(lab, ks)) for ks in ([first], large, reach))
     return largest, hull, len(large), wide
 
