@@ -99,6 +99,9 @@ class PerceptionConfig:
             ``colour_model_confidence``, that plastic stands. None: the classifier alone. In the
             file: the path of its ``.onnx``, relative to the YAML.
         colour_model_confidence: the colour model's probability that overrules the classifier.
+        crop_model_flips: the size and colour models read each target's window and its three
+            flips (mirrored along the rows, the columns, and both) and their probabilities are
+            averaged (test-time augmentation, 4 times the models' work). False: the window alone.
     """
 
     colours: tuple = ()
@@ -131,6 +134,7 @@ class PerceptionConfig:
     size_model_loose: Optional[float] = None
     colour_model: Optional[object] = None
     colour_model_confidence: float = 0.5
+    crop_model_flips: bool = False
     notes: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -154,8 +158,9 @@ class PerceptionConfig:
         if self.recheck_height_mm is not None and not 0 < float(self.recheck_height_mm) <= float(self.min_height_mm):
             raise ConfigError(f"recheck_height_mm: expected null or a height in (0, min_height_mm] mm, "
                               f"got {self.recheck_height_mm}")
-        if not isinstance(self.unary_top, bool):
-            raise ConfigError(f"unary_top: expected true or false, got {self.unary_top!r}")
+        for k in ("unary_top", "crop_model_flips"):
+            if not isinstance(getattr(self, k), bool):
+                raise ConfigError(f"{k}: expected true or false, got {getattr(self, k)!r}")
         if self.balance_prior is not None and not float(self.balance_prior) > 0:
             raise ConfigError(f"balance_prior: expected null or a positive spread of log gains, got {self.balance_prior}")
         if self.floor_edge is not None and not float(self.floor_edge) > 0:

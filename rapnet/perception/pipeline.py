@@ -328,7 +328,8 @@ class BrickLocator:
         seen = [(i, x) for i, x in enumerate(target_inputs(t, left, floor, rig) for t in probes) if x is not None]
         if not seen:
             return targets
-        probs = model.probabilities(np.stack([x[0] for _, x in seen]), np.stack([x[1] for _, x in seen]))
+        probs = model.probabilities(np.stack([x[0] for _, x in seen]), np.stack([x[1] for _, x in seen]),
+                                    flips=self.config.crop_model_flips)
         out = list(targets)
         none_at = self.config.size_model_none
         for (i, _), p in zip(seen, probs):
@@ -675,7 +676,7 @@ def _colour_opinion(inputs: "ColourInputs", named: list, image: np.ndarray, conf
     index, images, scalars = target_colour_inputs(inputs, image, rig, only=named)
     if not index:
         return
-    for i, p in zip(index, model.probabilities(images, scalars)):
+    for i, p in zip(index, model.probabilities(images, scalars, flips=config.crop_model_flips)):
         t = inputs.targets[i]
         k = int(np.argmax(p))
         if model.classes[k] != t.detection.colour and p[k] >= config.colour_model_confidence:

@@ -199,8 +199,11 @@ class CropModel:
             raise ConfigError(f"{self.path} reads inputs {shapes}, not the {self.kind}'s {self.n_channels} image "
                               f"channels and {self.n_scalars} scalars")
 
-    def probabilities(self, images: np.ndarray, scalars: np.ndarray) -> np.ndarray:
-        """(N, len(classes)) probabilities for N image inputs and their scalars."""
+    def probabilities(self, images: np.ndarray, scalars: np.ndarray, flips: bool = False) -> np.ndarray:
+        """(N, len(classes)) probabilities for N image inputs and their scalars; with ``flips``,
+        the mean of those of each window and its three flips (along the rows, the columns and
+        both: the same brick, turned by 180 degrees or mirrored; the networks are trained with
+        these flips, :func:`~rapnet.train.sizenet.train_sizenet`), in one batch."""
         images = np.ascontiguousarray(images, np.float32)
         scalars = np.ascontiguousarray(scalars, np.float32)
         C, K = self.n_channels, self.n_scalars
@@ -209,9 +212,15 @@ class CropModel:
                              f"(N, {C}, {CROP_PX}, {CROP_PX}) and (N, {K})")
         if len(images) == 0:
             return np.zeros((0, len(self.classes)), np.float32)
+        n = len(images)
+        if flips:
+            images = np.ascontiguousarray(np.concatenate([images, images[..., ::-1], images[:, :, ::-1],
+                                                          images[:, :, ::-1, ::-1]]))
+            scalars = np.concatenate([scalars] * 4)
         (logits,) = self._sess.run(None, {"image": images, "scalars": scalars})
         e = np.exp(logits - logits.max(1, keepdims=True))
-        return e / e.sum(1, keepdims=True)
+        p = e / e.sum(1, keepdims=True)
+        return p.reshape(-1, n, p.shape[1]).mean(0) if flips else p
 
 
 class SizeModel(CropModel):

@@ -162,10 +162,13 @@ def test_the_classifier_also_learns_the_bricks_as_the_pipeline_locates_them(tmp_
         collect_located_colours([lone / dirs[0].name], base, "sad")
 
 
-def test_unary_top_must_be_a_switch():
+def test_unary_top_and_crop_model_flips_must_be_switches():
     assert PerceptionConfig().unary_top is True and PerceptionConfig(unary_top=False).unary_top is False
     with pytest.raises(ConfigError, match="unary_top"):
         PerceptionConfig(unary_top="yes")
+    assert PerceptionConfig().crop_model_flips is False and load_perception_config().crop_model_flips is True
+    with pytest.raises(ConfigError, match="crop_model_flips"):
+        PerceptionConfig(crop_model_flips=1)
 
 
 def test_balanced_lab_divides_the_gains_out_of_an_image_or_a_list_of_colours():

@@ -100,9 +100,10 @@ class _Opinion:
 
     def __init__(self, names, colour, p):
         self.classes, self.colour, self.p = tuple(names), colour, p
-        self.seen = 0
+        self.seen, self.flips = 0, None
 
-    def probabilities(self, images, scalars):
+    def probabilities(self, images, scalars, flips=False):
+        self.flips = flips
         assert images.shape[1:] == (N_CHANNELS, CROP_PX, CROP_PX) and scalars.shape == (len(images), N_SCALARS)
         self.seen += len(images)
         out = np.full((len(images), len(self.classes)), (1 - self.p) / (len(self.classes) - 1), np.float32)
@@ -135,7 +136,7 @@ def test_a_confident_opinion_of_another_plastic_is_taken_and_an_unsure_one_is_no
     plain, _ = _locate_three()
     assert sorted(t.detection.colour for t in plain if t.ok) == ["bright_blue", "bright_red", "bright_yellow"]
     sure, model = _locate_three(lambda names: _Opinion(names, "bright_red", 0.9))
-    assert model.seen == 3
+    assert model.seen == 3 and model.flips is False   # config_for's: the window alone
     ok = [t for t in sure if t.ok]
     assert [t.detection.colour for t in ok] == ["bright_red"] * 3
     assert sorted(t.extra["colour_classifier"] for t in ok if "colour_classifier" in t.extra) == ["bright_blue",

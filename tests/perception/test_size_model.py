@@ -108,6 +108,22 @@ def test_an_exported_model_gives_the_networks_probabilities(tmp_path):
         model.probabilities(x[:, :3], s)
 
 
+def test_with_flips_the_probabilities_are_the_mean_over_the_window_and_its_three_flips(tmp_path):
+    pytest.importorskip("torch")
+    _, path = _export(tmp_path)
+    model = SizeModel(path)
+    rng = np.random.default_rng(1)
+    x = rng.random((2, N_CHANNELS, CROP_PX, CROP_PX), np.float32)
+    x[..., :20] *= 3    # brighter on one side: a flip is another picture
+    s = rng.random((2, N_SCALARS), np.float32)
+    views = [x, x[..., ::-1], x[:, :, ::-1], x[:, :, ::-1, ::-1]]
+    want = np.mean([model.probabilities(np.ascontiguousarray(v), s) for v in views], axis=0)
+    got = model.probabilities(x, s, flips=True)
+    assert got.shape == (2, len(SIZE_CLASSES) + 1)
+    assert np.allclose(got, want, atol=1e-6) and np.allclose(got.sum(1), 1.0, atol=1e-5)
+    assert np.abs(got - model.probabilities(x, s)).max() > 1e-4  # the flips change the answer
+
+
 def refuses_a_missing_or_truncated_file(kind, path, tmp_path, missing="not found"):
     """``kind`` (a crop model class) refuses a file that is not there and ``path`` cut short."""
     with pytest.raises(ConfigError, match=missing):
@@ -133,8 +149,10 @@ class _Opinion:
 
     def __init__(self, size, p):
         self.size, self.p = size, p
+        self.flips = None
 
-    def probabilities(self, images, scalars):
+    def probabilities(self, images, scalars, flips=False):
+        self.flips = flips
         out = np.full((len(images), len(SIZE_CLASSES) + 1), (1 - self.p) / len(SIZE_CLASSES), np.float32)
         out[:, SIZE_CLASSES.index(self.size) if self.size != NONE else len(SIZE_CLASSES)] = self.p
         return out
@@ -165,6 +183,10 @@ def test_a_confident_opinion_of_a_size_that_fits_the_footprint_is_taken():
     assert t.ok and t.detection.size == "1x4" and t.extra["size_rule"] == "2x4"
     assert t.extra["size_model_p"] == pytest.approx(0.95)
     assert np.linalg.norm(t.centre_cam_m[:2] - rule.centre_cam_m[:2]) < 0.002
+    for flips in (False, True):   # the config says whether the model reads the window's flips too
+        opinion = _Opinion("1x4", 0.95)
+        _locate_2x4(opinion, crop_model_flips=flips)
+        assert opinion.flips is flips
 
 
 def test_an_opinion_that_is_unsure_or_does_not_fit_leaves_the_rules_size():

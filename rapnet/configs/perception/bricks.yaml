@@ -27,6 +27,7 @@ size_model_none: 0.95            # the size model's p(none) at which a located t
 size_model_loose: 0.6           # the model's size taken where the footprint fits it within twice the tolerance (see PerceptionConfig)
 colour_model: ../../weights/colours.onnx  # a learned second opinion on each located brick's plastic (see PerceptionConfig)
 colour_model_confidence: 0.5
+crop_model_flips: true          # the size and colour models average over the window and its three flips (see PerceptionConfig)
 colour_classifier: bricks.colour.npz  # names each located brick's plastic; the Gaussians gate (see PerceptionConfig)
 notes:
   classifier: {data: 'bin_robot renders of rapnet.bench.localisation.render_cache, seeds 5611-5660, 12 each (600 samples)',
