@@ -36,7 +36,7 @@ import numpy as np
 from tqdm import tqdm
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from sgm_sweep import after_cost  # noqa: E402
+from sgm_sweep import after_cost, done_settings  # noqa: E402
 
 from rapnet.io import iter_scenes  # noqa: E402
 from rapnet.metrics import evaluate  # noqa: E402
@@ -104,8 +104,7 @@ def main(argv=None) -> int:
     a = p.parse_args(argv)
 
     out = Path(a.out)
-    done = {json.loads(line)["setting"] for line in out.read_text().splitlines() if line.strip()} \
-        if out.exists() else set()
+    done = done_settings(out)
     matcher = StereoMatcher.from_preset(a.preset)
     cfg = load_config(a.preset)
     pairs = []

@@ -40,6 +40,12 @@ def after_cost(cfg, cv, left_grey: np.ndarray) -> np.ndarray:
     return StereoMatcher(cfg).optimise(cv, left_grey, x0=x0).data
 
 
+def done_settings(out: Path) -> set:
+    """The settings a sweep's JSON lines file ``out`` holds already (none if it is not there)."""
+    return {json.loads(line)["setting"] for line in out.read_text().splitlines() if line.strip()} \
+        if out.exists() else set()
+
+
 def floats(text: str) -> list[float]:
     return [float(v) for v in text.split(",") if v]
 
@@ -56,8 +62,7 @@ def main(argv=None) -> int:
     a = p.parse_args(argv)
 
     out = Path(a.out)
-    done = {json.loads(line)["setting"] for line in out.read_text().splitlines() if line.strip()} \
-        if out.exists() else set()
+    done = done_settings(out)
     matcher = StereoMatcher.from_preset(a.preset)
     pairs = []
     for folder in a.data:
