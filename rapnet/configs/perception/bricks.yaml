@@ -23,7 +23,7 @@ top_band_mm: 3.0
 unary_top: true                  # a learned preset's top heights corrected by its cost's own winners (see PerceptionConfig)
 size_model: ../../weights/sizes.onnx  # a learned second opinion on each located brick's size (see PerceptionConfig)
 size_model_confidence: 0.3
-size_model_none: 0.95            # the size model's p(none) at which a located target is no brick (see PerceptionConfig)
+size_model_none: 0.9             # the size model's p(none) at which a located target is no brick (see PerceptionConfig)
 size_model_loose: 0.6           # the model's size taken where the footprint fits it within twice the tolerance (see PerceptionConfig)
 colour_model: ../../weights/colours.onnx  # a learned second opinion on each located brick's plastic (see PerceptionConfig)
 colour_model_confidence: 0.5
