@@ -260,8 +260,9 @@ def test_the_shipped_config_names_the_shipped_model_and_a_saved_copy_keeps_it(tm
     again = load_perception_config(tmp_path / "sub" / "mine.yaml")
     assert again.size_model.path.resolve() == cfg.size_model.path.resolve()
     assert again.size_model_confidence == cfg.size_model_confidence
-    assert again.size_model_none == cfg.size_model_none == 0.95
+    assert again.size_model_none == cfg.size_model_none == 0.9
     assert again.size_model_loose == cfg.size_model_loose == 0.6
+    assert again.crop_model_flips is cfg.crop_model_flips is True
 
 
 def test_a_config_naming_a_missing_model_or_a_bad_confidence_is_a_clear_error(tmp_path):
