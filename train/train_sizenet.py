@@ -20,9 +20,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-#: The shipped models' samples. Size: the learned ROI preset on 50 seeds, the classical ones on 20.
+#: The shipped models' samples. Size: the learned ROI preset on 100 seeds, the classical ones on 20.
 #: Colour: the learned ROI preset on 50 seeds.
-DEFAULT_DATA = {"size": ("luo-onnx-roi:5611-5660", "census-sgm:5611-5630", "sad:5611-5630"),
+DEFAULT_DATA = {"size": ("luo-onnx-roi:5611-5710", "census-sgm:5611-5630", "sad:5611-5630"),
                 "colour": ("luo-onnx-roi:5611-5660",)}
 #: Per head: the samples' folder, the run's folder and the exported file.
 DEFAULT_PATHS = {"size": ("data/sizenet", "runs/sizenet", "runs/sizenet/sizes.onnx"),
