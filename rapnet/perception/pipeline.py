@@ -405,9 +405,10 @@ class BrickLocator:
                 tolerance_mm: Optional[float] = None) -> Target:
         if det.status != Status.OK:
             return Target(tid, det, det.status, det.reason)
-        cfg = self.config if sizes is None else dataclasses.replace(self.config, sizes=tuple(sizes))
+        changes = {} if sizes is None else {"sizes": tuple(sizes)}
         if tolerance_mm is not None:
-            cfg = dataclasses.replace(cfg, size_tolerance_mm=float(tolerance_mm))
+            changes["size_tolerance_mm"] = float(tolerance_mm)
+        cfg = dataclasses.replace(self.config, **changes) if changes else self.config   # one check of the copy
         r = self._match_box(left, right, self._roi_box(det.box, left.shape))
         disp = np.where(det.mask, r.disparity.data, np.nan).astype(np.float32)
         m = measure_brick(det.mask, disp, rig, floor.plane, cfg, floor.height, r.disparity.confidence,
