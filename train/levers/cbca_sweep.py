@@ -56,9 +56,8 @@ def arms(grey: np.ndarray, tau: float, length: int) -> dict[str, np.ndarray]:
         for k in range(1, length + 1):
             ys, xs = np.arange(H)[:, None] + dy * k, np.arange(W)[None, :] + dx * k
             inside = (ys >= 0) & (ys < H) & (xs >= 0) & (xs < W)
-            near = np.zeros((H, W), bool)
             yc, xc = np.clip(ys, 0, H - 1), np.clip(xs, 0, W - 1)
-            near[:] = np.abs(grey[yc, xc] - grey) < tau
+            near = np.abs(grey[yc, xc] - grey) < tau
             alive &= inside & near
             if not alive.any():
                 break
@@ -120,9 +119,10 @@ def main(argv=None) -> int:
             continue
         t0 = time.perf_counter()
         per: dict[str, list[float]] = {}
+        params = None if spec == "none" else spec.split(":")
         for name, cost, grey, raw, gt, nonocc in pairs:
-            if spec != "none":
-                tau, length, iters = spec.split(":")
+            if params is not None:
+                tau, length, iters = params
                 cost = cbca(cost, raw, float(tau), int(length), int(iters))
             d = after_cost(cfg, CostVolume(cost, 0), grey)
             per.setdefault(name, []).append(round(float(evaluate(d, gt, nonocc)["bad_2"]), 2))
