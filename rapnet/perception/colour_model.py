@@ -13,8 +13,10 @@ long side, at 1 px/mm) under the frame's gains, with its mask and top face
 and gives a probability per plastic.
 
 The pipeline asks it about every located target of a known colour, after the classifier
-(:func:`~rapnet.perception.pipeline.recoloured`). Where it names another plastic with at least
-the config's ``colour_model_confidence``, that plastic stands. It is trained on our renders
+(:func:`~rapnet.perception.pipeline.recoloured`). With the config's ``colour_model_weight``
+its probabilities and the classifier's are pooled (a weighted product) and the most likely
+plastic of the two stands; without it, where the model names another plastic with at least the
+config's ``colour_model_confidence``, that plastic stands. It is trained on our renders
 (:mod:`rapnet.train.colournet`); its card is in ``rapnet/weights/MODEL_CARD.md``.
 """
 

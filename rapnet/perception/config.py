@@ -98,7 +98,13 @@ class PerceptionConfig:
             where it names another plastic than the classifier with at least
             ``colour_model_confidence``, that plastic stands. None: the classifier alone. In the
             file: the path of its ``.onnx``, relative to the YAML.
-        colour_model_confidence: the colour model's probability that overrules the classifier.
+        colour_model_confidence: the colour model's probability that overrules the classifier
+            (where ``colour_model_weight`` is None).
+        colour_model_weight: with a colour model and a colour classifier, the weight w in (0, 1)
+            of the model's opinion: a located target takes the plastic of the model's
+            probabilities to the power w times the classifier's to the power 1 - w
+            (:func:`~rapnet.perception.pipeline.pooled_colour`), and ``colour_model_confidence``
+            is not used. None: the model overrules the classifier where it is that confident.
         crop_model_flips: the size and colour models read each target's window and its three
             flips (mirrored along the rows, the columns, and both) and their probabilities are
             averaged (test-time augmentation, 4 times the models' work). False: the window alone.
@@ -134,6 +140,7 @@ class PerceptionConfig:
     size_model_loose: Optional[float] = None
     colour_model: Optional[object] = None
     colour_model_confidence: float = 0.5
+    colour_model_weight: Optional[float] = None
     crop_model_flips: bool = False
     notes: dict = field(default_factory=dict)
 
@@ -182,6 +189,8 @@ class PerceptionConfig:
         for key in ("size_model_none", "size_model_loose"):
             if getattr(self, key) is not None and not 0 < float(getattr(self, key)) <= 1:
                 raise ConfigError(f"{key}: expected null or a probability in (0, 1], got {getattr(self, key)}")
+        if self.colour_model_weight is not None and not 0 < float(self.colour_model_weight) < 1:
+            raise ConfigError(f"colour_model_weight: expected null or a weight in (0, 1), got {self.colour_model_weight}")
         if self.colour_model is not None:
             if sorted(self.colour_model.classes) != sorted(names):
                 raise ConfigError(f"colour_model: its colours {sorted(self.colour_model.classes)} are not the colour "

@@ -643,6 +643,7 @@ def recoloured(targets: list, image: np.ndarray, config: PerceptionConfig, rig: 
     (where one is within ``max_colour_distance``), the classifier reading its side and the top's
     clipped channels beside it (:class:`~rapnet.perception.colour.ColourClassifier`); its size
     and pose stay. With the config's colour model and the ``rig``, a located target then takes the
+    plastic of the model's and the classifier's opinions pooled (``colour_model_weight``), or the
     plastic the model names where that differs with at least ``colour_model_confidence``
     (:func:`_colour_opinion`).
 
@@ -667,24 +668,55 @@ def recoloured(targets: list, image: np.ndarray, config: PerceptionConfig, rig: 
 
 def _colour_opinion(inputs: "ColourInputs", named: list, image: np.ndarray, config: PerceptionConfig, rig: Rig) -> None:
     """The colour model's second opinion (:mod:`~rapnet.perception.colour_model`) on the located
-    targets among ``inputs`` whose colour the Gaussians let the classifier name (``named``): one
-    it gives another plastic with at least ``colour_model_confidence`` takes it (the classifier's
-    is kept in ``extra['colour_classifier']``); every one it saw keeps the model's probability of
-    its final colour in ``extra['colour_model_p']``."""
+    targets among ``inputs`` whose colour the Gaussians let the classifier name (``named``).
+
+    With ``colour_model_weight`` w and a colour classifier, each such target takes the plastic
+    of the two opinions pooled (:func:`pooled_colour`: the model's probabilities p to the power
+    w times the classifier's q to the power 1 - w, normalised); else one the model gives another
+    plastic with at least ``colour_model_confidence`` takes it. A target whose plastic changed
+    keeps the classifier's in ``extra['colour_classifier']``; every one the model saw keeps the
+    model's probability of its final colour in ``extra['colour_model_p']``."""
     from rapnet.perception.colour_model import target_colour_inputs
 
     model = config.colour_model
     index, images, scalars = target_colour_inputs(inputs, image, rig, only=named)
     if not index:
         return
-    for i, p in zip(index, model.probabilities(images, scalars, flips=config.crop_model_flips)):
+    probs = model.probabilities(images, scalars, flips=config.crop_model_flips)
+    clf, w = config.colour_classifier, config.colour_model_weight
+    if clf is not None and w is not None:
+        order = [clf.names.index(c) for c in model.classes]   # the classifier's columns in the model's order
+        q = clf.probabilities(np.asarray(inputs.top_lab[index], np.float32), inputs.side_lab[index],
+                              inputs.clipped[index])[:, order]
+    for n, (i, p) in enumerate(zip(index, probs)):
         t = inputs.targets[i]
-        k = int(np.argmax(p))
-        if model.classes[k] != t.detection.colour and p[k] >= config.colour_model_confidence:
+        if clf is not None and w is not None:
+            k, score = pooled_colour(p, q[n], w)
+            take = model.classes[k] != t.detection.colour
+        else:
+            k = int(np.argmax(p))
+            score = float(p[k])
+            take = model.classes[k] != t.detection.colour and p[k] >= config.colour_model_confidence
+        if take:
             t.extra["colour_classifier"] = t.detection.colour
-            t.detection.colour, t.detection.score = model.classes[k], float(p[k])
+            t.detection.colour, t.detection.score = model.classes[k], score
         if t.detection.colour in model.classes:
             t.extra["colour_model_p"] = float(p[model.classes.index(t.detection.colour)])
+
+
+#: Below this, an opinion's probability counts as this much (:func:`pooled_colour`): one opinion
+#: that rules a plastic out cannot veto it alone.
+POOL_FLOOR = 1e-6
+
+
+def pooled_colour(p: np.ndarray, q: np.ndarray, weight: float) -> tuple[int, float]:
+    """The plastic of two opinions pooled (a weighted product of experts): the index of the
+    largest of ``p`` ** ``weight`` * ``q`` ** (1 - ``weight``), and its share of their sum.
+    ``p`` and ``q`` are probabilities over the same plastics, in the same order."""
+    s = weight * np.log(np.maximum(p, POOL_FLOOR)) + (1.0 - weight) * np.log(np.maximum(q, POOL_FLOOR))
+    e = np.exp(s - s.max())
+    k = int(np.argmax(e))
+    return k, float(e[k] / e.sum())
 
 
 def top_face(t) -> np.ndarray:

@@ -111,8 +111,9 @@ class _Opinion:
         return out
 
 
-def _locate_three(opinion_of=None):
-    """Three bricks of three plastics, located with SAD; ``opinion_of(names)`` gives the colour model."""
+def _locate_three(opinion_of=None, configure=None):
+    """Three bricks of three plastics, located with SAD; ``opinion_of(names)`` gives the colour
+    model, ``configure(config)`` the config (default: :func:`config_for`'s)."""
     from rapnet.perception.pipeline import BrickLocator
     from rapnet.types import StereoCalibration
 
@@ -126,6 +127,8 @@ def _locate_three(opinion_of=None):
     H, W = masks.shape
     calib = StereoCalibration.ideal(W, H, 2 * math.degrees(math.atan(W / 2 / F)), B)
     cfg = config_for(colours)
+    if configure is not None:
+        cfg = configure(cfg)
     model = None if opinion_of is None else opinion_of(cfg.colour_names)
     if model is not None:
         cfg = dataclasses.replace(cfg, colour_model=model)
@@ -148,6 +151,54 @@ def test_a_confident_opinion_of_another_plastic_is_taken_and_an_unsure_one_is_no
     assert not any("colour_classifier" in t.extra for t in unsure)
 
 
+def test_pooled_opinions_take_the_plastic_both_find_likely_and_the_weight_decides_between_them():
+    from rapnet.perception.pipeline import pooled_colour
+
+    p = np.array([0.6, 0.4, 0.0])   # the model: the first plastic, not sure; rules the third out
+    q = np.array([0.1, 0.8, 0.1])   # the classifier: the second
+    k, share = pooled_colour(p, q, 0.5)
+    assert k == 1 and share == pytest.approx(np.sqrt(0.32) / (np.sqrt(0.06) + np.sqrt(0.32) + np.sqrt(1e-7)), rel=1e-4)
+    assert pooled_colour(p, q, 0.9)[0] == 0   # weighted towards the model, its plastic
+    assert pooled_colour(p, q, 0.1)[0] == 1
+    assert pooled_colour(np.array([0.0, 1.0]), np.array([1.0, 0.0]), 0.5)[1] == pytest.approx(0.5)  # no veto
+
+
+def _three_plastics_classifier(cfg):
+    """A classifier fitted to the Gaussians' own colours, sure of each (as the shipped one is of
+    a plain, evenly lit brick)."""
+    from rapnet.perception.colour import fit_colour_classifier
+
+    rng = np.random.default_rng(0)
+    lab = np.concatenate([np.asarray(c.mean) + rng.normal(0, 3, (60, 3)) for c in cfg.colours]).astype(np.float32)
+    names = [c.name for c in cfg.colours for _ in range(60)]
+    return fit_colour_classifier(lab, names, epochs=300, names=tuple(cfg.colour_names))
+
+
+def test_with_a_weight_the_classifier_keeps_a_plastic_it_is_sure_of_unless_the_model_weighs_far_more():
+    """The switch rule takes a 0.9 opinion against any classifier; pooled with equal weights, a
+    classifier sure of each brick keeps its plastics, and weighted nearly all to the model the
+    model's plastic stands again."""
+
+    def located(weight):
+        def opinion(names):
+            return _Opinion(names, "bright_red", 0.9)
+        targets, _ = _locate_three(opinion, lambda cfg: dataclasses.replace(
+            cfg, colour_classifier=_three_plastics_classifier(cfg), colour_model_weight=weight))
+        return [t for t in targets if t.ok]
+
+    switch = located(None)
+    assert [t.detection.colour for t in switch] == ["bright_red"] * 3
+    equal = located(0.5)
+    assert sorted(t.detection.colour for t in equal) == ["bright_blue", "bright_red", "bright_yellow"]
+    assert not any("colour_classifier" in t.extra for t in equal)
+    assert all(t.extra["colour_model_p"] < 0.1 for t in equal if t.detection.colour != "bright_red")
+    model_heavy = located(0.99)
+    assert [t.detection.colour for t in model_heavy] == ["bright_red"] * 3
+    assert sorted(t.extra["colour_classifier"] for t in model_heavy if "colour_classifier" in t.extra) == [
+        "bright_blue", "bright_yellow"]
+    assert all(0.5 < t.detection.score <= 1.0 for t in model_heavy)
+
+
 def test_the_config_refuses_a_model_of_other_colours_or_a_bad_confidence():
     from rapnet.perception.config import PerceptionConfig
 
@@ -158,6 +209,9 @@ def test_the_config_refuses_a_model_of_other_colours_or_a_bad_confidence():
         dataclasses.replace(cfg, colour_model=_Opinion(("bright_red", "white"), "white", 0.9))
     with pytest.raises(ConfigError, match="colour_model_confidence"):
         PerceptionConfig(colour_model_confidence=1.5)
+    for weight in (0.0, 1.0, -0.2):
+        with pytest.raises(ConfigError, match="colour_model_weight"):
+            PerceptionConfig(colour_model_weight=weight)
     with pytest.raises(ConfigError, match="expected a ColourModel"):
         PerceptionConfig(colour_model="colours.onnx")
 
@@ -172,6 +226,7 @@ def test_the_shipped_config_names_the_shipped_model_and_a_saved_copy_keeps_it(tm
     again = load_perception_config(tmp_path / "sub" / "mine.yaml")
     assert again.colour_model.path.resolve() == cfg.colour_model.path.resolve()
     assert again.colour_model_confidence == cfg.colour_model_confidence
+    assert again.colour_model_weight == cfg.colour_model_weight == 0.5
 
 
 def test_refitting_the_colour_models_keeps_the_colour_model_only_for_the_same_palette(monkeypatch):

@@ -27,6 +27,7 @@ size_model_none: 0.9             # the size model's p(none) at which a located t
 size_model_loose: 0.6           # the model's size taken where the footprint fits it within twice the tolerance (see PerceptionConfig)
 colour_model: ../../weights/colours.onnx  # a learned second opinion on each located brick's plastic (see PerceptionConfig)
 colour_model_confidence: 0.5
+colour_model_weight: 0.5         # the plastic of the model's and the classifier's opinions pooled, with equal weights (see PerceptionConfig)
 crop_model_flips: true          # the size and colour models average over the window and its three flips (see PerceptionConfig)
 colour_classifier: bricks.colour.npz  # names each located brick's plastic; the Gaussians gate (see PerceptionConfig)
 notes:
