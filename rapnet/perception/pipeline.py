@@ -673,9 +673,10 @@ def _colour_opinion(inputs: "ColourInputs", named: list, image: np.ndarray, conf
     With ``colour_model_weight`` w and a colour classifier, each such target takes the plastic
     of the two opinions pooled (:func:`pooled_colour`: the model's probabilities p to the power
     w times the classifier's q to the power 1 - w, normalised); else one the model gives another
-    plastic with at least ``colour_model_confidence`` takes it. A target whose plastic changed
-    keeps the classifier's in ``extra['colour_classifier']``; every one the model saw keeps the
-    model's probability of its final colour in ``extra['colour_model_p']``."""
+    plastic with at least ``colour_model_confidence`` takes it. Pooled, a target's score is its
+    plastic's share of the pooled opinions. A target whose plastic changed keeps the classifier's
+    in ``extra['colour_classifier']``; every one the model saw keeps the model's probability of
+    its final colour in ``extra['colour_model_p']``."""
     from rapnet.perception.colour_model import target_colour_inputs
 
     model = config.colour_model
@@ -693,6 +694,7 @@ def _colour_opinion(inputs: "ColourInputs", named: list, image: np.ndarray, conf
         if clf is not None and w is not None:
             k, score = pooled_colour(p, q[n], w)
             take = model.classes[k] != t.detection.colour
+            t.detection.score = score   # the decision's probability, whichever plastic it is
         else:
             k = int(np.argmax(p))
             score = float(p[k])

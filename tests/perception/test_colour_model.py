@@ -192,6 +192,11 @@ def test_with_a_weight_the_classifier_keeps_a_plastic_it_is_sure_of_unless_the_m
     assert sorted(t.detection.colour for t in equal) == ["bright_blue", "bright_red", "bright_yellow"]
     assert not any("colour_classifier" in t.extra for t in equal)
     assert all(t.extra["colour_model_p"] < 0.1 for t in equal if t.detection.colour != "bright_red")
+    # a target's score is its plastic's share of the pooled opinions: below the classifier's own
+    # probability where the model thinks the plastic unlikely
+    alone, _ = _locate_three(None, lambda cfg: dataclasses.replace(cfg, colour_classifier=_three_plastics_classifier(cfg)))
+    q = {t.detection.colour: t.detection.score for t in alone if t.ok}
+    assert all(0.5 < t.detection.score < q[t.detection.colour] for t in equal if t.detection.colour != "bright_red")
     model_heavy = located(0.99)
     assert [t.detection.colour for t in model_heavy] == ["bright_red"] * 3
     assert sorted(t.extra["colour_classifier"] for t in model_heavy if "colour_classifier" in t.extra) == [
