@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["DEFAULT_METHODS", "render_cache", "score_scene", "run_localisation", "sim_scene", "run_cell",
+__all__ = ["DEFAULT_METHODS", "render_cache", "brick_claims", "score_scene", "run_localisation", "sim_scene", "run_cell",
            "summarise", "main"]
 
 DEFAULT_METHODS = ("sad", "census-sgm", "luo-onnx-sgm", "luo-onnx-roi")
@@ -65,25 +65,35 @@ def render_cache(out: Path, count: int, seed: int) -> list[Path]:
     return [Path(out) / sample_name(i) for i in range(count)]
 
 
-def score_scene(scene, targets) -> list[dict]:
-    """One row per true brick and per unmatched brick claim (see the module docstring)."""
+def brick_claims(scene, targets) -> tuple[dict, dict, int]:
+    """The scene's true bricks (id -> truth), the target that claims each (id -> target: of the
+    brick claims lying mostly on it, the one with the most pixels there) and how many brick
+    claims match no brick (on none, or beaten on theirs). Targets of no known colour and those
+    taken for no brick claim nothing."""
     from rapnet.perception.truth import brick_truths, object_under
     from rapnet.perception.types import Status
 
     truths = {b.id: b for b in brick_truths(scene)}
     best: dict[int, tuple[int, object]] = {}
-    rows = []
+    unmatched = 0
     for t in targets:
         if t.status in (Status.UNKNOWN_COLOUR, Status.NOT_A_BRICK) or t.detection.mask is None:
             continue
         k, n = object_under(scene.masks, t.detection.mask)
         if k in truths:
             if k not in best or n > best[k][0]:
-                if k in best:
-                    rows.append({"kind": "claim", "match": False})
+                unmatched += k in best
                 best[k] = (n, t)
                 continue
-        rows.append({"kind": "claim", "match": False})
+        unmatched += 1
+    return truths, {k: t for k, (_, t) in best.items()}, unmatched
+
+
+def score_scene(scene, targets) -> list[dict]:
+    """One row per true brick and per unmatched brick claim (see the module docstring)."""
+    truths, claims, unmatched = brick_claims(scene, targets)
+    best = {k: (None, t) for k, t in claims.items()}
+    rows = [{"kind": "claim", "match": False} for _ in range(unmatched)]
     for b in truths.values():
         row = {"kind": "brick", "counted": b.visible_fraction >= 0.5, "visible": round(b.visible_fraction, 3),
                "size": b.size, "colour": b.colour, "found": b.id in best}

@@ -650,14 +650,11 @@ def recoloured(targets: list, image: np.ndarray, config: PerceptionConfig, rig: 
     Returns the gains (B, G, R; ones where fewer than ``BALANCE_MIN_OBJECTS`` targets are sure,
     or the config balances nothing), and changes ``targets`` in place.
     """
-    from rapnet.perception.detect import UNLIT_L, nearest_colour
-
     inputs = colour_inputs(targets, image, config)
     if inputs is None:
         return np.ones(3)
     named = []
-    for t, lab, side_lab, clipped in zip(inputs.targets, inputs.top_lab, inputs.side_lab, inputs.clipped):
-        near = None if lab[0] < UNLIT_L else nearest_colour(lab, config, side_lab, clipped)
+    for t, near in zip(inputs.targets, classifier_names(inputs, config)):
         if near is not None:
             t.detection.colour, t.detection.score = near
         named.append(near is not None)
@@ -677,18 +674,9 @@ def _colour_opinion(inputs: "ColourInputs", named: list, image: np.ndarray, conf
     plastic's share of the pooled opinions. A target whose plastic changed keeps the classifier's
     in ``extra['colour_classifier']``; every one the model saw keeps the model's probability of
     its final colour in ``extra['colour_model_p']``."""
-    from rapnet.perception.colour_model import target_colour_inputs
-
     model = config.colour_model
-    index, images, scalars = target_colour_inputs(inputs, image, rig, only=named)
-    if not index:
-        return
-    probs = model.probabilities(images, scalars, flips=config.crop_model_flips)
+    index, probs, q = colour_opinions(inputs, named, image, config, rig)
     clf, w = config.colour_classifier, config.colour_model_weight
-    if clf is not None and w is not None:
-        order = [clf.names.index(c) for c in model.classes]   # the classifier's columns in the model's order
-        q = clf.probabilities(np.asarray(inputs.top_lab[index], np.float32), inputs.side_lab[index],
-                              inputs.clipped[index])[:, order]
     for n, (i, p) in enumerate(zip(index, probs)):
         t = inputs.targets[i]
         if clf is not None and w is not None:
@@ -704,6 +692,36 @@ def _colour_opinion(inputs: "ColourInputs", named: list, image: np.ndarray, conf
             t.detection.colour, t.detection.score = model.classes[k], score
         if t.detection.colour in model.classes:
             t.extra["colour_model_p"] = float(p[model.classes.index(t.detection.colour)])
+
+
+def classifier_names(inputs: "ColourInputs", config: PerceptionConfig) -> list:
+    """Per target of ``inputs``: the colour classifier's plastic and its probability
+    (:func:`~rapnet.perception.detect.nearest_colour`), or None where the top is unlit or the
+    Gaussians put it beyond ``max_colour_distance`` of every colour (its colour then stays)."""
+    from rapnet.perception.detect import UNLIT_L, nearest_colour
+
+    return [None if lab[0] < UNLIT_L else nearest_colour(lab, config, side_lab, clipped)
+            for lab, side_lab, clipped in zip(inputs.top_lab, inputs.side_lab, inputs.clipped)]
+
+
+def colour_opinions(inputs: "ColourInputs", named: list, image: np.ndarray, config: PerceptionConfig,
+                    rig: Rig) -> tuple[list, np.ndarray, Optional[np.ndarray]]:
+    """Both opinions on the targets of ``inputs`` that ``named`` marks and the colour model can
+    read: their indices in ``inputs.targets``, the model's probabilities (n, plastics) and the
+    classifier's in the model's order of plastics (None without a classifier)."""
+    from rapnet.perception.colour_model import target_colour_inputs
+
+    model, clf = config.colour_model, config.colour_classifier
+    index, images, scalars = target_colour_inputs(inputs, image, rig, only=named)
+    if not index:
+        return [], np.zeros((0, len(model.classes)), np.float32), None
+    probs = model.probabilities(images, scalars, flips=config.crop_model_flips)
+    q = None
+    if clf is not None:
+        order = [clf.names.index(c) for c in model.classes]   # the classifier's columns in the model's order
+        q = clf.probabilities(np.asarray(inputs.top_lab[index], np.float32), inputs.side_lab[index],
+                              inputs.clipped[index])[:, order]
+    return index, probs, q
 
 
 #: Below this, an opinion's probability counts as this much (:func:`pooled_colour`): one opinion

@@ -111,9 +111,10 @@ class _Opinion:
         return out
 
 
-def _locate_three(opinion_of=None, configure=None):
+def _locate_three(opinion_of=None, configure=None, full=False):
     """Three bricks of three plastics, located with SAD; ``opinion_of(names)`` gives the colour
-    model, ``configure(config)`` the config (default: :func:`config_for`'s)."""
+    model, ``configure(config)`` the config (default: :func:`config_for`'s). Returns the targets
+    and the model, and with ``full`` the left image and the locator too."""
     from rapnet.perception.pipeline import BrickLocator
     from rapnet.types import StereoCalibration
 
@@ -132,7 +133,9 @@ def _locate_three(opinion_of=None, configure=None):
     model = None if opinion_of is None else opinion_of(cfg.colour_names)
     if model is not None:
         cfg = dataclasses.replace(cfg, colour_model=model)
-    return BrickLocator(cfg, calib, "sad").locate(left, right).targets, model
+    locator = BrickLocator(cfg, calib, "sad")
+    targets = locator.locate(left, right).targets
+    return (targets, model, left, locator) if full else (targets, model)
 
 
 def test_a_confident_opinion_of_another_plastic_is_taken_and_an_unsure_one_is_not():
@@ -202,6 +205,34 @@ def test_with_a_weight_the_classifier_keeps_a_plastic_it_is_sure_of_unless_the_m
     assert sorted(t.extra["colour_classifier"] for t in model_heavy if "colour_classifier" in t.extra) == [
         "bright_blue", "bright_yellow"]
     assert all(0.5 < t.detection.score <= 1.0 for t in model_heavy)
+
+
+def test_the_opinions_read_again_after_locating_give_the_plastics_the_pipeline_named():
+    """What a bench replays (``rapnet.bench.colour_rules``): the inputs that ``recoloured`` read do
+    not depend on the colours it gave, so both opinions read again from the located targets give
+    the pipeline's plastics, under either rule."""
+    from rapnet.perception.geometry import Rig
+    from rapnet.perception.pipeline import classifier_names, colour_inputs, colour_opinions, pooled_colour
+
+    finals = {}
+    for weight in (None, 0.5):
+        targets, model, left, loc = _locate_three(
+            lambda names: _Opinion(names, "bright_red", 0.7),
+            lambda cfg: dataclasses.replace(cfg, colour_classifier=_three_plastics_classifier(cfg),
+                                            colour_model_weight=weight), full=True)
+        cfg = loc.config
+        inputs = colour_inputs(targets, left, cfg)
+        named = [n is not None for n in classifier_names(inputs, cfg)]
+        index, p, q = colour_opinions(inputs, named, left, cfg, Rig.from_calibration(loc.calib))
+        assert len(index) == 3 and p.shape == q.shape == (3, 3)
+        for i, pp, qq in zip(index, p, q):
+            if weight is None:
+                k = int(np.argmax(pp)) if pp.max() >= cfg.colour_model_confidence else int(np.argmax(qq))
+            else:
+                k = pooled_colour(pp, qq, weight)[0]
+            assert model.classes[k] == inputs.targets[i].detection.colour
+        finals[weight] = sorted(inputs.targets[i].detection.colour for i in index)
+    assert finals[None] == ["bright_red"] * 3 and finals[0.5] == ["bright_blue", "bright_red", "bright_yellow"]
 
 
 def test_the_config_refuses_a_model_of_other_colours_or_a_bad_confidence():
