@@ -210,6 +210,27 @@ class ValConfig:
 
 
 @dataclass(frozen=True)
+class ShortcutConfig:
+    """Shortcut avoidance after ITSA (Chuah et al., CVPR 2022): each step also trains on the crops
+    moved along the gradient of the loss with respect to them, and ties the tower's features of
+    the moved crops to those of the clean ones.
+
+    Attributes:
+        epsilon: the step along the gradient, in units of the normalised input: each crop moves
+            by ``epsilon`` times its gradient over the gradient's root mean square (0 = off).
+        weight: the weight of the feature term, the mean squared difference of the clean and the
+            moved crops' features, beside the two losses.
+    """
+
+    epsilon: float = 0.0
+    weight: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.epsilon < 0 or self.weight < 0:
+            raise ConfigError(f"shortcut: epsilon and weight must be >= 0, got {self.epsilon}, {self.weight}")
+
+
+@dataclass(frozen=True)
 class TrainConfig:
     """A whole training run."""
 
@@ -217,6 +238,7 @@ class TrainConfig:
     data: DataConfig = field(default_factory=DataConfig)
     optim: OptimConfig = field(default_factory=OptimConfig)
     val: ValConfig = field(default_factory=ValConfig)
+    shortcut: ShortcutConfig = field(default_factory=ShortcutConfig)
     steps: int = 1000
     batch_size: int = 8
     seed: int = 0
@@ -241,7 +263,7 @@ class TrainConfig:
 
 
 _SECTIONS = {"model": ModelConfig, "data": (DataConfig, {"augment": AugmentConfig}), "optim": OptimConfig,
-             "val": ValConfig}
+             "val": ValConfig, "shortcut": ShortcutConfig}
 
 
 def config_from_dict(d: dict) -> TrainConfig:

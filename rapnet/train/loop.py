@@ -92,6 +92,9 @@ class Trainer:
         self.net = self.net.to(self.device)
         self.scorer = DenseScorer(self.net, cfg.data.max_disp)
         self.model = self.scorer
+        if self.dist.enabled and cfg.shortcut.epsilon > 0:
+            raise ConfigError("shortcut.epsilon: the shortcut term runs in one process only; "
+                              "train it without torchrun or set shortcut.epsilon to 0")
         if self.dist.enabled:
             from torch.nn.parallel import DistributedDataParallel as DDP
 
@@ -229,8 +232,11 @@ class Trainer:
         left, right = b.left.to(self.device), b.right.to(self.device)
         target, inside = b.target.to(self.device), b.inside.to(self.device)
         self.net.train()
-        scores = self.model(left, right, inside)
-        loss, n = luo_loss(scores, target)
+        if cfg.shortcut.epsilon > 0:
+            loss, scores, n = self._shortcut_loss(left, right, inside, target)
+        else:
+            scores = self.model(left, right, inside)
+            loss, n = luo_loss(scores, target)
         self.opt.zero_grad(set_to_none=True)
         loss.backward()
         if cfg.optim.grad_clip:
@@ -239,6 +245,27 @@ class Trainer:
         self.step += 1
         return {"loss": float(loss.detach()), "acc2": wta_accuracy(scores.detach(), target),
                 "pixels": n, "lr": self.opt.param_groups[0]["lr"]}
+
+    def _shortcut_loss(self, left, right, inside, target):
+        """The loss of the clean crops, plus that of the crops moved along its gradient, plus
+        ``shortcut.weight`` times the mean squared difference of their features
+        (:class:`~rapnet.train.config.ShortcutConfig`); the clean scores; supervised pixels."""
+        sc = self.cfg.shortcut
+        left, right = left.detach().requires_grad_(True), right.detach().requires_grad_(True)
+        fl, fr = self.net.features_valid(left), self.net.features_valid(right)
+        scores = self.scorer.scores(fl, fr, inside)
+        loss, n = luo_loss(scores, target)
+        gl, gr = torch.autograd.grad(loss, (left, right), retain_graph=True)
+
+        def moved(x, g):
+            rms = g.pow(2).mean(dim=(1, 2, 3), keepdim=True).sqrt().clamp_min(1e-12)
+            return (x + sc.epsilon * g / rms).detach()
+
+        ml, mr = moved(left, gl), moved(right, gr)
+        pl, pr = self.net.features_valid(ml), self.net.features_valid(mr)
+        moved_loss, _ = luo_loss(self.scorer.scores(pl, pr, inside), target)
+        tie = (pl - fl).pow(2).mean() + (pr - fr).pow(2).mean()
+        return loss + moved_loss + sc.weight * tie, scores, n
 
     # -- validation, checkpoints -------------------------------------------------------------
     def validate(self) -> dict:

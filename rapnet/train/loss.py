@@ -39,8 +39,10 @@ class DenseScorer(torch.nn.Module):
             right: (B, Cin, h + R - 1, w + D - 1 + R - 1) strips.
             inside: (B, w, D) bool, or None for all inside.
         """
-        fl = self.net.features_valid(left)
-        fr = self.net.features_valid(right)
+        return self.scores(self.net.features_valid(left), self.net.features_valid(right), inside)
+
+    def scores(self, fl: torch.Tensor, fr: torch.Tensor, inside: torch.Tensor | None = None) -> torch.Tensor:
+        """The scores of the tower's features of the crops (``fl``) and strips (``fr``), as :meth:`forward`."""
         s = correlate_strip(fl, fr, self.ndisp)
         if inside is not None:
             s = s.masked_fill(~inside[:, None, :, :], float("-inf"))

@@ -28,7 +28,7 @@ def _cfg(tmp_path, out="run", **over):
         "checkpoint_every": 3, "log_every": 1, "progress": False, "threads": 1,
     }
     for k, v in over.items():
-        d[k] = {**d[k], **v} if isinstance(v, dict) else v
+        d[k] = {**d.get(k, {}), **v} if isinstance(v, dict) else v
     return config_from_dict(d)
 
 
@@ -139,3 +139,20 @@ def test_validation_keeps_the_configured_thread_count(syn):
         assert tr.summary()["torch_threads"] == 1
     finally:
         torch.set_num_threads(before)
+
+
+def test_the_shortcut_term_trains_on_crops_moved_along_the_gradient_and_ties_their_features(syn):
+    plain = Trainer(_cfg(syn, "plain", checkpoint_every=0))
+    moved = Trainer(_cfg(syn, "moved", checkpoint_every=0, shortcut={"epsilon": 0.5, "weight": 1.0}))
+    assert moved.cfg.shortcut.epsilon == 0.5 and plain.cfg.shortcut.epsilon == 0.0
+    start = {k: v.clone() for k, v in plain.net.state_dict().items()}
+    assert all(torch.equal(start[k], v) for k, v in moved.net.state_dict().items())   # one seed, one start
+    a, b = plain.train_step(), moved.train_step()
+    # the same batch: the moved crops' loss (larger, since they moved uphill) and the feature term
+    # come on top of the clean loss that the plain step reports alone
+    assert b["loss"] > 2.0 * a["loss"] and a["acc2"] == b["acc2"]
+    changed = [k for k, v in moved.net.state_dict().items() if v.dtype.is_floating_point
+               and not torch.allclose(v, plain.net.state_dict()[k])]
+    assert changed   # the extra terms moved the weights elsewhere
+    with pytest.raises(ConfigError, match="shortcut"):
+        _cfg(syn, "bad", shortcut={"epsilon": -0.1})
