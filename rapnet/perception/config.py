@@ -93,6 +93,10 @@ class PerceptionConfig:
             target that fits no size within the tolerance (else ``unknown_size``), and a located
             one that the model gives another size (else the rule's size stays). Such a target is
             located with a doubt. None: the tolerance alone.
+        size_model_relabel: with a size model, the probability at which a located target whose
+            footprint fits the model's size neither within the tolerance nor within twice it takes
+            that size anyway: its position stays the footprint's, with a doubt
+            (:func:`~rapnet.perception.pipeline.relabelled`). None: the rule's size stays.
         colour_model: a learned second opinion on each located brick's plastic
             (:class:`~rapnet.perception.colour_model.ColourModel`, one output per colour model):
             where it names another plastic than the classifier with at least
@@ -138,6 +142,7 @@ class PerceptionConfig:
     size_model_confidence: float = 0.7
     size_model_none: Optional[float] = None
     size_model_loose: Optional[float] = None
+    size_model_relabel: Optional[float] = None
     colour_model: Optional[object] = None
     colour_model_confidence: float = 0.5
     colour_model_weight: Optional[float] = None
@@ -186,7 +191,7 @@ class PerceptionConfig:
             if not 0 < float(getattr(self, f"{key}_confidence")) <= 1:
                 raise ConfigError(f"{key}_confidence: expected a probability in (0, 1], "
                                   f"got {getattr(self, f'{key}_confidence')}")
-        for key in ("size_model_none", "size_model_loose"):
+        for key in ("size_model_none", "size_model_loose", "size_model_relabel"):
             if getattr(self, key) is not None and not 0 < float(getattr(self, key)) <= 1:
                 raise ConfigError(f"{key}: expected null or a probability in (0, 1], got {getattr(self, key)}")
         if self.colour_model_weight is not None and not 0 < float(self.colour_model_weight) < 1:

@@ -315,7 +315,10 @@ class BrickLocator:
         within the tolerance takes the looser fit where the model names that size with at least
         ``size_model_loose`` (:meth:`_loose_unknown`). Every target it saw keeps the model's
         probability of its final size in ``extra['size_model_p']``, and of ``none`` in
-        ``extra['size_model_none_p']``. With ``size_model_none``, a target whose ``none`` the model
+        ``extra['size_model_none_p']``. With ``size_model_relabel``, a located target whose footprint
+        fits the model's size neither way takes that size where the model gives it at least that,
+        keeping the footprint's measurement with a doubt (:func:`relabelled`). With
+        ``size_model_none``, a target whose ``none`` the model
         gives at least that is no brick (``Status.NOT_A_BRICK``): on the renders, a distractor
         located as a brick, the tray, or a mask across several objects."""
         from rapnet.perception.size_model import SIZE_CLASSES, target_inputs
@@ -375,6 +378,9 @@ class BrickLocator:
                         again.visible_fraction = min(again.visible_fraction, t.extra["hull_visible"])
                     again.extra["size_rule"] = t.detection.size
                     out[i] = t = again
+                elif t.ok and self.config.size_model_relabel is not None and sizes[k] >= self.config.size_model_relabel \
+                        and p_none < SURE_NONE_P:
+                    out[i] = t = relabelled(t, best, float(sizes[k]))
             if t.detection.size in SIZE_CLASSES:
                 t.extra["size_model_p"] = float(p[SIZE_CLASSES.index(t.detection.size)])
             t.extra["size_model_none_p"] = p_none
@@ -555,6 +561,16 @@ def hidden_pairs(targets: list, band_m: float) -> list:
             if (gap & over).sum() >= HIDDEN_COVER * gap.sum():
                 pairs.append((abs(ha - hb), a, b, hull))
     return [(a, b, h) for _, a, b, h in sorted(pairs, key=lambda p: p[0])]
+
+
+def relabelled(t, size: str, p: float):
+    """A located target ``t`` with the size model's ``size`` (probability ``p``) in place of the
+    rule's, which its footprint does not fit: its measurement (centre, yaw, footprint) stays the
+    footprint's, with a doubt that says so, and the rule's size in ``extra['size_rule']``."""
+    why = (f"the size model takes it for a {size} (p {p:.2f}), which its footprint does not fit; "
+           f"its position is that of the footprint, fitted as a {t.detection.size}")
+    return dataclasses.replace(t, detection=dataclasses.replace(t.detection, size=size),
+                               doubt=t.doubt or why, extra={**t.extra, "size_rule": t.detection.size})
 
 
 #: The two ends of one brick are about as wide across it, and in line (:func:`_in_line`).

@@ -251,6 +251,23 @@ def test_a_sure_opinion_of_a_size_that_fits_only_the_looser_tolerance_is_taken_w
     assert unsure.detection.size == "2x4" and not unsure.doubt
 
 
+def test_with_relabel_a_sure_opinion_that_fits_neither_tolerance_takes_its_size_and_keeps_the_footprints_place():
+    from rapnet.perception.config import PerceptionConfig
+
+    rule = _locate_2x4(None)
+    t = _locate_2x4(_Opinion("2x6", 0.99), size_model_relabel=0.9)   # 47.8 mm long: fits neither way
+    assert t.ok and t.detection.size == "2x6" and t.extra["size_rule"] == "2x4"
+    assert "does not fit" in t.doubt and "fitted as a 2x4" in t.doubt   # picked last, and says why
+    assert np.allclose(t.centre_cam_m, rule.centre_cam_m) and t.footprint_m == rule.footprint_m
+    assert t.extra["size_model_p"] == pytest.approx(0.99)
+    unsure = _locate_2x4(_Opinion("2x6", 0.8), size_model_relabel=0.9)   # above the confidence (0.7), below relabel
+    assert unsure.detection.size == "2x4" and not unsure.doubt and "size_rule" not in unsure.extra
+    same = _locate_2x4(_Opinion("2x4", 0.99), size_model_relabel=0.9)   # the rule's own size: nothing to relabel
+    assert same.detection.size == "2x4" and not same.doubt
+    with pytest.raises(ConfigError, match="size_model_relabel"):
+        PerceptionConfig(size_model_relabel=1.5)
+
+
 def test_the_shipped_config_names_the_shipped_model_and_a_saved_copy_keeps_it(tmp_path):
     from rapnet.perception.config import load_perception_config, save_perception_config
 
