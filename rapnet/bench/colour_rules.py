@@ -14,6 +14,8 @@ probabilities and the colour model's. Each rule is then replayed on the same opi
 - ``pooled w``: the plastic of the model's probabilities to the power w times the classifier's
   to the power 1 - w (:func:`~rapnet.perception.pipeline.pooled_colour`).
 
+Both are the pipeline's own rule (:func:`~rapnet.perception.pipeline.colour_rule`).
+
 Bricks are scored as the localisation suite scores colour: the target that claims each brick
 whose top face is at least half visible, where it is located. Per rule: the fraction named
 right and, against ``switch``, how many it sets right and wrong. ``configured`` is what the
@@ -66,7 +68,7 @@ def replay(records: Sequence[dict], classes: Sequence[str], confidence: float,
     model did not read the target, which keeps its ``final`` colour), scored: per rule the
     fraction right and, against ``switch``, the bricks it sets right (``gained``) and wrong
     (``lost``)."""
-    from rapnet.perception.pipeline import pooled_colour
+    from rapnet.perception.pipeline import colour_rule
 
     names = rule_names(weights)
     picks = {n: [] for n in names}
@@ -76,10 +78,10 @@ def replay(records: Sequence[dict], classes: Sequence[str], confidence: float,
                 picks[n].append(r["final"])
             continue
         p, q = np.asarray(r["p"]), np.asarray(r["q"])
-        k = int(np.argmax(p))
-        picks["switch"].append(classes[k] if p[k] >= confidence else classes[int(np.argmax(q))])
+        switch = colour_rule(p, q, None, confidence)
+        picks["switch"].append(classes[switch[0] if switch is not None else int(np.argmax(q))])
         for w, n in zip(weights, names[1:]):
-            picks[n].append(classes[pooled_colour(p, q, w)[0]])
+            picks[n].append(classes[colour_rule(p, q, w, confidence)[0]])
     truth = [r["truth"] for r in records]
     base = [a == b for a, b in zip(picks["switch"], truth)]
     out = {"bricks": len(records),

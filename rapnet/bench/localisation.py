@@ -92,13 +92,12 @@ def brick_claims(scene, targets) -> tuple[dict, dict, int]:
 def score_scene(scene, targets) -> list[dict]:
     """One row per true brick and per unmatched brick claim (see the module docstring)."""
     truths, claims, unmatched = brick_claims(scene, targets)
-    best = {k: (None, t) for k, t in claims.items()}
     rows = [{"kind": "claim", "match": False} for _ in range(unmatched)]
     for b in truths.values():
         row = {"kind": "brick", "counted": b.visible_fraction >= 0.5, "visible": round(b.visible_fraction, 3),
-               "size": b.size, "colour": b.colour, "found": b.id in best}
-        if b.id in best:
-            t = best[b.id][1]
+               "size": b.size, "colour": b.colour, "found": b.id in claims}
+        if b.id in claims:
+            t = claims[b.id]
             rows.append({"kind": "claim", "match": True})
             row.update(status=t.status.value, size_est=t.detection.size, colour_est=t.detection.colour)
             if t.ok:

@@ -690,22 +690,19 @@ def _colour_opinion(inputs: "ColourInputs", named: list, image: np.ndarray, conf
     plastic's share of the pooled opinions. A target whose plastic changed keeps the classifier's
     in ``extra['colour_classifier']``; every one the model saw keeps the model's probability of
     its final colour in ``extra['colour_model_p']``."""
-    model = config.colour_model
-    index, probs, q = colour_opinions(inputs, named, image, config, rig)
-    clf, w = config.colour_classifier, config.colour_model_weight
+    model, w = config.colour_model, config.colour_model_weight
+    pooled = config.colour_classifier is not None and w is not None
+    index, probs, q = colour_opinions(inputs, named, image, config, rig, classifier=pooled)
     for n, (i, p) in enumerate(zip(index, probs)):
         t = inputs.targets[i]
-        if clf is not None and w is not None:
-            k, score = pooled_colour(p, q[n], w)
-            take = model.classes[k] != t.detection.colour
-            t.detection.score = score   # the decision's probability, whichever plastic it is
-        else:
-            k = int(np.argmax(p))
-            score = float(p[k])
-            take = model.classes[k] != t.detection.colour and p[k] >= config.colour_model_confidence
-        if take:
-            t.extra["colour_classifier"] = t.detection.colour
-            t.detection.colour, t.detection.score = model.classes[k], score
+        rule = colour_rule(p, None if q is None else q[n], w, config.colour_model_confidence)
+        if rule is not None:
+            k, score = rule
+            if pooled:
+                t.detection.score = score   # the decision's probability, whichever plastic it is
+            if model.classes[k] != t.detection.colour:
+                t.extra["colour_classifier"] = t.detection.colour
+                t.detection.colour, t.detection.score = model.classes[k], score
         if t.detection.colour in model.classes:
             t.extra["colour_model_p"] = float(p[model.classes.index(t.detection.colour)])
 
@@ -721,10 +718,11 @@ def classifier_names(inputs: "ColourInputs", config: PerceptionConfig) -> list:
 
 
 def colour_opinions(inputs: "ColourInputs", named: list, image: np.ndarray, config: PerceptionConfig,
-                    rig: Rig) -> tuple[list, np.ndarray, Optional[np.ndarray]]:
+                    rig: Rig, classifier: bool = True) -> tuple[list, np.ndarray, Optional[np.ndarray]]:
     """Both opinions on the targets of ``inputs`` that ``named`` marks and the colour model can
     read: their indices in ``inputs.targets``, the model's probabilities (n, plastics) and the
-    classifier's in the model's order of plastics (None without a classifier)."""
+    classifier's in the model's order of plastics (None without a classifier, or where
+    ``classifier`` is False: a rule that does not read them)."""
     from rapnet.perception.colour_model import target_colour_inputs
 
     model, clf = config.colour_model, config.colour_classifier
@@ -733,7 +731,7 @@ def colour_opinions(inputs: "ColourInputs", named: list, image: np.ndarray, conf
         return [], np.zeros((0, len(model.classes)), np.float32), None
     probs = model.probabilities(images, scalars, flips=config.crop_model_flips)
     q = None
-    if clf is not None:
+    if clf is not None and classifier:
         order = [clf.names.index(c) for c in model.classes]   # the classifier's columns in the model's order
         q = clf.probabilities(np.asarray(inputs.top_lab[index], np.float32), inputs.side_lab[index],
                               inputs.clipped[index])[:, order]
@@ -743,6 +741,19 @@ def colour_opinions(inputs: "ColourInputs", named: list, image: np.ndarray, conf
 #: Below this, an opinion's probability counts as this much (:func:`pooled_colour`): one opinion
 #: that rules a plastic out cannot veto it alone.
 POOL_FLOOR = 1e-6
+
+
+def colour_rule(p: np.ndarray, q: Optional[np.ndarray], weight: Optional[float],
+                confidence: float) -> Optional[tuple[int, float]]:
+    """The colour model's say in a target's plastic, from its probabilities ``p`` and the
+    classifier's ``q`` (the same plastics, in the same order): the index of the plastic and its
+    score. Pooled (:func:`pooled_colour`) where ``weight`` and ``q`` are given; else the model's
+    most likely plastic where it has at least ``confidence``, and None below it (the
+    classifier's plastic stands)."""
+    if weight is not None and q is not None:
+        return pooled_colour(p, q, weight)
+    k = int(np.argmax(p))
+    return (k, float(p[k])) if p[k] >= confidence else None
 
 
 def pooled_colour(p: np.ndarray, q: np.ndarray, weight: float) -> tuple[int, float]:
