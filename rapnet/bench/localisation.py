@@ -16,7 +16,10 @@ Scoring, per method over all scenes:
 * *precision*: brick claims that match a brick / brick claims;
 * *class accuracy*: among the counted bricks that matched a located target, the share whose
   class, colour and size (objects.json, e.g. bright_red brick_2x4), is right; *size accuracy*
-  and *colour accuracy* each of the two alone;
+  and *colour accuracy* each of the two alone; *class accuracy of the found*: the same among
+  every counted brick that matched a target, located or not (a target left without a position,
+  of no size or mostly hidden, names no class and counts as wrong), so that a change which
+  locates more bricks is not scored down for the harder bricks it adds;
 * *position error*: distance from the target's top-face centre to the true one (mm);
   *yaw error*: modulo the true face's symmetry (180 deg, or 90 for a square face).
 
@@ -179,6 +182,7 @@ def summarise(rows: list[dict], seconds: float, frames: int) -> dict:
     claims = [r for r in rows if r["kind"] == "claim"]
     counted = [r for r in rows if r["kind"] == "brick" and r["counted"]]
     located = [r for r in counted if "pos_err_mm" in r]
+    found = [r for r in counted if r["found"]]
     pos = np.array([r["pos_err_mm"] for r in located])
     yaw = np.array([r["yaw_err_deg"] for r in located])
 
@@ -191,6 +195,8 @@ def summarise(rows: list[dict], seconds: float, frames: int) -> dict:
         "precision": frac(sum(r["match"] for r in claims), len(claims)),
         "class_accuracy": frac(sum(r["size_est"] == r["size"] and r["colour_est"] == r["colour"] for r in located),
                                len(located)),
+        "class_accuracy_of_found": frac(sum("pos_err_mm" in r and r["size_est"] == r["size"]
+                                            and r["colour_est"] == r["colour"] for r in found), len(found)),
         "size_accuracy": frac(sum(r["size_est"] == r["size"] for r in located), len(located)),
         "colour_accuracy": frac(sum(r["colour_est"] == r["colour"] for r in located), len(located)),
         "median_position_error_mm": round(float(np.median(pos)), 3) if len(pos) else None,
@@ -227,7 +233,7 @@ def run_localisation(methods, count: int = 12, seed: int = 2611, cache: Path | N
 
 
 def table(result: dict) -> str:
-    cols = ("recall", "precision", "class_accuracy", "size_accuracy", "colour_accuracy", "median_position_error_mm",
+    cols = ("recall", "precision", "class_accuracy", "class_accuracy_of_found", "size_accuracy", "colour_accuracy", "median_position_error_mm",
             "p90_position_error_mm", "median_yaw_error_deg", "time_per_frame_s")
     lines = ["| method | " + " | ".join(cols) + " |", "|---|" + "---:|" * len(cols)]
     for m, s in result["summary"].items():

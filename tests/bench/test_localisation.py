@@ -73,3 +73,14 @@ def test_a_class_is_right_only_with_its_colour_and_its_size():
     s = summarise(rows, 1.0, 1)
     assert s["class_accuracy"] == round(1 / 3, 4)
     assert s["size_accuracy"] == round(2 / 3, 4) and s["colour_accuracy"] == round(2 / 3, 4)
+
+
+def test_the_class_accuracy_of_the_found_counts_a_brick_found_but_not_located_as_wrong():
+    right = {"kind": "brick", "counted": True, "found": True, "colour": "bright_red", "size": "2x4",
+             "colour_est": "bright_red", "size_est": "2x4", "pos_err_mm": 1.0, "yaw_err_deg": 1.0}
+    unsized = {**right, "size_est": None}
+    del unsized["pos_err_mm"], unsized["yaw_err_deg"]   # found, of no size: no position
+    missed = {"kind": "brick", "counted": True, "found": False, "colour": "bright_red", "size": "2x4"}
+    s = summarise([right, unsized, missed], 1.0, 1)
+    assert s["class_accuracy"] == 1.0 and s["located"] == 1   # the located bricks alone
+    assert s["class_accuracy_of_found"] == 0.5 and s["recall"] == round(2 / 3, 4)   # the missed one is recall's
