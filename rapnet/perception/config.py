@@ -97,6 +97,10 @@ class PerceptionConfig:
             footprint fits the model's size neither within the tolerance nor within twice it takes
             that size anyway: its position stays the footprint's, with a doubt
             (:func:`~rapnet.perception.pipeline.relabelled`). None: the rule's size stays.
+        size_model_unknown: with a size model, the probability at which a target whose footprint
+            fits no size even within twice the tolerance (``unknown_size``) is located as the
+            model's size: measured as the size its footprint fits best, with a doubt. None: it
+            stays ``unknown_size``, with no position.
         colour_model: a learned second opinion on each located brick's plastic
             (:class:`~rapnet.perception.colour_model.ColourModel`, one output per colour model):
             where it names another plastic than the classifier with at least
@@ -143,6 +147,7 @@ class PerceptionConfig:
     size_model_none: Optional[float] = None
     size_model_loose: Optional[float] = None
     size_model_relabel: Optional[float] = None
+    size_model_unknown: Optional[float] = None
     colour_model: Optional[object] = None
     colour_model_confidence: float = 0.5
     colour_model_weight: Optional[float] = None
@@ -191,7 +196,7 @@ class PerceptionConfig:
             if not 0 < float(getattr(self, f"{key}_confidence")) <= 1:
                 raise ConfigError(f"{key}_confidence: expected a probability in (0, 1], "
                                   f"got {getattr(self, f'{key}_confidence')}")
-        for key in ("size_model_none", "size_model_loose", "size_model_relabel"):
+        for key in ("size_model_none", "size_model_loose", "size_model_relabel", "size_model_unknown"):
             if getattr(self, key) is not None and not 0 < float(getattr(self, key)) <= 1:
                 raise ConfigError(f"{key}: expected null or a probability in (0, 1], got {getattr(self, key)}")
         if self.colour_model_weight is not None and not 0 < float(self.colour_model_weight) < 1:

@@ -317,7 +317,9 @@ class BrickLocator:
         probability of its final size in ``extra['size_model_p']``, and of ``none`` in
         ``extra['size_model_none_p']``. With ``size_model_relabel``, a located target whose footprint
         fits the model's size neither way takes that size where the model gives it at least that,
-        keeping the footprint's measurement with a doubt (:func:`relabelled`). With
+        keeping the footprint's measurement with a doubt (:func:`relabelled`); with
+        ``size_model_unknown``, so does a target of no size even within twice the tolerance
+        (:meth:`_free_unknown`), where the model gives its size at least that. With
         ``size_model_none``, a target whose ``none`` the model
         gives at least that is no brick (``Status.NOT_A_BRICK``): on the renders, a distractor
         located as a brick, the tray, or a mask across several objects."""
@@ -327,7 +329,8 @@ class BrickLocator:
         if model is None:
             return targets
         loose = self._loose_unknown(targets, left, right, rig, floor, detection_disparity)
-        probes = [loose.get(i, t) for i, t in enumerate(targets)]
+        free = self._free_unknown(targets, loose, left, right, rig, floor, detection_disparity)
+        probes = [loose.get(i, free.get(i, t)) for i, t in enumerate(targets)]
         seen = [(i, x) for i, x in enumerate(target_inputs(t, left, floor, rig) for t in probes) if x is not None]
         if not seen:
             return targets
@@ -338,16 +341,22 @@ class BrickLocator:
         for (i, _), p in zip(seen, probs):
             t, sizes = out[i], p[:len(SIZE_CLASSES)]
             p_none = float(p[len(SIZE_CLASSES)])   # the model's last output: none
-            if i in loose:   # a target of no size within the tolerance, measured with a looser one
-                cand, k = loose[i], int(np.argmax(sizes))
-                if SIZE_CLASSES[k] == cand.detection.size and sizes[k] >= self.config.size_model_loose \
-                        and p_none < SURE_NONE_P:
+            if i in loose or i in free:   # a target of no size within the tolerance, measured again
+                cand, k = loose.get(i, free.get(i)), int(np.argmax(sizes))
+                if i in loose and SIZE_CLASSES[k] == cand.detection.size and sizes[k] >= self.config.size_model_loose \
+                        and p_none < SURE_NONE_P:   # the looser fit names the model's size
                     cand.doubt = cand.doubt or (
                         f"its footprint fits no size within {self.config.size_tolerance_mm} mm; the size model "
                         f"takes it for the {cand.detection.size} it fits within {LOOSE_TOLERANCE:g} times that "
                         f"(p {sizes[k]:.2f})")
                     cand.extra.update(size_model_p=float(sizes[k]), size_model_none_p=p_none, size_rule=None)
                     out[i] = cand
+                elif self.config.size_model_unknown is not None and sizes[k] >= self.config.size_model_unknown \
+                        and p_none < SURE_NONE_P and SIZE_CLASSES[k] in self.config.sizes:
+                    # no fit names it: the model's size, at the footprint's position
+                    out[i] = relabelled(cand, SIZE_CLASSES[k], float(sizes[k]))
+                    out[i].extra.update(size_rule=None, size_model_p=float(sizes[k]), size_model_none_p=p_none,
+                                        size_unknown=True)
                 continue
             if none_at is not None and p_none >= none_at:   # no brick: no position either
                 out[i] = Target(t.id, t.detection, Status.NOT_A_BRICK,
@@ -406,6 +415,25 @@ class BrickLocator:
                     loose[i] = again
         return loose
 
+    def _free_unknown(self, targets: list, loose: dict, left, right, rig: Rig, floor: Floor,
+                      detection_disparity: Optional[np.ndarray]) -> dict:
+        """{index: target} of the targets of no known size (``unknown_size``) that not even
+        :meth:`_loose_unknown` locates, measured as the size their footprint fits best however
+        far off (``FREE_TOLERANCE_MM``): candidates that :meth:`_size_opinion` keeps, as the size
+        model's size and with a doubt, where the model gives that size at least
+        ``size_model_unknown`` (a brick lying on its side or tilted on a pile, or one whose mask
+        takes in a sliver of its neighbour). None of them without ``size_model_unknown``."""
+        if self.config.size_model_unknown is None:
+            return {}
+        free = {}
+        for i, t in enumerate(targets):
+            if i not in loose and t.status == Status.UNKNOWN_SIZE and t.detection.mask is not None:
+                again = self._target(t.id, dataclasses.replace(t.detection), left, right, rig, floor,
+                                     detection_disparity, tolerance_mm=FREE_TOLERANCE_MM)
+                if again.ok:
+                    free[i] = again
+        return free
+
     def _target(self, tid: int, det, left, right, rig: Rig, floor: Floor,
                 detection_disparity: Optional[np.ndarray] = None, sizes: Optional[tuple] = None,
                 tolerance_mm: Optional[float] = None) -> Target:
@@ -453,6 +481,9 @@ class BrickLocator:
 #: How many times ``size_tolerance_mm`` a target's footprint may miss the size model's size and
 #: still be that size where the model is sure (``size_model_loose``; chosen on the tuning renders).
 LOOSE_TOLERANCE = 2.0
+
+#: The footprint tolerance (mm) that sizes any footprint (:meth:`BrickLocator._free_unknown`).
+FREE_TOLERANCE_MM = 1000.0
 
 #: A piece at most a brick's height below a touching one, of one colour or plastic with it, smaller
 #: and at most this share of its brightness, is its shaded side (:func:`fragment_pairs`).

@@ -268,6 +268,29 @@ def test_with_relabel_a_sure_opinion_that_fits_neither_tolerance_takes_its_size_
         PerceptionConfig(size_model_relabel=1.5)
 
 
+def test_with_unknown_a_brick_of_no_size_even_loosely_is_located_as_the_models_size_where_it_is_sure():
+    from rapnet.perception.config import PerceptionConfig
+    from rapnet.perception.types import Status
+
+    square = 0.040   # measured 40 x 31.8 mm: 12 mm off a 2x4 on average, beyond twice the tolerance
+    for opinion in (None, _Opinion("2x4", 0.9)):
+        rule = _locate_2x4(opinion, square, size_model_loose=0.6) if opinion else _locate_2x4(None, square)
+        assert rule.status == Status.UNKNOWN_SIZE and rule.centre_cam_m is None
+    t = _locate_2x4(_Opinion("2x4", 0.9), square, size_model_loose=0.6, size_model_unknown=0.7)
+    assert t.ok and t.detection.size == "2x4" and t.centre_cam_m is not None and t.extra["size_unknown"]
+    assert "does not fit" in t.doubt and "position is that of the footprint" in t.doubt   # picked last, and says why
+    assert t.extra["size_model_p"] == pytest.approx(0.9) and t.extra["size_rule"] is None
+    for other in (_Opinion("2x4", 0.6), _Opinion(NONE, 0.9)):   # unsure, or no brick: no size, no position
+        u = _locate_2x4(other, square, size_model_loose=0.6, size_model_unknown=0.7)
+        assert u.status == Status.UNKNOWN_SIZE and u.centre_cam_m is None
+    wide = 0.026   # within twice the tolerance of a 2x4, where the model sees a 2x6: the looser fit disagrees
+    assert _locate_2x4(_Opinion("2x6", 0.9), wide, size_model_loose=0.6).status == Status.UNKNOWN_SIZE
+    w = _locate_2x4(_Opinion("2x6", 0.9), wide, size_model_loose=0.6, size_model_unknown=0.7)
+    assert w.ok and w.detection.size == "2x6" and "fitted as a 2x4" in w.doubt
+    with pytest.raises(ConfigError, match="size_model_unknown"):
+        PerceptionConfig(size_model_unknown=0.0)
+
+
 def test_the_shipped_config_names_the_shipped_model_and_a_saved_copy_keeps_it(tmp_path):
     from rapnet.perception.config import load_perception_config, save_perception_config
 

@@ -26,6 +26,7 @@ size_model_confidence: 0.3
 size_model_none: 0.9             # the size model's p(none) at which a located target is no brick (see PerceptionConfig)
 size_model_loose: 0.6           # the model's size taken where the footprint fits it within twice the tolerance (see PerceptionConfig)
 size_model_relabel: 0.4         # the model's size taken, the footprint's position kept with a doubt, where the footprint fits it neither way (see PerceptionConfig)
+size_model_unknown: 0.7         # the model's size taken for a target of no size, at the footprint's position with a doubt (see PerceptionConfig)
 colour_model: ../../weights/colours.onnx  # a learned second opinion on each located brick's plastic (see PerceptionConfig)
 colour_model_confidence: 0.5
 colour_model_weight: 0.5         # the plastic of the model's and the classifier's opinions pooled, with equal weights (see PerceptionConfig)
