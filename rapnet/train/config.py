@@ -118,7 +118,8 @@ class DataConfig:
         crop_height, crop_width: supervised left pixels per crop.
         max_disp: disparities scored per pixel (D); pixels whose true disparity is beyond
             are masked out.
-        max_scenes: cap on scenes read per folder (0 = all).
+        max_scenes: cap on scenes read per folder (0 = all); a list gives each ``train``
+            folder its own cap (a large new set beside the others' usual share).
         rescan_every: every this many steps, look for scenes that appeared in the train
             folders since the start (data still being rendered) and add them; folders
             missing at the start are then allowed. 0 = off (runs repeat exactly).
@@ -130,7 +131,7 @@ class DataConfig:
     crop_height: int = 48
     crop_width: int = 64
     max_disp: int = 96
-    max_scenes: int = 0
+    max_scenes: int | tuple[int, ...] = 0
     rescan_every: int = 0
     augment: AugmentConfig = field(default_factory=AugmentConfig)
 
@@ -148,8 +149,19 @@ class DataConfig:
             raise ConfigError(f"data.val_fraction must be in [0, 1), got {self.val_fraction}")
         if self.rescan_every < 0:
             raise ConfigError(f"data.rescan_every must be >= 0, got {self.rescan_every}")
-        if self.max_scenes < 0:
+        if isinstance(self.max_scenes, (list, tuple)):
+            object.__setattr__(self, "max_scenes", tuple(int(m) for m in self.max_scenes))
+            if len(self.max_scenes) != len(self.train):
+                raise ConfigError(f"data.max_scenes has {len(self.max_scenes)} caps for {len(self.train)} train "
+                                  f"folders: give one cap, or one per folder")
+        if any(m < 0 for m in self.caps()):
             raise ConfigError(f"data.max_scenes must be >= 0, got {self.max_scenes}")
+
+    def caps(self) -> tuple[int, ...]:
+        """The cap on scenes read from each ``train`` folder (0 = all)."""
+        if isinstance(self.max_scenes, tuple):
+            return self.max_scenes
+        return (int(self.max_scenes),) * len(self.train)
 
 
 @dataclass(frozen=True)

@@ -120,7 +120,7 @@ class Trainer:
             self._resume()
 
     # -- setup -----------------------------------------------------------------------------
-    def _scan(self, root: str) -> tuple[list[Path], list[Path]]:
+    def _scan(self, root: str, cap: int) -> tuple[list[Path], list[Path]]:
         d = self.cfg.data
         if d.rescan_every and not Path(root).is_dir():
             return [], []
@@ -131,7 +131,7 @@ class Trainer:
                 return [], []
             raise
         tr, va = split_scenes(paths, d.val_fraction)
-        return (tr[: d.max_scenes] if d.max_scenes else tr), va
+        return (tr[:cap] if cap else tr), va
 
     def _load_data(self) -> tuple[list[list[Scene]], list[Path]]:
         d = self.cfg.data
@@ -139,8 +139,8 @@ class Trainer:
             raise ConfigError("data.train is empty: name at least one folder of rendered scenes")
         groups, val = [], []
         self._loaded: list[dict[str, str]] = []  # per folder: scene path -> _key when loaded
-        for root in d.train:
-            tr, va = self._scan(root)
+        for root, cap in zip(d.train, d.caps()):
+            tr, va = self._scan(root, cap)
             groups.append([compact_scene(s) for s in load_scenes(tr, progress=self.cfg.progress and self.dist.is_main)])
             self._loaded.append({str(p): _key(p) for p in tr})
             val += va
@@ -154,8 +154,8 @@ class Trainer:
 
         A scene still being written (unreadable) is skipped and tried again next time."""
         added = 0
-        for i, root in enumerate(self.cfg.data.train):
-            tr, _ = self._scan(root)
+        for i, (root, cap) in enumerate(zip(self.cfg.data.train, self.cfg.data.caps())):
+            tr, _ = self._scan(root, cap)
             pos = {s.name: j for j, s in enumerate(self.sampler.groups[i])}
             fresh = []
             for p in tr:

@@ -156,3 +156,17 @@ def test_the_shortcut_term_trains_on_crops_moved_along_the_gradient_and_ties_the
     assert changed   # the extra terms moved the weights elsewhere
     with pytest.raises(ConfigError, match="shortcut"):
         _cfg(syn, "bad", shortcut={"epsilon": -0.1})
+
+
+def test_max_scenes_caps_every_folder_or_each_its_own(tmp_path):
+    write_synthetic_dataset(tmp_path / "syn", 5, seed=0, height=24, width=32, max_disp=8)
+    write_synthetic_dataset(tmp_path / "more", 4, seed=1, height=24, width=32, max_disp=8)
+    folders = [str(tmp_path / "syn"), str(tmp_path / "more")]
+    one = _cfg(tmp_path, data={"train": folders, "val_fraction": 0.0, "max_scenes": 3})
+    assert Trainer(one).sampler.sizes == [3, 3]
+    each = _cfg(tmp_path, data={"train": folders, "val_fraction": 0.0, "max_scenes": [2, 0]})   # 0: all of them
+    assert each.data.caps() == (2, 0) and Trainer(each).sampler.sizes == [2, 4]
+    with pytest.raises(ConfigError, match="one per folder"):
+        _cfg(tmp_path, data={"train": folders, "max_scenes": [2]})
+    with pytest.raises(ConfigError, match="max_scenes must be >= 0"):
+        _cfg(tmp_path, data={"train": folders, "max_scenes": [2, -1]})
