@@ -50,7 +50,7 @@ from torch import nn
 
 from rapnet.errors import ConfigError, ShapeError
 
-__all__ = ["LuoPreset", "PRESETS", "get_preset", "LocalNorm", "LuoNet", "prepare_image", "tower_flops"]
+__all__ = ["LuoPreset", "PRESETS", "get_preset", "LocalNorm", "DomainNorm", "LuoNet", "prepare_image", "tower_flops"]
 
 
 @dataclass(frozen=True)
@@ -74,6 +74,11 @@ class LuoPreset:
         local_keep: feed the first convolution the globally normalised input beside the
             locally normalised one (two channels per image channel), so the tower can use
             either.
+        domain_norm: normalise the hidden layers as DSMNet does (:class:`DomainNorm`: instance
+            normalisation without affine, then each pixel's feature vector to unit length, then
+            a learned scale and bias per channel) in place of batch normalisation, whose running
+            statistics carry the training domain. The statistics are the input's own: a crop's
+            in training, the whole image (or ROI) at inference.
     """
 
     name: str
@@ -85,6 +90,7 @@ class LuoPreset:
     local_norm: int = 0
     local_eps: float = 0.1
     local_keep: bool = False
+    domain_norm: bool = False
 
     def __post_init__(self) -> None:
         if not self.kernels or any(int(k) < 1 or int(k) % 2 == 0 for k in self.kernels):
@@ -179,6 +185,30 @@ class LocalNorm(nn.Module):
         return torch.cat([centre, local], dim=1) if self.keep else local
 
 
+class DomainNorm(nn.Module):
+    """DSMNet's domain normalisation of (B, C, H, W) features: each channel to zero mean and unit
+    variance over the image (instance normalisation, no affine), each pixel's C-vector to unit
+    length, then ``weight * x + bias`` per channel. Both steps discard statistics that belong to
+    one domain (the image's contrast, the features' overall scale); nothing is kept between
+    batches, so train and eval modes compute the same.
+
+    >>> out = DomainNorm(4)(torch.randn(2, 4, 5, 6) * 7 + 3)
+    >>> bool(torch.allclose(out.norm(dim=1), torch.ones(2, 5, 6), atol=1e-4))
+    True
+    """
+
+    def __init__(self, channels: int, eps: float = 1e-5) -> None:
+        super().__init__()
+        self.eps = float(eps)
+        self.weight = nn.Parameter(torch.ones(channels))
+        self.bias = nn.Parameter(torch.zeros(channels))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        x = F.instance_norm(x, eps=self.eps)
+        x = x / torch.sqrt((x * x).sum(dim=1, keepdim=True) + self.eps)
+        return x * self.weight[None, :, None, None] + self.bias[None, :, None, None]
+
+
 class LuoNet(nn.Module):
     """One shared tower and the two ways to score disparities with it.
 
@@ -201,7 +231,7 @@ class LuoNet(nn.Module):
             last = i == n - 1
             layers.append(nn.Conv2d(cin, self.preset.channels, k, padding=0, bias=last))
             if not last:
-                layers.append(nn.BatchNorm2d(self.preset.channels))
+                layers.append(DomainNorm(self.preset.channels) if pr.domain_norm else nn.BatchNorm2d(self.preset.channels))
                 layers.append(nn.ReLU(inplace=True))
             cin = self.preset.channels
         self.tower = nn.Sequential(*layers)

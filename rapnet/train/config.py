@@ -59,6 +59,7 @@ class ModelConfig:
     local_norm: int = 0  # odd window of the input's local normalisation (0 = the preset's)
     local_eps: float = 0.1  # its floor (units of the globally normalised input)
     local_keep: bool = False  # the global input beside the local one
+    domain_norm: bool = False  # DSMNet's domain normalisation in place of batch norm
     init: str = ""
 
     def __post_init__(self) -> None:
@@ -78,6 +79,8 @@ class ModelConfig:
             over.update(normalize=True, temperature=self.temperature)
         if self.local_norm:
             over.update(local_norm=self.local_norm, local_eps=self.local_eps, local_keep=self.local_keep)
+        if self.domain_norm:
+            over.update(domain_norm=True)
         return get_preset(self.preset, **over)
 
 

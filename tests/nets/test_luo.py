@@ -134,3 +134,24 @@ def test_prepare_image_normalises():
     bgr = np.stack([img] * 3, axis=2)
     assert torch.allclose(prepare_image(bgr), x, atol=1e-4)
     assert prepare_image(bgr, 3).shape == (1, 3, 5, 12)
+
+
+def test_domain_norm_replaces_batch_norm_and_keeps_no_statistics_of_its_training():
+    from rapnet.nets.luo import DomainNorm
+
+    pr = get_preset("luo9s", domain_norm=True)
+    net = LuoNet(pr)
+    kinds = [type(m).__name__ for m in net.tower]
+    assert kinds == ["Conv2d", "DomainNorm", "ReLU"] * 3 + ["Conv2d"]
+    g = torch.Generator().manual_seed(2)
+    x = torch.randn(1, 1, 24, 30, generator=g)
+    with torch.no_grad():
+        train_f = net.train()(x)
+        assert torch.allclose(net.eval()(x), train_f)   # nothing carried between batches
+        plain = LuoNet("luo9s").eval()
+        plain.train()(3.0 * x + 1.0)   # batch norm's running statistics move with what it saw
+        assert not torch.allclose(plain.eval()(x), LuoNet("luo9s").eval()(x))
+    norm = DomainNorm(3)
+    y = torch.randn(2, 3, 6, 7, generator=g)
+    assert torch.allclose(norm(5.0 * y + 2.0), norm(y), atol=1e-4)   # a layer's gain and offset per channel
+    assert not get_preset("luo9s").domain_norm

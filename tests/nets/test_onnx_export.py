@@ -98,3 +98,19 @@ def test_fp16_and_int8_variants(tmp_path):
     assert rows["fp32"]["max_abs_diff"] < 1e-4
     assert rows["fp16"]["rel_diff"] < 1e-2  # fp16 weights: about 3 decimal digits
     assert rows["int8"]["seconds"] > 0
+
+
+def test_a_domain_normalised_tower_exports_and_matches_torch(tmp_path):
+    import onnxruntime as ort
+
+    from rapnet.nets import LuoNet, get_preset
+
+    torch.manual_seed(3)
+    net = LuoNet(get_preset("luo9s", domain_norm=True)).eval()
+    path = export_onnx(net, tmp_path / "dn.onnx")
+    sess = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
+    for h, w in ((9, 9), (40, 57)):
+        x = prepare_image(np.random.default_rng(h).integers(0, 256, (h, w), dtype=np.uint8))
+        with torch.no_grad():
+            ref = net(x).numpy()
+        assert np.abs(sess.run(None, {"image": x.numpy()})[0] - ref).max() < 1e-4
