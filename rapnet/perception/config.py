@@ -97,10 +97,11 @@ class PerceptionConfig:
             footprint fits the model's size neither within the tolerance nor within twice it takes
             that size anyway: its position stays the footprint's, with a doubt
             (:func:`~rapnet.perception.pipeline.relabelled`). None: the rule's size stays.
-        size_model_unknown: with a size model, the probability at which a target whose footprint
-            fits no size even within twice the tolerance (``unknown_size``) is located as the
-            model's size: measured as the size its footprint fits best, with a doubt. None: it
-            stays ``unknown_size``, with no position.
+        size_model_unknown: with a size model, the probability at which a target of no size
+            within the tolerance (``unknown_size``) that the looser fit does not locate as the
+            model's size (it fits no size within twice the tolerance, or another one) is located
+            as the model's size: measured as the size its footprint fits best, with a doubt.
+            None: it stays ``unknown_size``, with no position.
         colour_model: a learned second opinion on each located brick's plastic
             (:class:`~rapnet.perception.colour_model.ColourModel`, one output per colour model):
             where it names another plastic than the classifier with at least
