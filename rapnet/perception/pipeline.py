@@ -404,15 +404,10 @@ class BrickLocator:
         that the footprint rule alone cannot size). None of them without ``size_model_loose``."""
         if self.config.size_model_loose is None:
             return {}
-        tol = LOOSE_TOLERANCE * self.config.size_tolerance_mm
-        loose = {}
-        for i, t in enumerate(targets):
-            if t.status == Status.UNKNOWN_SIZE and t.detection.mask is not None:
-                again = self._target(t.id, dataclasses.replace(t.detection), left, right, rig, floor,
-                                     detection_disparity, tolerance_mm=tol)
-                if again.ok:
-                    again.extra["size_loose"] = True
-                    loose[i] = again
+        loose = self._unknown_measured(targets, LOOSE_TOLERANCE * self.config.size_tolerance_mm, {},
+                                       left, right, rig, floor, detection_disparity)
+        for again in loose.values():
+            again.extra["size_loose"] = True
         return loose
 
     def _free_unknown(self, targets: list, loose: dict, left, right, rig: Rig, floor: Floor,
@@ -425,14 +420,20 @@ class BrickLocator:
         takes in a sliver of its neighbour). None of them without ``size_model_unknown``."""
         if self.config.size_model_unknown is None:
             return {}
-        free = {}
+        return self._unknown_measured(targets, FREE_TOLERANCE_MM, loose, left, right, rig, floor, detection_disparity)
+
+    def _unknown_measured(self, targets: list, tolerance_mm: float, skip, left, right, rig: Rig, floor: Floor,
+                          detection_disparity: Optional[np.ndarray]) -> dict:
+        """{index: target} of the ``unknown_size`` targets with a mask (their indices not in
+        ``skip``) that measured again with ``tolerance_mm`` are located bricks."""
+        out = {}
         for i, t in enumerate(targets):
-            if i not in loose and t.status == Status.UNKNOWN_SIZE and t.detection.mask is not None:
+            if i not in skip and t.status == Status.UNKNOWN_SIZE and t.detection.mask is not None:
                 again = self._target(t.id, dataclasses.replace(t.detection), left, right, rig, floor,
-                                     detection_disparity, tolerance_mm=FREE_TOLERANCE_MM)
+                                     detection_disparity, tolerance_mm=tolerance_mm)
                 if again.ok:
-                    free[i] = again
-        return free
+                    out[i] = again
+        return out
 
     def _target(self, tid: int, det, left, right, rig: Rig, floor: Floor,
                 detection_disparity: Optional[np.ndarray] = None, sizes: Optional[tuple] = None,
