@@ -50,7 +50,7 @@ from torch import nn
 
 from rapnet.errors import ConfigError, ShapeError
 
-__all__ = ["LuoPreset", "PRESETS", "get_preset", "LocalNorm", "DomainNorm", "LuoNet", "prepare_image", "tower_flops"]
+__all__ = ["LuoPreset", "PRESETS", "get_preset", "LocalNorm", "SoftCensus", "DomainNorm", "LuoNet", "prepare_image", "tower_flops"]
 
 
 @dataclass(frozen=True)
@@ -79,6 +79,13 @@ class LuoPreset:
             a learned scale and bias per channel) in place of batch normalisation, whose running
             statistics carry the training domain. The statistics are the input's own: a crop's
             in training, the whole image (or ROI) at inference.
+        census_input: odd window of a soft census transform of the input before the first
+            convolution (:class:`SoftCensus`; 0 = none): each of the window's ``k*k - 1``
+            neighbours becomes a channel, ``clip((x(neighbour) - x(centre)) / census_sigma, -1, 1)``.
+            Like census it ignores an offset between the views and gives texture a few grey
+            levels deep full weight. The receptive field grows by ``census_input - 1``.
+        census_sigma: the softness of that transform, in units of the globally normalised input
+            (its std is 1: at a grey std of 50 levels, 0.05 is 2.5 grey levels).
     """
 
     name: str
@@ -91,6 +98,8 @@ class LuoPreset:
     local_eps: float = 0.1
     local_keep: bool = False
     domain_norm: bool = False
+    census_input: int = 0
+    census_sigma: float = 0.05
 
     def __post_init__(self) -> None:
         if not self.kernels or any(int(k) < 1 or int(k) % 2 == 0 for k in self.kernels):
@@ -107,16 +116,29 @@ class LuoPreset:
         object.__setattr__(self, "local_norm", int(self.local_norm))
         if not self.local_eps > 0:
             raise ConfigError(f"preset {self.name!r}: local_eps must be > 0, got {self.local_eps}")
+        if int(self.census_input) < 0 or (self.census_input and int(self.census_input) % 2 == 0) \
+                or int(self.census_input) == 1:
+            raise ConfigError(f"preset {self.name!r}: census_input must be 0 or an odd window >= 3, "
+                              f"got {self.census_input}")
+        object.__setattr__(self, "census_input", int(self.census_input))
+        if self.census_input and self.local_norm:
+            raise ConfigError(f"preset {self.name!r}: census_input and local_norm both transform the input; "
+                              "choose one")
+        if not self.census_sigma > 0:
+            raise ConfigError(f"preset {self.name!r}: census_sigma must be > 0, got {self.census_sigma}")
         object.__setattr__(self, "kernels", tuple(int(k) for k in self.kernels))
 
     @property
     def receptive_field(self) -> int:
         """Side of the square window one feature sees, pixels."""
-        return 1 + sum(k - 1 for k in self.kernels) + max(0, self.local_norm - 1)
+        return 1 + sum(k - 1 for k in self.kernels) + max(0, self.local_norm - 1) + max(0, self.census_input - 1)
 
     @property
     def first_channels(self) -> int:
-        """Channels into the first convolution: the image's, twice with ``local_keep``."""
+        """Channels into the first convolution: the image's, twice with ``local_keep``, one per
+        neighbour of the window with ``census_input``."""
+        if self.census_input:
+            return self.in_channels * (self.census_input ** 2 - 1)
         return self.in_channels * (2 if self.local_norm and self.local_keep else 1)
 
     @property
@@ -185,6 +207,35 @@ class LocalNorm(nn.Module):
         return torch.cat([centre, local], dim=1) if self.keep else local
 
 
+class SoftCensus(nn.Module):
+    """Unpadded soft census transform of a ``k x k`` window: (B, C, H, W) -> (B, C * (k*k - 1),
+    H - k + 1, W - k + 1), channel ``c * (k*k - 1) + j`` holding
+    ``clip((x[c](p + o_j) - x[c](p)) / sigma, -1, 1)`` for the window's j-th neighbour ``o_j``
+    (row-major, the centre left out). Census keeps only the sign of each difference; this keeps
+    its size below ``sigma`` too, so the tower can still tell a faint step from noise. A fixed
+    convolution and a clip: it exports to ONNX as ``Conv`` and ``Clip``, and holds no weights
+    (the kernel is derived from ``k``, not stored in checkpoints).
+
+    >>> t = SoftCensus(3, 0.1)(torch.tensor([[[[0.0, 0.0, 0.0], [0.0, 0.05, 1.0], [0.0, 0.0, 0.0]]]]))
+    >>> [round(float(v), 2) for v in t.flatten()]
+    [-0.5, -0.5, -0.5, -0.5, 1.0, -0.5, -0.5, -0.5]
+    """
+
+    def __init__(self, k: int, sigma: float, channels: int = 1) -> None:
+        super().__init__()
+        self.k, self.sigma, self.channels = int(k), float(sigma), int(channels)
+        n = self.k * self.k
+        kernel = torch.zeros(n - 1, 1, self.k, self.k)
+        centre = n // 2
+        for j, o in enumerate(i for i in range(n) if i != centre):
+            kernel[j, 0, o // self.k, o % self.k] = 1.0
+            kernel[j, 0, centre // self.k, centre % self.k] = -1.0
+        self.register_buffer("kernel", kernel.repeat(self.channels, 1, 1, 1) / self.sigma, persistent=False)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return torch.clamp(F.conv2d(x, self.kernel, groups=self.channels), -1.0, 1.0)
+
+
 class DomainNorm(nn.Module):
     """DSMNet's domain normalisation of (B, C, H, W) features: each channel to zero mean and unit
     variance over the image (instance normalisation, no affine), each pixel's C-vector to unit
@@ -225,6 +276,8 @@ class LuoNet(nn.Module):
         self.preset = get_preset(preset) if isinstance(preset, str) else preset
         pr = self.preset
         layers: list[nn.Module] = [LocalNorm(pr.local_norm, pr.local_eps, pr.local_keep)] if pr.local_norm else []
+        if pr.census_input:
+            layers.append(SoftCensus(pr.census_input, pr.census_sigma, pr.in_channels))
         cin = pr.first_channels
         n = len(self.preset.kernels)
         for i, k in enumerate(self.preset.kernels):

@@ -60,6 +60,9 @@ class ModelConfig:
     local_eps: float = 0.1  # its floor (units of the globally normalised input)
     local_keep: bool = False  # the global input beside the local one
     domain_norm: bool = False  # DSMNet's domain normalisation in place of batch norm
+    census_input: int = 0  # odd window of a soft census of the input before the tower (0 = none)
+    census_sigma: float = 0.05  # its softness (units of the globally normalised input)
+    kernels: tuple = ()  # the tower's kernel sizes in place of the preset's (e.g. [1, 3, 3, 3])
     init: str = ""
 
     def __post_init__(self) -> None:
@@ -70,6 +73,8 @@ class ModelConfig:
         _positive("model", temperature=self.temperature)
         if self.local_norm < 0 or (self.local_norm and self.local_norm % 2 == 0):
             raise ConfigError(f"model.local_norm must be 0 or an odd window, got {self.local_norm}")
+        object.__setattr__(self, "kernels", tuple(self.kernels or ()))
+        self.build_preset()  # the preset's own checks of census_input, census_sigma and kernels
 
     def build_preset(self):
         from rapnet.nets.luo import get_preset
@@ -81,6 +86,10 @@ class ModelConfig:
             over.update(local_norm=self.local_norm, local_eps=self.local_eps, local_keep=self.local_keep)
         if self.domain_norm:
             over.update(domain_norm=True)
+        if self.census_input:
+            over.update(census_input=self.census_input, census_sigma=self.census_sigma)
+        if self.kernels:
+            over.update(kernels=tuple(self.kernels))
         return get_preset(self.preset, **over)
 
 

@@ -155,3 +155,33 @@ def test_domain_norm_replaces_batch_norm_and_keeps_no_statistics_of_its_training
     y = torch.randn(2, 3, 6, 7, generator=g)
     assert torch.allclose(norm(5.0 * y + 2.0), norm(y), atol=1e-4)   # a layer's gain and offset per channel
     assert not get_preset("luo9s").domain_norm
+
+
+def test_census_input_reads_each_neighbour_against_the_centre_and_ignores_an_offset():
+    from rapnet.nets.luo import SoftCensus
+
+    pr = get_preset("luo9s", census_input=7, kernels=(1, 3, 3, 3))
+    assert pr.receptive_field == 13 and pr.first_channels == 48
+    net = _trained_like(LuoNet(pr))
+    assert [type(m).__name__ for m in net.tower][:2] == ["SoftCensus", "Conv2d"]
+    assert net.tower[1].in_channels == 48 and "tower.0.kernel" not in net.state_dict()  # derived, not stored
+    g = torch.Generator().manual_seed(4)
+    x = torch.randn(1, 1, 30, 30, generator=g) * 0.02   # texture about one grey level deep
+    with torch.no_grad():
+        f = net.features_valid(x)
+        assert f.shape == (1, 16, 18, 18)
+        assert torch.allclose(net.features_valid(x + 3.0), f, atol=1e-4)   # an offset: exact
+    c = SoftCensus(3, 0.05)(x)
+    assert c.shape == (1, 8, 28, 28) and float(c.abs().max()) <= 1.0
+    # channel 0 is the top-left neighbour minus the centre, over sigma, clipped
+    ref = ((x[0, 0, :-2, :-2] - x[0, 0, 1:-1, 1:-1]) / 0.05).clamp(-1, 1)
+    assert torch.allclose(c[0, 0], ref, atol=1e-6)
+    big = c.abs() >= 0.1   # a gain of 10 takes these to full weight, their sign kept: census's bits
+    assert torch.equal(SoftCensus(3, 0.05)(10.0 * x)[big], torch.sign(c[big]))
+    assert torch.equal(SoftCensus(3, 1e-6)(x), torch.sign(c))   # a vanishing sigma is census itself
+    two = SoftCensus(3, 0.05, channels=2)(torch.cat([x, -x], 1))
+    assert two.shape == (1, 16, 28, 28) and torch.allclose(two[:, 8:], -two[:, :8], atol=1e-6)
+    for bad in ({"census_input": 4}, {"census_input": 1}, {"census_input": 5, "local_norm": 7},
+                {"census_input": 5, "census_sigma": 0.0}):
+        with pytest.raises(ConfigError, match="census"):
+            get_preset("luo9s", **bad)

@@ -114,3 +114,22 @@ def test_a_domain_normalised_tower_exports_and_matches_torch(tmp_path):
         with torch.no_grad():
             ref = net(x).numpy()
         assert np.abs(sess.run(None, {"image": x.numpy()})[0] - ref).max() < 1e-4
+
+
+def test_a_census_input_tower_exports_and_matches_torch(tmp_path):
+    import onnxruntime as ort
+
+    from rapnet.nets import LuoNet, get_preset
+    from rapnet.runtime.session import FeatureModel
+
+    torch.manual_seed(5)
+    net = LuoNet(get_preset("luo9s", census_input=5, kernels=(1, 3, 3, 3))).eval()
+    path = export_onnx(net, tmp_path / "census.onnx")
+    sess = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
+    for h, w in ((11, 11), (40, 57)):
+        x = prepare_image(np.random.default_rng(h).integers(0, 256, (h, w), dtype=np.uint8))
+        with torch.no_grad():
+            ref = net(x).numpy()
+        assert ref.shape == (1, 16, h, w)
+        assert np.abs(sess.run(None, {"image": x.numpy()})[0] - ref).max() < 1e-4
+    assert FeatureModel(path).receptive_field == 11   # the runtime pads by what the census reads too

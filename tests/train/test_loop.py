@@ -170,3 +170,15 @@ def test_max_scenes_caps_every_folder_or_each_its_own(tmp_path):
         _cfg(tmp_path, data={"train": folders, "max_scenes": [2]})
     with pytest.raises(ConfigError, match="max_scenes must be >= 0"):
         _cfg(tmp_path, data={"train": folders, "max_scenes": [2, -1]})
+
+
+def test_a_census_input_tower_trains_and_its_weights_load_with_their_preset(syn):
+    cfg = _cfg(syn, "census", model={"preset": "luo9s", "census_input": 3, "kernels": [1, 3, 3, 3]},
+               steps=3, checkpoint_every=0)
+    assert cfg.model.build_preset().receptive_field == 9 and cfg.model.kernels == (1, 3, 3, 3)
+    Trainer(cfg).run()
+    net = load_weights(syn / "census" / "final.safetensors")
+    assert net.preset.census_input == 3 and net.preset.kernels == (1, 3, 3, 3)
+    assert type(net.tower[0]).__name__ == "SoftCensus"
+    with pytest.raises(ConfigError, match="census_input"):
+        config_from_dict({"model": {"preset": "luo9s", "census_input": 4}})
