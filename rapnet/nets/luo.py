@@ -178,8 +178,11 @@ def get_preset(name: str, **overrides) -> LuoPreset:
 
 
 def tower_flops(preset: LuoPreset, height: int, width: int) -> float:
-    """Floating-point operations (2 per multiply-add) of the full-image tower on one image."""
+    """Floating-point operations (2 per multiply-add) of the full-image tower on one image, the
+    soft census of ``census_input`` counted as the dense convolution it exports as."""
     total, cin = 0.0, preset.first_channels
+    if preset.census_input:
+        total += 2.0 * preset.census_input ** 2 * preset.first_channels * height * width
     for k in preset.kernels:
         total += 2.0 * k * k * cin * preset.channels * height * width
         cin = preset.channels

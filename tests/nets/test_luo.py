@@ -162,6 +162,8 @@ def test_census_input_reads_each_neighbour_against_the_centre_and_ignores_an_off
 
     pr = get_preset("luo9s", census_input=7, kernels=(1, 3, 3, 3))
     assert pr.receptive_field == 13 and pr.first_channels == 48
+    # the census as the dense 7x7 convolution it exports as, then the 1x1 and three 3x3 layers
+    assert tower_flops(pr, 10, 10) == 2 * 100 * (49 * 48 + 48 * 16 + 3 * 9 * 16 * 16)
     net = _trained_like(LuoNet(pr))
     assert [type(m).__name__ for m in net.tower][:2] == ["SoftCensus", "Conv2d"]
     assert net.tower[1].in_channels == 48 and "tower.0.kernel" not in net.state_dict()  # derived, not stored
