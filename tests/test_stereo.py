@@ -179,7 +179,7 @@ def test_full_frame_fused_sgm_agrees_with_the_volume_chain(overrides):
     assert np.nanmean(np.abs(fast[:, 16:] - 6) < 1) > 0.95
 
 
-@pytest.mark.parametrize("preset", ["luo9s-onnx-sgm", "luo-onnx-roi"])
+@pytest.mark.parametrize("preset", ["luo9s-onnx-sgm", "luo9c-onnx-sgm", "luo-onnx-roi"])
 def test_a_learned_full_frame_is_the_region_path_s_volume_and_the_volume_chain_s_map(preset):
     """A ``luo-onnx`` SGM preset takes its whole frame as the ROI path takes a region (the
     cost's row maxima and column ranges with it, so the fused pass reads the volume once): the

@@ -43,7 +43,8 @@ __all__ = ["matmul_gflops", "frame_pair", "time_calls", "open_graph", "roi_stage
 ROOT = Path(__file__).resolve().parents[2]
 
 #: Each tower's stereo presets as they ship: (full frame, ROI).
-SHIPPED_PRESETS = {"luo9s": ("luo9s-onnx-sgm", "luo9s-onnx-roi"), "luo9n": ("luo-onnx-sgm", "luo-onnx-roi")}
+SHIPPED_PRESETS = {"luo9s": ("luo9s-onnx-sgm", "luo9s-onnx-roi"), "luo9c": ("luo9c-onnx-sgm", "luo9c-onnx-roi"),
+                   "luo9n": ("luo-onnx-sgm", "luo-onnx-roi")}
 
 
 def matmul_gflops(n: int = 2048, repeat: int = 5) -> float:

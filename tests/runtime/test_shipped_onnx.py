@@ -23,7 +23,8 @@ def test_shipped_onnx_is_the_export_of_the_shipped_weights(weights):
 
 
 @pytest.mark.skipif(not (WEIGHTS_DIR / "luo9n.onnx").is_file(), reason="no shipped luo9n.onnx")
-@pytest.mark.parametrize("preset", ["luo-onnx-wta", "luo-onnx-sgm", "luo9s-onnx-sgm", "luo9s-onnx-roi"])
+@pytest.mark.parametrize("preset", ["luo-onnx-wta", "luo-onnx-sgm", "luo9s-onnx-sgm", "luo9s-onnx-roi",
+                                    "luo9c-onnx-sgm", "luo9c-onnx-roi"])
 def test_onnx_presets_recover_a_shifted_texture(preset):
     import cv2
 

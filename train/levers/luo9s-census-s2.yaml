@@ -27,5 +27,5 @@ out_dir: runs/lever-luo9s-census-s2
 checkpoint_every: 250
 keep_checkpoints: 4
 log_every: 50
-threads: 2
+threads: 1
 max_minutes: 150
