@@ -1,6 +1,6 @@
 """Speed suite: the ONNX path against torch eager, SAD and OpenCV SGBM, full frame and ROI.
 
-    python -m rapnet.bench.speed --out OUT.json [--preset luo9s,luo9n] [--weights W.pt ...]
+    python -m rapnet.bench.speed --out OUT.json [--preset luo9s,luo9c,luo9n] [--weights W.pt ...]
     rapnet bench --suite speed --json OUT.json          (the same suite from the bench CLI)
 
 In one run, on one frame pair (a development scene resized to 640x480, or random texture):
@@ -365,7 +365,7 @@ def markdown(doc: dict) -> str:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description="ONNX vs torch vs SAD vs SGBM timings, full frame and ROI")
     p.add_argument("--out", required=True, help="JSON results (a .md table is written beside it)")
-    p.add_argument("--preset", default="luo9s,luo9n", help="comma-separated network presets")
+    p.add_argument("--preset", default="luo9s,luo9c,luo9n", help="comma-separated network presets")
     p.add_argument("--weights", action="append", default=[], metavar="PRESET=FILE",
                    help="weights of a preset (default: shipped, else random init)")
     p.add_argument("--threads", type=int, default=2)

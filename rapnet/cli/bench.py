@@ -23,7 +23,7 @@ def register(subparsers) -> None:
     p.add_argument("--suite", action="append", default=[], choices=["robustness", "speed", "localisation"],
                    help="generated suite with exact ground truth (repeatable; combines with --data), or "
                         "'speed': the timing suite of the learned matcher (rapnet.bench.speed; runs alone, "
-                        "--method then names network presets, default luo9s,luo9n)")
+                        "--method then names network presets, default luo9s,luo9c,luo9n)")
     p.add_argument("--count", type=int, default=12,
                    help="scenes of --suite localisation (rendered once into a cache; default 12)")
     p.add_argument("--scenes", choices=["render", "cell"], default="render",
