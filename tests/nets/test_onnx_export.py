@@ -100,36 +100,25 @@ def test_fp16_and_int8_variants(tmp_path):
     assert rows["int8"]["seconds"] > 0
 
 
-def test_a_domain_normalised_tower_exports_and_matches_torch(tmp_path):
-    import onnxruntime as ort
-
-    from rapnet.nets import LuoNet, get_preset
-
-    torch.manual_seed(3)
-    net = LuoNet(get_preset("luo9s", domain_norm=True)).eval()
-    path = export_onnx(net, tmp_path / "dn.onnx")
-    sess = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
-    for h, w in ((9, 9), (40, 57)):
-        x = prepare_image(np.random.default_rng(h).integers(0, 256, (h, w), dtype=np.uint8))
-        with torch.no_grad():
-            ref = net(x).numpy()
-        assert np.abs(sess.run(None, {"image": x.numpy()})[0] - ref).max() < 1e-4
-
-
-def test_a_census_input_tower_exports_and_matches_torch(tmp_path):
+@pytest.mark.parametrize("over,size", [({"domain_norm": True}, 9),
+                                       ({"census_input": 5, "kernels": (1, 3, 3, 3)}, 11)],
+                         ids=["domain-norm", "census-input"])
+def test_a_tower_variant_exports_and_matches_torch(tmp_path, over, size):
+    """Domain normalisation and the soft census export, and the runtime pads by the window
+    the whole tower reads (the census's too)."""
     import onnxruntime as ort
 
     from rapnet.nets import LuoNet, get_preset
     from rapnet.runtime.session import FeatureModel
 
-    torch.manual_seed(5)
-    net = LuoNet(get_preset("luo9s", census_input=5, kernels=(1, 3, 3, 3))).eval()
-    path = export_onnx(net, tmp_path / "census.onnx")
+    torch.manual_seed(3)
+    net = LuoNet(get_preset("luo9s", **over)).eval()
+    path = export_onnx(net, tmp_path / "variant.onnx")
     sess = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
-    for h, w in ((11, 11), (40, 57)):
+    for h, w in ((size, size), (40, 57)):
         x = prepare_image(np.random.default_rng(h).integers(0, 256, (h, w), dtype=np.uint8))
         with torch.no_grad():
             ref = net(x).numpy()
         assert ref.shape == (1, 16, h, w)
         assert np.abs(sess.run(None, {"image": x.numpy()})[0] - ref).max() < 1e-4
-    assert FeatureModel(path).receptive_field == 11   # the runtime pads by what the census reads too
+    assert FeatureModel(path).receptive_field == size
