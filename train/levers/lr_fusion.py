@@ -30,29 +30,28 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
-import cv2
 import numpy as np
 from tqdm import tqdm
 
-from rapnet.chain import refine_step
-from rapnet.io import iter_scenes
-from rapnet.metrics import evaluate
-from rapnet.stereo import StereoMatcher, load_config
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from gate_sweep import local_std  # noqa: E402
+
+from rapnet.chain import refine_step  # noqa: E402
+from rapnet.io import iter_scenes  # noqa: E402
+from rapnet.metrics import evaluate  # noqa: E402
+from rapnet.stereo import StereoMatcher, load_config  # noqa: E402
 
 RULES = "census,learned,census_then_learned,learned_then_census,std:2,std:4,std:8,agree:1,agree:2"
 #: The steps each preset runs before the rule: the two that decide where a map holds.
 TO_LR = [{"name": "subpixel", "method": "parabola"}, {"name": "lr_check", "max_diff": 1}]
 
 
-def local_std(grey: np.ndarray, win: int = 7) -> np.ndarray:
-    m = cv2.blur(grey, (win, win))
-    return np.sqrt(np.maximum(cv2.blur(grey * grey, (win, win)) - m * m, 0.0))
-
-
 def fused(rule: str, p: dict, finish) -> np.ndarray:
-    """The disparity map of ``rule`` (module docstring) for one pair's maps ``p``."""
+    """The disparity map of ``rule`` (module docstring) for one pair's maps ``p``; ``finish(d,
+    ndisp)`` runs census-sgm's steps after its LR check on a picked map."""
     c, lr = p["census_lr"], p["learned_lr"]
     c_ok, l_ok = np.isfinite(c), np.isfinite(lr)
     name, _, arg = rule.partition(":")
@@ -62,14 +61,14 @@ def fused(rule: str, p: dict, finish) -> np.ndarray:
         return p["learned"]
     c_first, l_first = np.where(c_ok, c, lr), np.where(l_ok, lr, c)
     if name == "census_then_learned":
-        return finish(c_first)
+        return finish(c_first, p["nd"])
     if name == "learned_then_census":
-        return finish(l_first)
+        return finish(l_first, p["nd"])
     if name == "std":
-        return finish(np.where(local_std(p["grey"]) >= float(arg), c_first, l_first))
+        return finish(np.where(local_std(p["grey"], 7) >= float(arg), c_first, l_first), p["nd"])
     if name == "agree":
         ok = c_ok & (np.abs(np.where(c_ok, c, 0) - np.nan_to_num(p["learned"], nan=-1e3)) <= float(arg))
-        return finish(np.where(ok, c, l_first))
+        return finish(np.where(ok, c, l_first), p["nd"])
     raise SystemExit(f"unknown rule {rule!r}")
 
 
@@ -98,6 +97,12 @@ def main(argv=None) -> int:
             (("census_lr", "census-sgm"), ("learned_lr", "luo9s-onnx-sgm"))}
     runs.update(census=StereoMatcher.from_preset("census-sgm"), learned=StereoMatcher.from_preset("luo9s-onnx-sgm"))
     rest = load_config("census-sgm").refine[2:]  # what census-sgm runs after its LR check
+
+    def finish(d: np.ndarray, nd: int) -> np.ndarray:
+        for step in rest:
+            d = refine_step(step, d, None, None, None, nd)
+        return d
+
     pairs = []
     for folder in a.data:
         for s in tqdm(list(iter_scenes(folder)), desc=Path(folder).name, unit="pair"):
@@ -110,10 +115,6 @@ def main(argv=None) -> int:
     for rule in a.rule.split(","):
         per: dict[str, list[float]] = {}
         for q in pairs:
-            def finish(d, nd=q["nd"]):
-                for step in rest:
-                    d = refine_step(step, d, None, None, None, nd)
-                return d
             per.setdefault(q["folder"], []).append(float(evaluate(fused(rule, q, finish), q["gt"], q["nonocc"])["bad_2"]))
         report["bad_2"][rule] = {k: round(float(np.mean(v)), 2) for k, v in per.items()}
         print(f"{rule:20s}", "  ".join(f"{k} {v:6.2f}" for k, v in report["bad_2"][rule].items()), flush=True)
