@@ -22,7 +22,7 @@ name       layers                                channels  R
 luo9       4 x 3x3                               64        9
 luo9n      4 x 3x3                               32        9
 luo9s      4 x 3x3                               16        9
-luo9c      3x3 soft census, 1x1 + 3 x 3x3        16        9
+luo9c      3x3 soft census, 2 x 1x1 + 2 x 3x3    16        7
 luo19      9 x 3x3                               64        19
 luo19n     9 x 3x3                               32        19
 luo29      5 x 5x5 + 4 x 3x3                     64        29
@@ -34,8 +34,8 @@ networks (9 layers of 64 filters; the 37-pixel one all 5x5, the 19-pixel one all
 exact 5x5/3x3 split of the 29-pixel one is our choice). ``luo9`` is the 9x9 window of the
 seed experiments; ``luo9n`` is its narrow twin (about 4x fewer multiply-adds), ``luo9s`` the
 slim one (4x fewer again: the robot PC's speed budget), ``luo9c`` the slim tower on a 3x3 soft
-census of its input (:class:`SoftCensus`; its first convolution 1x1, so its work stays near
-``luo9s``'s), and ``luo19n``
+census of its input (:class:`SoftCensus`; its first two convolutions 1x1, so its work stays
+near ``luo9s``'s and its window at 7 pixels), and ``luo19n``
 the narrow twin of ``luo19``: the 19-pixel window at 2.6x the cost of ``luo9n``, trainable on a CPU.
 
 The forward pass holds no data-dependent Python control flow, so it exports to ONNX
@@ -159,7 +159,7 @@ PRESETS: dict[str, LuoPreset] = {
     "luo9": LuoPreset("luo9", (3, 3, 3, 3), 64),
     "luo9n": LuoPreset("luo9n", (3, 3, 3, 3), 32),
     "luo9s": LuoPreset("luo9s", (3, 3, 3, 3), 16),
-    "luo9c": LuoPreset("luo9c", (1, 3, 3, 3), 16, census_input=3, census_sigma=0.02),
+    "luo9c": LuoPreset("luo9c", (1, 1, 3, 3), 16, census_input=3, census_sigma=0.02),
     "luo19": LuoPreset("luo19", (3,) * 9, 64),
     "luo19n": LuoPreset("luo19n", (3,) * 9, 32),
     "luo29": LuoPreset("luo29", (5,) * 5 + (3,) * 4, 64),

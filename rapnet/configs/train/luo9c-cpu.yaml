@@ -1,6 +1,6 @@
 # Stage 1 of the census-input slim net (luo9c, shipped as stage 2 on top of it): from scratch, 2500 steps,
-# luo9s-cpu's recipe and data on a 3x3 soft census of the input (rapnet.nets.luo.SoftCensus, sigma 0.02) and a
-# 1x1 first convolution: the train/levers/luo9s-census-hard3.yaml run (rapnet/weights/MODEL_CARD.md).
+# luo9s-cpu's recipe and data on a 3x3 soft census of the input (rapnet.nets.luo.SoftCensus, sigma 0.02) and its
+# first two convolutions 1x1 (receptive field 7): the train/levers/luo9s-census-hard3-rf7.yaml run (rapnet/weights/MODEL_CARD.md).
 model: {preset: luo9c}
 data:
   train: [data/proclib, data/procedural, data/render/flying, data/render/rooms, data/render/bin]

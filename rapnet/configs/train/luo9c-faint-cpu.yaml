@@ -1,6 +1,6 @@
 # Stage 2 of the census-input slim net (luo9c, shipped): stage 1 (luo9c-cpu) fine-tuned 4000 steps with
 # luo9s-faint-cpu's recipe (the faint-textured procedural pairs at weight 6, sensor noise at most 0.005,
-# lr 5e-4): the train/levers/luo9s-census-hard3-faint.yaml run (rapnet/weights/MODEL_CARD.md).
+# lr 5e-4): the train/levers/luo9s-census-hard3-rf7-faint.yaml run (rapnet/weights/MODEL_CARD.md).
 model: {preset: luo9c, init: runs/luo9c-cpu/final.safetensors}
 data:
   train: [data/proclib, data/procedural, data/render/flying, data/render/rooms, data/render/bin, data/procfaint]
