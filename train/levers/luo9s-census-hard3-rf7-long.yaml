@@ -1,0 +1,34 @@
+# A 3x3 soft census with a receptive field of 7 (kernels [1, 1, 3, 3]): luo9s-census-hard3.yaml (luo9c's stage 1) with a shallower stack of 3x3s. Twice the steps: 5000 in place of 2500.
+# Lever: luo9s stage 1 from scratch (rapnet/configs/train/luo9s-cpu.yaml's recipe, 2500 steps) on a
+# soft census of the input (model.census_input 7, census_sigma 0.02: each of the 48 neighbours of a 7x7 window a channel,
+# clip((neighbour - centre) / 0.02, -1, 1)), its first convolution 1x1 to keep luo9s's work; the control
+# is luo9s-domain-control.yaml (batch norm, the preset's tower), the same data, steps and seed.
+model: {preset: luo9s, census_input: 3, census_sigma: 0.02, kernels: [1, 1, 3, 3]}
+data:
+  train: [data/proclib, data/procedural, data/render/flying, data/render/rooms, data/render/bin]
+  weights: [2.0, 0.5, 0.5, 0.5, 0.5]
+  val_fraction: 0.0
+  crop_height: 48
+  crop_width: 64
+  max_disp: 128
+  max_scenes: 500
+  rescan_every: 0
+  augment: {gain: 0.2, bias: 0.1, gamma: 0.3, noise: 0.02, blur_prob: 0.2, vflip_prob: 0.5, vshift: 1.5, occlude_prob: 0.3}
+optim: {name: adam, lr: 0.002, schedule: cosine, warmup_steps: 200, min_lr_ratio: 0.02}
+val:
+  every: 5000
+  datasets: [../shared/data/stereo/middlebury2001, ../shared/data/stereo/middlebury2003_quarter, ../shared/data/stereo/middlebury2005_third]
+  rendered: [data/render/val_flying, data/render/val_rooms, data/render/val_bin]
+  max_rendered: 3
+  sgm: true
+  sgm_p1: 1.0
+  sgm_p2: 8.0
+steps: 5000
+batch_size: 8
+seed: 1
+out_dir: runs/lever-luo9s-census-hard3-rf7-long
+checkpoint_every: 250
+keep_checkpoints: 4
+log_every: 50
+threads: 1
+max_minutes: 90
