@@ -1,4 +1,4 @@
-description: the ROI tracking preset with the shipped luo9c model (the slim tower on a 3x3 soft census of its input) - luo9s-onnx-roi's chain (4-path SGM, LR check in the box)
+description: the ROI tracking preset with the shipped luo9c model (the slim tower on a 3x3 soft census of its input, a 7-pixel window) - luo9s-onnx-roi's chain (4-path SGM, LR check in the box)
 ndisp: 64
 # everything as luo9s-onnx-roi except the model (rapnet/weights/luo9c.onnx; rapnet/weights/MODEL_CARD.md)
 cost: {name: luo-onnx, preset: luo9c, output: neg_log_softmax, scale: 0.5, aggregate: 3}
