@@ -4,7 +4,8 @@ ndisp: 64
 # Its penalties, for the 7-pixel tower (2026-12-25): a sweep of 54 settings (P1 2/4/8, P2 24/32/48,
 # p2_gamma 0/10/20, 4 or 8 paths) on the development set and the val-bin renders: luo9s-onnx-sgm's own
 # (1.93 / 8.58 / 14.96, val bin 8.03) are within 0.02 of the best 4-path mean of the three development
-# datasets and val bin; 8 paths would double SGM's time, past the full frame's budget, so they stay.
+# datasets and val bin; the best 8-path mean (2 / 32 / 10) is worse on all three development datasets
+# and gains only val bin, which luo9s serves, so they stay.
 # A 1x1 or 5x5 mean of the cost in place of the 3x3 one: 1.94 / 8.57 / 14.94 (val bin 8.38) and
 # 1.94 / 8.76 / 15.21 (7.61).
 cost: {name: luo-onnx, preset: luo9c, output: neg_log_softmax, scale: 0.5, aggregate: 3}
