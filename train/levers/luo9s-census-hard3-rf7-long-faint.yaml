@@ -1,8 +1,8 @@
-# A 3x3 soft census with a receptive field of 7 (kernels [1, 1, 3, 3]): luo9s-census-hard3-faint.yaml (luo9c's second step) on luo9s-census-hard3-rf7-long.yaml's run. On the stage 1 of twice the steps (luo9s-census-hard3-rf7-long.yaml).
-# Lever, second step: the stage-1 run of luo9s-census-hard3.yaml fine-tuned with stage 4's recipe
+# A 3x3 soft census (census_input 3, census_sigma 0.02: each neighbour of the window a channel,
+# clip((neighbour - centre) / 0.02, -1, 1)) under kernels [1, 1, 3, 3], a receptive field of 7: hard3-rf7 with twice the stage-1 steps (5000).
+# Lever, second step: the stage-1 run of luo9s-census-hard3-rf7-long.yaml fine-tuned with stage 4's recipe
 # (rapnet/configs/train/luo9s-faint-cpu.yaml: the faint-textured pairs at weight 6, sensor
-# noise at most 0.005, 4000 steps at lr 5e-4), skipping stages 2 and 3 for time; its control is
-# luo9s-domain-control-faint.yaml.
+# noise at most 0.005, 4000 steps at lr 5e-4), as luo9s-census-hard3-faint.yaml (luo9c's first 9-pixel run) did.
 model: {preset: luo9s, census_input: 3, census_sigma: 0.02, kernels: [1, 1, 3, 3], init: runs/lever-luo9s-census-hard3-rf7-long/final.safetensors}
 data:
   train: [data/proclib, data/procedural, data/render/flying, data/render/rooms, data/render/bin, data/procfaint]

@@ -1,8 +1,6 @@
-# A 3x3 soft census with a receptive field of 7 (kernels [1, 1, 3, 3]): luo9s-census-hard3.yaml (luo9c's stage 1) with a shallower stack of 3x3s. Its seed repeat: seeds 11 and 12 in place of 1 and 2.
-# Lever: luo9s stage 1 from scratch (rapnet/configs/train/luo9s-cpu.yaml's recipe, 2500 steps) on a
-# soft census of the input (model.census_input 7, census_sigma 0.02: each of the 48 neighbours of a 7x7 window a channel,
-# clip((neighbour - centre) / 0.02, -1, 1)), its first convolution 1x1 to keep luo9s's work; the control
-# is luo9s-domain-control.yaml (batch norm, the preset's tower), the same data, steps and seed.
+# A 3x3 soft census (census_input 3, census_sigma 0.02: each neighbour of the window a channel,
+# clip((neighbour - centre) / 0.02, -1, 1)) under kernels [1, 1, 3, 3], a receptive field of 7: hard3-rf7's seed repeat: seeds 11 and 12 in place of 1 and 2.
+# Lever: stage 1 from scratch (rapnet/configs/train/luo9s-cpu.yaml's recipe and data) on the census input, as luo9s-census-hard3.yaml (luo9c's first 9-pixel run) did.
 model: {preset: luo9s, census_input: 3, census_sigma: 0.02, kernels: [1, 1, 3, 3]}
 data:
   train: [data/proclib, data/procedural, data/render/flying, data/render/rooms, data/render/bin]

@@ -1,8 +1,6 @@
-# A 5x5 soft census with a receptive field of 7 (kernels [1, 1, 1, 3]): luo9s-census-hard5-rf7.yaml with census_input 5 and one 3x3 fewer.
-# Lever: luo9s stage 1 from scratch (rapnet/configs/train/luo9s-cpu.yaml's recipe, 2500 steps) on a
-# soft census of the input (model.census_input 7, census_sigma 0.02: each of the 48 neighbours of a 7x7 window a channel,
-# clip((neighbour - centre) / 0.02, -1, 1)), its first convolution 1x1 to keep luo9s's work; the control
-# is luo9s-domain-control.yaml (batch norm, the preset's tower), the same data, steps and seed.
+# A 5x5 soft census (census_input 5, census_sigma 0.02: each neighbour of the window a channel,
+# clip((neighbour - centre) / 0.02, -1, 1)) under kernels [1, 1, 1, 3], a receptive field of 7: the window of hard3-rf7 with more of it in the census.
+# Lever: stage 1 from scratch (rapnet/configs/train/luo9s-cpu.yaml's recipe and data) on the census input, as luo9s-census-hard3.yaml (luo9c's first 9-pixel run) did.
 model: {preset: luo9s, census_input: 5, census_sigma: 0.02, kernels: [1, 1, 1, 3]}
 data:
   train: [data/proclib, data/procedural, data/render/flying, data/render/rooms, data/render/bin]
