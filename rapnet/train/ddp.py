@@ -55,8 +55,15 @@ def setup_distributed(device: torch.device) -> DistInfo:
 
 
 def cleanup_distributed(info: DistInfo) -> None:
+    """Leave the process group, every rank together.
+
+    Rank 0 writes the final weights and the curves after the last step while the others are
+    done; a rank that tore down gloo then and exited aborted now and then ("terminate called
+    without an active exception", about 1 run in 6 here), so the ranks meet at a barrier
+    first. If a rank failed instead, torchrun stops the others."""
     if info.enabled:
         import torch.distributed as dist
 
         if dist.is_initialized():
+            dist.barrier()
             dist.destroy_process_group()
